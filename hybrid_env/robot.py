@@ -37,7 +37,9 @@ ASSET_DIR = Path(__file__).resolve().parent / "assets"
 def check_robot_name(name: str) -> str:
     """Return ``name`` if it is a supported robot, else raise :class:`UnknownRobotError`."""
     if name not in ROBOT_NAMES:
-        raise UnknownRobotError(f"unknown robot {name!r}; accepted values: {', '.join(ROBOT_NAMES)}")
+        raise UnknownRobotError(
+            f"unknown robot {name!r}; accepted values: {', '.join(ROBOT_NAMES)}"
+        )
     return name
 
 
@@ -129,7 +131,9 @@ def read_limits(model: mujoco.MjModel) -> JointLimits:
             & (model.actuator_trnid[:, 0] == joint_id)
         )
         if motors.size != 1:
-            raise ModelFileError(f"joint {ARM_JOINTS[i]} needs exactly one motor, found {motors.size}")
+            raise ModelFileError(
+                f"joint {ARM_JOINTS[i]} needs exactly one motor, found {motors.size}"
+            )
         torque[i] = model.actuator_ctrlrange[motors[0], 1]
     try:
         numeric = model.numeric(VELOCITY_LIMITS_NUMERIC)

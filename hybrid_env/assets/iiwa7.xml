@@ -1,10 +1,8 @@
 <mujoco model="iiwa7">
   <!--
     KUKA LBR iiwa 7 R800: kinematics (link offsets), joint position, velocity and torque limits from
-    the KUKA "LBR iiwa 7 R800, LBR iiwa 14 R820" specification (KUKA Roboter GmbH, Spez LBR iiwa
-    V7/V8). Link masses, centres of mass and principal inertias follow the public robot
-    descriptions of the iiwa (iiwa_stack's iiwa_description and Drake's manipulation models; the
-    iiwa 7 set is an identified parameter set published with them), re-expressed in link frames
+    KUKA's published LBR iiwa 7 R800 / 14 R820 specification (data sheet). Link masses, centres of mass and principal inertias follow the public robot
+    descriptions of the iiwa (iiwa_stack's iiwa_description and Drake's manipulation models), rounded, re-expressed in link frames
     that are aligned with the base frame at q = 0. Armature (reflected rotor inertia) and joint
     damping are chosen for a stable 1 kHz torque loop; they are model values, not datasheet ones.
     All collision geometry is made of primitives. Units: metres, kilograms, radians, seconds.
@@ -64,6 +62,9 @@
       </body>
     </body>
   </worldbody>
+  <contact>
+    <exclude body1="link0" body2="link1"/>
+  </contact>
   <actuator>
     <motor name="motor1" joint="joint1" gear="1" ctrlrange="-176 176"/>
     <motor name="motor2" joint="joint2" gear="1" ctrlrange="-176 176"/>

@@ -1,0 +1,279 @@
+"""Voronoi building blocks: a floor patch partitioned into interlocking convex prisms.
+
+A rectangular patch is partitioned into Voronoi cells of jittered grid seeds
+(:class:`scipy.spatial.Voronoi`), clipped exactly to the rectangle by mirroring the seeds across
+its four sides. Each cell, shrunk inwards by ``gap`` on every side, extruded to ``height``, is one
+block: a convex polyhedron whose mesh (its vertices; MuJoCo takes their convex hull) is generated
+at run time. Neighbouring blocks leave a ``2 * gap`` joint between them, so a slot formed by the
+blocks around a cell accepts that cell's block only in its own pose (within about
+``2 * gap / radius`` radians of yaw).
+
+Frames: the patch frame has its origin at the patch centre on the table surface, z up. A block
+frame is its cell's area centroid at half height, axes parallel to the patch frame; a block's
+target pose is therefore its cell's centroid with the patch orientation. Lengths in metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import Voronoi
+
+from hybrid_env.errors import BlockSpecError
+
+PLA_PRINT_DENSITY = 450.0
+"""Effective density (kg/m³) of a 3-D printed PLA block: PLA is ~1240 kg/m³; shells plus ~20 %
+infill give roughly a third of that."""
+
+GRASP_PAD_OFFSET = 0.05
+"""Distance (m) from the gripper's static pads to its TCP along the closing axis (gripper.xml)."""
+
+MAX_GRASP_WIDTH = 0.12
+"""Widest block (m) across its grasp axis that the gripper (0.13 m stroke) takes with margin."""
+
+
+@dataclass(frozen=True)
+class Block:
+    """One Voronoi block.
+
+    Attributes:
+        index: cell index in the patch.
+        polygon: (n, 2) footprint vertices, counter-clockwise, in the block frame (m).
+        height: prism height (m).
+        centre: (2,) cell centroid in the patch frame (m): the block's target position.
+        mass: block mass (kg), from its volume and the print density.
+        grasp_point: (2,) TCP position for a grasp in the block frame (m), at half height.
+        grasp_yaw: yaw (rad) about the block z axis of the grasping gripper: the gripper frame
+            is ``Rz(grasp_yaw) · Rx(π)`` in the block frame (approach from above, the closing
+            axis along the inward normal of the block's narrowest side).
+        grasp_width: the block's width across the grasp axis (m).
+    """
+
+    index: int
+    polygon: np.ndarray
+    height: float
+    centre: np.ndarray
+    mass: float
+    grasp_point: np.ndarray
+    grasp_yaw: float
+    grasp_width: float
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """(2n, 3) prism vertices in the block frame (m): the mesh MuJoCo hulls."""
+        n = len(self.polygon)
+        half = self.height / 2.0
+        bottom = np.column_stack([self.polygon, np.full(n, -half)])
+        top = np.column_stack([self.polygon, np.full(n, half)])
+        return np.vstack([bottom, top])
+
+    @property
+    def diameter(self) -> float:
+        """Largest distance between two footprint vertices (m): how far the block is across."""
+        diff = self.polygon[:, None, :] - self.polygon[None, :, :]
+        return float(np.max(np.linalg.norm(diff, axis=-1)))
+
+    @property
+    def area(self) -> float:
+        """Footprint area (m²)."""
+        return polygon_area(self.polygon)
+
+
+@dataclass(frozen=True)
+class BlockPatch:
+    """A patch of Voronoi blocks and the order in which the robot places some of them.
+
+    Attributes:
+        seed: the generating seed.
+        size: (2,) patch extent along the patch x and y axes (m).
+        blocks: every cell's block, by cell index.
+        targets: indices of the cells the robot places, in placement order; the other cells are
+            fixed parts of the assembly site and form the slots.
+        gap: inward shrink of every cell (m); neighbours are ``2 * gap`` apart.
+    """
+
+    seed: int
+    size: np.ndarray
+    blocks: tuple[Block, ...]
+    targets: tuple[int, ...]
+    gap: float
+
+    @property
+    def fixed(self) -> tuple[int, ...]:
+        """Indices of the cells that are fixed parts of the assembly site."""
+        return tuple(i for i in range(len(self.blocks)) if i not in self.targets)
+
+
+def polygon_area(polygon: np.ndarray) -> float:
+    """Signed area (m²) of a polygon, positive for counter-clockwise vertices."""
+    x, y = polygon[:, 0], polygon[:, 1]
+    return float(0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def polygon_centroid(polygon: np.ndarray) -> np.ndarray:
+    """Area centroid (2,) of a simple polygon (m)."""
+    x, y = polygon[:, 0], polygon[:, 1]
+    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
+    area = 0.5 * np.sum(cross)
+    cx = np.sum((x + np.roll(x, -1)) * cross) / (6.0 * area)
+    cy = np.sum((y + np.roll(y, -1)) * cross) / (6.0 * area)
+    return np.array([cx, cy])
+
+
+def shrink_convex(polygon: np.ndarray, distance: float) -> np.ndarray:
+    """Offset every edge of a convex counter-clockwise polygon inwards by ``distance`` (m).
+
+    Edges shorter than the offset can vanish; the result is the intersection of the offset
+    half-planes, computed by intersecting consecutive offset edge lines and dropping the
+    vertices that lie outside any half-plane.
+    """
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    normals = np.column_stack([-edges[:, 1], edges[:, 0]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = np.einsum("ij,ij->i", normals, polygon) + distance
+    n = len(polygon)
+    points = []
+    for i in range(n):
+        j = (i + 1) % n
+        a = np.vstack([normals[i], normals[j]])
+        if abs(np.linalg.det(a)) < 1e-12:
+            continue
+        points.append(np.linalg.solve(a, [offsets[i], offsets[j]]))
+    points_arr = np.array(points)
+    inside = np.all(points_arr @ normals.T >= offsets - 1e-12, axis=1)
+    kept = points_arr[inside]
+    centre = kept.mean(axis=0)
+    order = np.argsort(np.arctan2(kept[:, 1] - centre[1], kept[:, 0] - centre[0]))
+    return kept[order]
+
+
+def _bounded_voronoi(points: np.ndarray, size: np.ndarray) -> list[np.ndarray]:
+    """Voronoi cells of ``points`` clipped to the rectangle [-size/2, size/2] (CCW polygons)."""
+    half = size / 2.0
+    mirrored = [points]
+    for axis in (0, 1):
+        for side in (-1.0, 1.0):
+            reflected = points.copy()
+            reflected[:, axis] = 2.0 * side * half[axis] - reflected[:, axis]
+            mirrored.append(reflected)
+    vor = Voronoi(np.vstack(mirrored))
+    cells = []
+    for k in range(len(points)):
+        region = vor.regions[vor.point_region[k]]
+        polygon = vor.vertices[region]
+        centre = polygon.mean(axis=0)
+        order = np.argsort(np.arctan2(polygon[:, 1] - centre[1], polygon[:, 0] - centre[0]))
+        cells.append(np.clip(polygon[order], -half, half))
+    return cells
+
+
+def _grasp(polygon: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Grasp across the narrowest side: TCP point (2,), gripper yaw (rad), width (m)."""
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    inward = np.column_stack([-edges[:, 1], edges[:, 0]])
+    inward /= np.linalg.norm(inward, axis=1, keepdims=True)
+    depth = polygon[None, :, :] - polygon[:, None, :]
+    widths = np.max(np.einsum("ijk,ik->ij", depth, inward), axis=1)
+    lengths = np.linalg.norm(edges, axis=1)
+    # prefer a side long enough for both static fingers (50 mm apart); else the narrowest
+    usable = lengths >= 0.05
+    candidates = np.flatnonzero(usable) if usable.any() else np.arange(len(polygon))
+    i = int(candidates[np.argmin(widths[candidates])])
+    normal = inward[i]
+    midpoint = polygon[i] + 0.5 * edges[i]
+    point = midpoint + GRASP_PAD_OFFSET * normal
+    # gripper y axis (closing direction) = Rz(yaw) · (0, -1) must equal the inward normal
+    yaw = float(np.arctan2(normal[0], -normal[1]))
+    return point, yaw, float(widths[i])
+
+
+def make_patch(
+    seed: int,
+    n_blocks: int = 1,
+    *,
+    rows: int = 3,
+    cols: int = 3,
+    cell_size: float = 0.09,
+    height: float = 0.04,
+    gap: float = 0.0015,
+    density: float = PLA_PRINT_DENSITY,
+    jitter: float = 0.3,
+) -> BlockPatch:
+    """Generate a Voronoi block patch, deterministic for ``seed``.
+
+    Args:
+        seed: a non-negative integer.
+        n_blocks: how many cells the robot places (1 to ``rows * cols // 2``); the centre cell
+            first, then its nearest neighbours, so every slot is bounded by fixed cells.
+        rows, cols: the grid of Voronoi seeds (each at least 3).
+        cell_size: grid pitch (m); blocks come out about this size across their narrow side.
+        height: block height (m).
+        gap: inward shrink of every cell (m).
+        density: block density (kg/m³).
+        jitter: seed displacement as a fraction of ``cell_size`` (0 to 0.45).
+
+    Raises:
+        BlockSpecError: a parameter outside its accepted range.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise BlockSpecError(f"block seed must be a non-negative integer, got {seed!r}")
+    if rows < 3 or cols < 3:
+        raise BlockSpecError(f"rows and cols must each be at least 3, got {rows} x {cols}")
+    max_blocks = rows * cols // 2
+    if isinstance(n_blocks, bool) or not isinstance(n_blocks, int | np.integer):
+        raise BlockSpecError(
+            f"n_blocks must be an integer from 1 to {max_blocks}, got {n_blocks!r}"
+        )
+    if not 1 <= n_blocks <= max_blocks:
+        raise BlockSpecError(f"n_blocks must be from 1 to {max_blocks}, got {n_blocks}")
+    if not 0.05 <= cell_size <= 0.2 or not 0.01 <= height <= 0.1:
+        raise BlockSpecError(
+            f"cell_size must be in [0.05, 0.2] m and height in [0.01, 0.1] m, "
+            f"got {cell_size} and {height}"
+        )
+    if not 0.0 <= gap <= 0.01 or not 0.0 <= jitter <= 0.45 or density <= 0.0:
+        raise BlockSpecError(
+            f"gap must be in [0, 0.01] m, jitter in [0, 0.45], density > 0; "
+            f"got {gap}, {jitter}, {density}"
+        )
+    rng = np.random.default_rng(int(seed))
+    size = np.array([cols * cell_size, rows * cell_size])
+    grid = np.array(
+        [[(c + 0.5) * cell_size, (r + 0.5) * cell_size] for r in range(rows) for c in range(cols)]
+    )
+    grid -= size / 2.0
+    for _ in range(100):
+        points = grid + rng.uniform(-jitter, jitter, grid.shape) * cell_size
+        cells = [shrink_convex(cell, gap) for cell in _bounded_voronoi(points, size)]
+        grasps = [_grasp(cell - polygon_centroid(cell)) for cell in cells]
+        if all(width <= MAX_GRASP_WIDTH for _, _, width in grasps):
+            break
+    else:
+        raise BlockSpecError(f"no patch with graspable blocks found for seed {seed}")
+    blocks = []
+    for index, cell in enumerate(cells):
+        centre = polygon_centroid(cell)
+        polygon = cell - centre
+        point, yaw, width = grasps[index]
+        blocks.append(
+            Block(
+                index=index,
+                polygon=polygon,
+                height=height,
+                centre=centre,
+                mass=polygon_area(polygon) * height * density,
+                grasp_point=point,
+                grasp_yaw=yaw,
+                grasp_width=width,
+            )
+        )
+    centre_index = (rows // 2) * cols + cols // 2
+    by_distance = np.argsort(np.linalg.norm(points - points[centre_index], axis=1), kind="stable")
+    return BlockPatch(
+        seed=int(seed),
+        size=size,
+        blocks=tuple(blocks),
+        targets=tuple(int(i) for i in by_distance[:n_blocks]),
+        gap=gap,
+    )
