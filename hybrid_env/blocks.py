@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import Voronoi
+from scipy.spatial import HalfspaceIntersection, Voronoi
 
 from hybrid_env.errors import BlockSpecError
 
@@ -28,6 +28,10 @@ infill give roughly a third of that."""
 
 GRASP_PAD_OFFSET = 0.05
 """Distance (m) from the gripper's static pads to its TCP along the closing axis (gripper.xml)."""
+
+GRASP_CLEARANCE = 0.008
+"""Gap (m) left between the static pads and the block when the gripper descends; closing the
+movable finger then pushes the block this far against the static pads."""
 
 MAX_GRASP_WIDTH = 0.12
 """Widest block (m) across its grasp axis that the gripper (0.13 m stroke) takes with margin."""
@@ -43,7 +47,8 @@ class Block:
         height: prism height (m).
         centre: (2,) cell centroid in the patch frame (m): the block's target position.
         mass: block mass (kg), from its volume and the print density.
-        grasp_point: (2,) TCP position for a grasp in the block frame (m), at half height.
+        grasp_point: (2,) TCP position for a grasp in the block frame (m), at half height, with
+            the static pads :data:`GRASP_CLEARANCE` outside the block's narrowest side.
         grasp_yaw: yaw (rad) about the block z axis of the grasping gripper: the gripper frame
             is ``Rz(grasp_yaw) · Rx(π)`` in the block frame (approach from above, the closing
             axis along the inward normal of the block's narrowest side).
@@ -124,28 +129,27 @@ def polygon_centroid(polygon: np.ndarray) -> np.ndarray:
 def shrink_convex(polygon: np.ndarray, distance: float) -> np.ndarray:
     """Offset every edge of a convex counter-clockwise polygon inwards by ``distance`` (m).
 
-    Edges shorter than the offset can vanish; the result is the intersection of the offset
-    half-planes, computed by intersecting consecutive offset edge lines and dropping the
-    vertices that lie outside any half-plane.
+    The result is the intersection of the offset half-planes
+    (:class:`scipy.spatial.HalfspaceIntersection`), so edges shorter than the offset vanish
+    correctly. Returns counter-clockwise vertices without duplicates.
     """
     edges = np.roll(polygon, -1, axis=0) - polygon
-    normals = np.column_stack([-edges[:, 1], edges[:, 0]])
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    offsets = np.einsum("ij,ij->i", normals, polygon) + distance
-    n = len(polygon)
-    points = []
-    for i in range(n):
-        j = (i + 1) % n
-        a = np.vstack([normals[i], normals[j]])
-        if abs(np.linalg.det(a)) < 1e-12:
-            continue
-        points.append(np.linalg.solve(a, [offsets[i], offsets[j]]))
-    points_arr = np.array(points)
-    inside = np.all(points_arr @ normals.T >= offsets - 1e-12, axis=1)
-    kept = points_arr[inside]
-    centre = kept.mean(axis=0)
-    order = np.argsort(np.arctan2(kept[:, 1] - centre[1], kept[:, 0] - centre[0]))
-    return kept[order]
+    inward = np.column_stack([-edges[:, 1], edges[:, 0]])
+    inward /= np.linalg.norm(inward, axis=1, keepdims=True)
+    # half-plane inward·x >= inward·p + distance, written as A x + b <= 0
+    halfspaces = np.column_stack([-inward, np.einsum("ij,ij->i", inward, polygon) + distance])
+    interior = polygon_centroid(polygon)
+    vertices = HalfspaceIntersection(halfspaces, interior).intersections
+    vertices = np.unique(np.round(vertices, 12), axis=0)
+    keep = np.ones(len(vertices), dtype=bool)
+    for i in range(len(vertices)):
+        if keep[i]:
+            close = np.linalg.norm(vertices[i + 1 :] - vertices[i], axis=1) < 1e-9
+            keep[i + 1 :][close] = False
+    vertices = vertices[keep]
+    centre = vertices.mean(axis=0)
+    order = np.argsort(np.arctan2(vertices[:, 1] - centre[1], vertices[:, 0] - centre[0]))
+    return vertices[order]
 
 
 def _bounded_voronoi(points: np.ndarray, size: np.ndarray) -> list[np.ndarray]:
@@ -168,21 +172,38 @@ def _bounded_voronoi(points: np.ndarray, size: np.ndarray) -> list[np.ndarray]:
     return cells
 
 
+STATIC_PAD_SPAN = 0.025
+"""Distance (m) of each static pad centre from the gripper's x = 0 plane (gripper.xml)."""
+
+
 def _grasp(polygon: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """Grasp across the narrowest side: TCP point (2,), gripper yaw (rad), width (m)."""
+    """Choose a grasp: TCP point (2,) in the block frame, gripper yaw (rad), width (m).
+
+    The static pads go against one side of the block and the movable finger against the
+    farthest vertex opposite it. A side qualifies if both static pads fit on it; among those the
+    grasp minimises how far the movable finger's contact lies off the pads' centre line (so the
+    squeeze makes no moment that pivots the block), then the width. Without a qualifying side
+    the narrowest side is taken.
+    """
     edges = np.roll(polygon, -1, axis=0) - polygon
-    inward = np.column_stack([-edges[:, 1], edges[:, 0]])
-    inward /= np.linalg.norm(inward, axis=1, keepdims=True)
-    depth = polygon[None, :, :] - polygon[:, None, :]
-    widths = np.max(np.einsum("ijk,ik->ij", depth, inward), axis=1)
     lengths = np.linalg.norm(edges, axis=1)
-    # prefer a side long enough for both static fingers (50 mm apart); else the narrowest
-    usable = lengths >= 0.05
-    candidates = np.flatnonzero(usable) if usable.any() else np.arange(len(polygon))
-    i = int(candidates[np.argmin(widths[candidates])])
+    along = edges / lengths[:, None]
+    inward = np.column_stack([-along[:, 1], along[:, 0]])
+    rel = polygon[None, :, :] - polygon[:, None, :]
+    depth = np.einsum("ijk,ik->ij", rel, inward)
+    far = np.argmax(depth, axis=1)
+    widths = depth[np.arange(len(polygon)), far]
+    far_along = np.einsum("ik,ik->i", rel[np.arange(len(polygon)), far], along)
+    margin = STATIC_PAD_SPAN + 0.004
+    fits = (lengths >= 2.0 * margin) & (widths <= MAX_GRASP_WIDTH)
+    centre_along = np.where(fits, np.clip(far_along, margin, lengths - margin), lengths / 2.0)
+    if fits.any():
+        score = np.where(fits, np.abs(far_along - centre_along) + 0.1 * widths, np.inf)
+    else:
+        score = widths
+    i = int(np.argmin(score))
     normal = inward[i]
-    midpoint = polygon[i] + 0.5 * edges[i]
-    point = midpoint + GRASP_PAD_OFFSET * normal
+    point = polygon[i] + centre_along[i] * along[i] + (GRASP_PAD_OFFSET - GRASP_CLEARANCE) * normal
     # gripper y axis (closing direction) = Rz(yaw) · (0, -1) must equal the inward normal
     yaw = float(np.arctan2(normal[0], -normal[1]))
     return point, yaw, float(widths[i])

@@ -155,7 +155,8 @@ class Robot:
         name: ``"iiwa7"`` or ``"iiwa14"``.
         base_position: world position of the robot base ``link0`` (m).
         finger_opening: the finger opening (m) at which the Pinocchio model locks the gripper's
-            finger joint; it sets where the finger's mass sits in the controller's model.
+            finger joint; it sets where the finger's 0.08 kg sit in the controller's model.
+            The default is the closed gripper (the lower joint limit).
 
     Attributes:
         name: the robot name.
@@ -172,7 +173,7 @@ class Robot:
         name: str,
         base_position: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0),
         *,
-        finger_opening: float = 0.1,
+        finger_opening: float = 0.005,
     ) -> None:
         self.name = check_robot_name(name)
         self.base_position = np.asarray(base_position, dtype=float).reshape(3)

@@ -209,6 +209,10 @@ class Scene:
 def _add_world(spec: mujoco.MjSpec) -> None:
     spec.option.timestep = 0.001
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    # elliptic friction cones with a high impedance ratio: soft-contact creep of a block held by
+    # friction drops from about 1 cm/s to well below 1 mm/s (MuJoCo's documented remedy for slip)
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = 10.0
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
     spec.add_texture(

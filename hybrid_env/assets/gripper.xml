@@ -20,8 +20,8 @@
     <default class="gripper">
       <geom contype="1" conaffinity="1" condim="3" friction="0.6 0.005 0.0001" rgba="0.75 0.75 0.78 1"/>
       <default class="pad">
-        <geom type="box" condim="4" friction="1.0 0.02 0.0002" solref="0.01 1"
-              solimp="0.9 0.95 0.002 0.5 2" rgba="0.15 0.15 0.15 1"/>
+        <geom type="box" condim="4" friction="1.0 0.02 0.0002" solref="0.005 1"
+              solimp="0.95 0.99 0.002 0.5 2" rgba="0.15 0.15 0.15 1"/>
       </default>
     </default>
   </default>
@@ -38,7 +38,7 @@
       <body name="movable_finger">
         <inertial pos="0 -0.038 0.085" mass="0.08" diaginertia="6e-5 6e-5 2e-5"/>
         <joint name="finger" type="slide" axis="0 1 0" range="0.005 0.13" stiffness="150"
-               springref="-0.05" damping="40" armature="0.01"/>
+               springref="-0.05" damping="40" armature="0.01" solreflimit="0.004 1"/>
         <geom name="movable_finger" type="box" size="0.016 0.006 0.0375" pos="0 -0.038 0.0875"/>
         <geom name="movable_pad" class="pad" size="0.016 0.003 0.0225" pos="0 -0.047 0.1025"/>
       </body>
