@@ -272,8 +272,8 @@ def _add_world(spec: mujoco.MjSpec) -> None:
         pos=[0, 0, TABLE_TOP / 2.0],
         rgba=[0.2, 0.2, 0.22, 1],
     )
-    target = np.array([0.45, 0.0, TABLE_TOP])
-    front = np.array([1.75, -1.05, TABLE_TOP + 0.85])
+    target = np.array([0.4, 0.0, TABLE_TOP + 0.2])
+    front = np.array([1.45, -1.0, TABLE_TOP + 0.85])
     world.add_camera(
         name="front", pos=front, quat=_look_at(front, target, np.array([0, 0, 1.0])), fovy=50
     )
