@@ -56,11 +56,20 @@ def yaw_quat(yaw: float) -> np.ndarray:
     return np.array([math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0)])
 
 
-def _finite_xy(name: str, value: tuple[float, float] | np.ndarray) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
+def _on_table(name: str, value: tuple[float, float] | np.ndarray) -> np.ndarray:
+    """``value`` as a (2,) array if it is a finite (x, y) at least 0.1 m inside the table edge."""
+    xy = np.asarray(value, dtype=float)
+    if xy.shape != (2,) or not np.all(np.isfinite(xy)):
         raise SceneSpecError(f"{name} must be two finite numbers (x, y) in metres, got {value!r}")
-    return arr
+    if not (TABLE_X[0] + 0.1 <= xy[0] <= TABLE_X[1] - 0.1) or not (
+        TABLE_Y[0] + 0.1 <= xy[1] <= TABLE_Y[1] - 0.1
+    ):
+        raise SceneSpecError(
+            f"{name} {tuple(xy)} is off the table: x must be in "
+            f"[{TABLE_X[0] + 0.1}, {TABLE_X[1] - 0.1}] m and y in "
+            f"[{TABLE_Y[0] + 0.1}, {TABLE_Y[1] - 0.1}] m"
+        )
+    return xy
 
 
 @dataclass(frozen=True)
@@ -88,15 +97,7 @@ class SceneConfig:
     def __post_init__(self) -> None:
         check_robot_name(self.robot)
         for name in ("feeder_position", "assembly_position"):
-            xy = _finite_xy(name, getattr(self, name))
-            if not (TABLE_X[0] + 0.1 <= xy[0] <= TABLE_X[1] - 0.1) or not (
-                TABLE_Y[0] + 0.1 <= xy[1] <= TABLE_Y[1] - 0.1
-            ):
-                raise SceneSpecError(
-                    f"{name} {tuple(xy)} is off the table: x must be in "
-                    f"[{TABLE_X[0] + 0.1}, {TABLE_X[1] - 0.1}] m and y in "
-                    f"[{TABLE_Y[0] + 0.1}, {TABLE_Y[1] - 0.1}] m"
-                )
+            _on_table(name, getattr(self, name))
         for name in ("feeder_yaw", "assembly_yaw"):
             if not math.isfinite(getattr(self, name)):
                 raise SceneSpecError(f"{name} must be a finite angle in radians")
@@ -121,6 +122,8 @@ class Scene:
         robot_geoms: geom ids of the arm and the gripper.
         pad_geoms: geom ids of the gripper's foam pads.
         block_geoms: geom id of each placed block (one convex mesh each).
+        feeder_xy: current (x, y) of the feeder (m, world); see :meth:`move_layout`.
+        assembly_xy: current (x, y) of the patch centre (m, world).
     """
 
     config: SceneConfig
@@ -139,9 +142,13 @@ class Scene:
     robot_geoms: np.ndarray = field(init=False)
     pad_geoms: np.ndarray = field(init=False)
     block_geoms: np.ndarray = field(init=False)
+    feeder_xy: np.ndarray = field(init=False)
+    assembly_xy: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
         m = self.model
+        self.feeder_xy = np.array(self.config.feeder_position, dtype=float)
+        self.assembly_xy = np.array(self.config.assembly_position, dtype=float)
         joints = [m.joint(ROBOT_PREFIX + name) for name in ARM_JOINTS]
         self.arm_qpos = np.array([int(j.qposadr[0]) for j in joints])
         self.arm_dof = np.array([int(j.dofadr[0]) for j in joints])
@@ -179,7 +186,7 @@ class Scene:
         block = self.patch.blocks[self.patch.targets[k]]
         yaw = self.config.assembly_yaw
         c, s = math.cos(yaw), math.sin(yaw)
-        x, y = self.config.assembly_position
+        x, y = self.assembly_xy
         offset = np.array(
             [c * block.centre[0] - s * block.centre[1], s * block.centre[0] + c * block.centre[1]]
         )
@@ -188,10 +195,32 @@ class Scene:
 
     def feeder_pose(self, slot: int) -> tuple[np.ndarray, np.ndarray]:
         """World pose of a block lying in the feeder (slot 0) or waiting behind it (slot > 0)."""
-        x, y = self.config.feeder_position
+        x, y = self.feeder_xy
         height = self.patch.blocks[self.patch.targets[0]].height
         position = np.array([x, y - slot * QUEUE_SPACING, TABLE_TOP + height / 2.0])
         return position, yaw_quat(self.config.feeder_yaw)
+
+    def move_layout(self, feeder_xy: np.ndarray, assembly_xy: np.ndarray) -> None:
+        """Move the feeder and the assembly site on the table without recompiling the model.
+
+        Args:
+            feeder_xy: new (x, y) of the feeder (m, world).
+            assembly_xy: new (x, y) of the patch centre (m, world).
+
+        Raises:
+            SceneSpecError: a position off the table.
+        """
+        feeder_xy = _on_table("feeder position", feeder_xy)
+        assembly_xy = _on_table("assembly position", assembly_xy)
+        m = self.model
+        feeder_shift = feeder_xy - self.feeder_xy
+        m.geom_pos[m.geom("feeder").id, :2] += feeder_shift
+        m.site_pos[m.site("feeder").id, :2] += feeder_shift
+        m.body_pos[m.body("assembly_site").id, :2] = assembly_xy
+        self.feeder_xy = feeder_xy
+        self.assembly_xy = assembly_xy
+        for k in range(self.n_blocks):
+            m.site_pos[m.site(f"target_{k}").id] = self.target_pose(k)[0]
 
     def reset(self, data: mujoco.MjData, q: np.ndarray | None = None) -> None:
         """Put the arm at ``q`` (default :data:`HOME_Q`) at rest, the gripper closed, and the
@@ -378,9 +407,6 @@ def build_scene(config: SceneConfig | None = None, **overrides: object) -> Scene
     frame.attach_body(robot.spec().body("link0"), ROBOT_PREFIX, "")
     _add_feeder(spec, config, len(patch.targets))
     _add_blocks(spec, config, patch)
-    model = spec.compile()
-    scene = Scene(config=config, patch=patch, robot=robot, model=model)
-    for k in range(scene.n_blocks):
-        position, _ = scene.target_pose(k)
-        model.site_pos[model.site(f"target_{k}").id] = position
+    scene = Scene(config=config, patch=patch, robot=robot, model=spec.compile())
+    scene.move_layout(scene.feeder_xy, scene.assembly_xy)
     return scene

@@ -110,3 +110,20 @@ def test_a_dropped_block_comes_to_rest_and_stays():
     assert data.xpos[body][2] == pytest.approx(
         TABLE_TOP + scene.patch.blocks[4].height / 2, abs=2e-3
     )
+
+
+def test_moving_the_layout_moves_slots_and_feeder_without_recompiling():
+    scene = build_scene(n_blocks=2, block_seed=3)
+    data = mujoco.MjData(scene.model)
+    before = [scene.target_pose(k)[0] for k in range(2)]
+    scene.move_layout(
+        scene.feeder_xy + np.array([0.1, -0.05]), scene.assembly_xy + np.array([-0.16, 0.12])
+    )
+    for k in range(2):
+        np.testing.assert_allclose(scene.target_pose(k)[0] - before[k], [-0.16, 0.12, 0.0])
+    _place_blocks_at_targets(scene, data)
+    assert _deepest_block_penetration(scene, data) < 1e-3
+    scene.reset(data)
+    np.testing.assert_allclose(data.xpos[scene.block_bodies[0]][:2], scene.feeder_xy, atol=1e-9)
+    with pytest.raises(ValueError, match="off the table"):
+        scene.move_layout(scene.feeder_xy, [2.0, 0.0])

@@ -1,0 +1,78 @@
+"""What the robot is told about where the block and its slot are.
+
+Two models, after the published system: ``exact`` reports the true pose; ``position_only``
+reports only the position (x, y, z) of the object, as a limited perception system would, with
+an optional constant bias and Gaussian noise; its orientation is unknown and reported as the
+identity quaternion, which carries no information.
+
+Frames and units: world frame, metres; quaternions (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hybrid_env.errors import HybridEnvError
+
+PERCEPTION_MODES: tuple[str, ...] = ("exact", "position_only")
+IDENTITY_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+class PerceptionSpecError(HybridEnvError, ValueError):
+    """Invalid perception parameters."""
+
+
+@dataclass(frozen=True)
+class PerceivedPose:
+    """A perceived object pose.
+
+    Attributes:
+        position: (3,) position in the world frame (m).
+        quat: (4,) orientation (w, x, y, z); the identity when ``has_orientation`` is False.
+        has_orientation: whether ``quat`` is a measurement.
+    """
+
+    position: np.ndarray
+    quat: np.ndarray
+    has_orientation: bool
+
+
+@dataclass(frozen=True)
+class Perception:
+    """A perception model.
+
+    Args:
+        mode: ``"exact"`` or ``"position_only"``.
+        noise_std: standard deviation (m) of zero-mean Gaussian noise added to each position
+            coordinate, drawn anew on every call (``position_only`` only).
+        bias: (3,) constant position offset (m) (``position_only`` only).
+    """
+
+    mode: str = "exact"
+    noise_std: float = 0.0
+    bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if self.mode not in PERCEPTION_MODES:
+            raise PerceptionSpecError(
+                f"unknown perception {self.mode!r}; accepted values: {', '.join(PERCEPTION_MODES)}"
+            )
+        if not np.isfinite(self.noise_std) or self.noise_std < 0.0:
+            raise PerceptionSpecError(f"noise_std must be finite and >= 0 m, got {self.noise_std}")
+        bias = np.asarray(self.bias, dtype=float)
+        if bias.shape != (3,) or not np.all(np.isfinite(bias)):
+            raise PerceptionSpecError(f"bias must be three finite numbers (m), got {self.bias!r}")
+        if self.mode == "exact" and (self.noise_std > 0.0 or np.any(bias != 0.0)):
+            raise PerceptionSpecError("noise_std and bias apply to 'position_only' perception only")
+
+    def observe(
+        self, position: np.ndarray, quat: np.ndarray, rng: np.random.Generator
+    ) -> PerceivedPose:
+        """Perceive an object at a true world pose (``position`` m, ``quat`` w-x-y-z)."""
+        if self.mode == "exact":
+            return PerceivedPose(np.array(position, dtype=float), np.array(quat, dtype=float), True)
+        noise = rng.normal(0.0, self.noise_std, 3) if self.noise_std > 0.0 else np.zeros(3)
+        perceived = np.asarray(position, dtype=float) + np.asarray(self.bias) + noise
+        return PerceivedPose(perceived, IDENTITY_QUAT.copy(), False)
