@@ -48,6 +48,7 @@ def check_vector(
     lower: float = 0.0,
     upper: float = math.inf,
     lower_open: bool = False,
+    allow_inf: bool = False,
     unit: str = "",
     scalar_ok: bool = True,
     error: type[ControlError] = GainError,
@@ -59,8 +60,9 @@ def check_vector(
         value: a sequence of ``size`` numbers, or one number when ``scalar_ok`` (broadcast).
         size: the required length.
         lower: the smallest accepted value (inclusive unless ``lower_open``).
-        upper: the largest accepted value (inclusive); ``inf`` is accepted when ``upper`` is.
+        upper: the largest accepted value (inclusive).
         lower_open: exclude ``lower`` itself.
+        allow_inf: accept ``+inf`` (a limit that is switched off).
         unit: the unit(s), quoted in the message.
         scalar_ok: accept a single number for all entries.
         error: the exception class raised.
@@ -70,22 +72,53 @@ def check_vector(
             lies outside the range.
     """
     bracket = "(" if lower_open else "["
-    accepted = f"{bracket}{lower:g}, {upper:g}]" + (f" {unit}" if unit else "")
+    closing = "]" if allow_inf or math.isfinite(upper) else ")"
+    accepted = f"{bracket}{lower:g}, {upper:g}{closing}" + (f" {unit}" if unit else "")
     shape = "one number or " if scalar_ok else ""
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise error(f"{name} must be {shape}{size} numbers in {accepted}, got {value!r}") from exc
-    if arr.ndim == 0 and scalar_ok:
+    scalar = arr.ndim == 0 and scalar_ok
+    if scalar:
         arr = np.full(size, float(arr))
     if arr.shape != (size,):
         raise error(f"{name} must be {shape}{size} numbers in {accepted}, got shape {arr.shape}")
     below = arr <= lower if lower_open else arr < lower
-    bad = np.flatnonzero(np.isnan(arr) | below | (arr > upper))
+    above = arr > upper if allow_inf else (arr > upper) | np.isinf(arr)
+    bad = np.flatnonzero(np.isnan(arr) | below | above)
     if bad.size:
         i = int(bad[0])
-        raise error(f"{name}[{i}] = {arr[i]!r} is outside the accepted range {accepted}")
+        where = name if scalar or size == 1 else f"{name}[{i}]"
+        raise error(f"{where} = {float(arr[i])!r} is outside the accepted range {accepted}")
     return arr
+
+
+def check_scalar(
+    name: str,
+    value: float,
+    *,
+    lower: float = 0.0,
+    upper: float = math.inf,
+    lower_open: bool = False,
+    allow_inf: bool = False,
+    unit: str = "",
+    error: type[ControlError] = GainError,
+) -> float:
+    """Validate one number; the arguments are those of :func:`check_vector`."""
+    return float(
+        check_vector(
+            name,
+            value,
+            1,
+            lower=lower,
+            upper=upper,
+            lower_open=lower_open,
+            allow_inf=allow_inf,
+            unit=unit,
+            error=error,
+        )[0]
+    )
 
 
 def check_finite(

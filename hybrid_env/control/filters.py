@@ -11,7 +11,9 @@ the unit sphere, by spherical linear interpolation :math:`q_{k+1} = \\mathrm{sle
 
 The commanded torque is then rate-limited and saturated per joint,
 
-.. math::  τ_k = \\mathrm{sat}_{±τ_{max}}\\big(τ_{k-1} + \\mathrm{sat}_{±Δτ_{max}}(τ - τ_{k-1})\\big),
+.. math::
+
+    τ_k = \\mathrm{sat}_{±τ_{max}}\\big(τ_{k-1} + \\mathrm{sat}_{±Δτ_{max}}(τ - τ_{k-1})\\big),
 
 so that :math:`|τ_k - τ_{k-1}| \\le Δτ_{max}` (N·m per cycle) and :math:`|τ_k| \\le τ_{max}` (N·m)
 hold at every cycle (the saturation is a projection onto a box containing :math:`τ_{k-1}`, so it
@@ -26,7 +28,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from hybrid_env.control.errors import GainError, check_vector
+from hybrid_env.control.errors import GainError, check_scalar, check_vector
 
 
 def filter_factor(time_constant: float, dt: float = 0.001) -> float:
@@ -67,10 +69,9 @@ class FilterFactors:
 
     def __post_init__(self) -> None:
         for name in ("reference", "gains", "nullspace", "wrench"):
-            check_vector(
+            check_scalar(
                 f"filter factor {name!r}",
                 getattr(self, name),
-                1,
                 lower=0.0,
                 upper=1.0,
                 lower_open=True,
@@ -115,6 +116,12 @@ class FirstOrderFilter:
         """Set every filtered value to its target."""
         self.value[:] = self.target
 
+    def converged(self, tolerance: float = 1e-9) -> bool:
+        """Whether every value is within ``tolerance · (1 + max |target|)`` of its target."""
+        np.subtract(self.target, self.value, out=self._scratch)
+        np.abs(self._scratch, out=self._scratch)
+        return bool(self._scratch.max() <= tolerance * (1.0 + np.abs(self.target).max()))
+
 
 def slerp_step(current: np.ndarray, target: np.ndarray, factor: float, scratch: np.ndarray) -> None:
     """One cycle of the orientation filter, in place: ``current ← slerp(current, target, α)``.
@@ -151,7 +158,13 @@ class TorqueLimiter:
         )
         self._lower = -self._upper
         self._step_upper = check_vector(
-            "delta_tau_max", delta_tau_max, n, lower=0.0, lower_open=True, unit="N·m per cycle"
+            "delta_tau_max",
+            delta_tau_max,
+            n,
+            lower=0.0,
+            lower_open=True,
+            allow_inf=True,
+            unit="N·m per cycle",
         )
         self._step_lower = -self._step_upper
         self._last = np.zeros(n)

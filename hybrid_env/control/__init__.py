@@ -1,0 +1,58 @@
+"""Torque control of the arm: Cartesian impedance, joint impedance, the stiff PD baseline and
+gravity compensation, with target filtering, torque-rate limits and a loop that runs a controller
+at every physics step."""
+
+from hybrid_env.control.errors import (
+    ControlError,
+    ControllerModelError,
+    GainError,
+    JointStateError,
+    OptionError,
+    TargetError,
+)
+from hybrid_env.control.filters import (
+    FilterFactors,
+    FirstOrderFilter,
+    TorqueLimiter,
+    filter_factor,
+    slerp_step,
+)
+from hybrid_env.control.impedance import (
+    DEFAULT_STIFFNESS,
+    MAX_ROTATIONAL_STIFFNESS,
+    MAX_TRANSLATIONAL_STIFFNESS,
+    CartesianImpedanceController,
+)
+from hybrid_env.control.joint import (
+    GravityCompensation,
+    JointImpedanceController,
+    position_controller,
+)
+from hybrid_env.control.loop import ArmBinding, ControlLoop, TorqueController
+from hybrid_env.control.payload import add_mujoco_payload, with_payload
+
+__all__ = [
+    "DEFAULT_STIFFNESS",
+    "MAX_ROTATIONAL_STIFFNESS",
+    "MAX_TRANSLATIONAL_STIFFNESS",
+    "ArmBinding",
+    "CartesianImpedanceController",
+    "ControlError",
+    "ControlLoop",
+    "ControllerModelError",
+    "FilterFactors",
+    "FirstOrderFilter",
+    "GainError",
+    "GravityCompensation",
+    "JointImpedanceController",
+    "JointStateError",
+    "OptionError",
+    "TargetError",
+    "TorqueController",
+    "TorqueLimiter",
+    "add_mujoco_payload",
+    "filter_factor",
+    "position_controller",
+    "slerp_step",
+    "with_payload",
+]

@@ -1,0 +1,130 @@
+"""Running a torque controller on a simulated arm, once per physics step.
+
+:class:`ControlLoop` reads the arm's joint positions and velocities from ``MjData`` (the arm's
+``qpos`` and ``dof`` addresses), asks the controller for torques and writes them to the arm's
+motors (``data.ctrl``). The env calls :meth:`ControlLoop.apply` before every ``mj_step``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from hybrid_env.control.errors import ControllerModelError
+
+
+class TorqueController(Protocol):
+    """What :class:`ControlLoop` needs of a controller."""
+
+    @property
+    def last_torque(self) -> np.ndarray:
+        """The torque commanded at the last cycle (N·m)."""
+        ...
+
+    def reset(
+        self,
+        q: Sequence[float] | np.ndarray,
+        qd: Sequence[float] | np.ndarray | None = None,
+        *,
+        tau: Sequence[float] | np.ndarray | None = None,
+    ) -> None:
+        """Start from the state ``q`` (rad), ``qd`` (rad/s), torque ``tau`` (N·m)."""
+        ...
+
+    def compute(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The joint torques (N·m) for one control cycle."""
+        ...
+
+
+class ArmBinding(Protocol):
+    """Where the arm lives in a compiled MuJoCo model (a :class:`hybrid_env.scene.Scene` is one).
+
+    Attributes:
+        model: the compiled model.
+        arm_qpos: qpos addresses of the arm joints, in the controller's joint order.
+        arm_dof: dof addresses of the arm joints.
+        arm_actuators: ids of the arm's torque motors (gear 1).
+    """
+
+    model: mujoco.MjModel
+    arm_qpos: np.ndarray
+    arm_dof: np.ndarray
+    arm_actuators: np.ndarray
+
+
+def _index(addresses: np.ndarray) -> slice | np.ndarray:
+    """A slice for consecutive addresses (a view, no copy), else the index array itself."""
+    arr = np.asarray(addresses, dtype=int)
+    if arr.size and np.all(np.diff(arr) == 1):
+        return slice(int(arr[0]), int(arr[-1]) + 1)
+    return arr
+
+
+class ControlLoop:
+    """A controller bound to the arm of a simulated scene.
+
+    Args:
+        scene: the arm's addresses in the model (e.g. a :class:`hybrid_env.scene.Scene`).
+        controller: the torque controller (Cartesian, joint impedance, gravity compensation).
+
+    Raises:
+        ControllerModelError: the controller's joint count differs from the arm's, or the
+            addresses do not agree in number.
+    """
+
+    def __init__(self, scene: ArmBinding, controller: TorqueController) -> None:
+        n = len(scene.arm_qpos)
+        if len(scene.arm_dof) != n or len(scene.arm_actuators) != n:
+            raise ControllerModelError(
+                f"arm_qpos, arm_dof and arm_actuators must have equal lengths, got {n}, "
+                f"{len(scene.arm_dof)}, {len(scene.arm_actuators)}"
+            )
+        if len(controller.last_torque) != n:
+            raise ControllerModelError(
+                f"the controller drives {len(controller.last_torque)} joints, the arm has {n}"
+            )
+        self._model = scene.model
+        self._qpos = _index(scene.arm_qpos)
+        self._dof = _index(scene.arm_dof)
+        self._ctrl = _index(scene.arm_actuators)
+        self.controller = controller
+
+    def state(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The arm's joint positions (rad) and velocities (rad/s), copies."""
+        return data.qpos[self._qpos].copy(), data.qvel[self._dof].copy()
+
+    def reset(self, data: mujoco.MjData) -> None:
+        """Reset the controller at the arm's current state (it then holds the arm there)."""
+        self.controller.reset(*self.state(data))
+
+    def switch(self, controller: TorqueController, data: mujoco.MjData) -> None:
+        """Hand over to another controller without a torque jump: it starts from the arm's
+        state and from the torque the current controller commanded last."""
+        q, qd = self.state(data)
+        controller.reset(q, qd, tau=self.controller.last_torque)
+        self.controller = controller
+
+    def apply(self, data: mujoco.MjData) -> np.ndarray:
+        """Compute the torques for the current state and write them to ``data.ctrl``.
+
+        Returns:
+            The commanded torques (N·m).
+        """
+        tau = self.controller.compute(data.qpos[self._qpos], data.qvel[self._dof])
+        data.ctrl[self._ctrl] = tau
+        return tau
+
+    def step(self, data: mujoco.MjData, n_steps: int = 1) -> np.ndarray:
+        """Run ``n_steps`` physics steps, applying the controller before each.
+
+        Returns:
+            The torques commanded at the last step (N·m).
+        """
+        tau = self.controller.last_torque
+        for _ in range(n_steps):
+            tau = self.apply(data)
+            mujoco.mj_step(self._model, data)
+        return tau
