@@ -2,8 +2,8 @@
 
 Two models, after the published system: ``exact`` reports the true pose; ``position_only``
 reports only the position (x, y, z) of the object, as a limited perception system would, with
-an optional constant bias and Gaussian noise; its orientation is unknown and reported as the
-identity quaternion, which carries no information.
+an optional constant bias and Gaussian noise (one draw per object and episode); its orientation
+is unknown and reported as the identity quaternion, which carries no information.
 
 Frames and units: world frame, metres; quaternions (w, x, y, z).
 """
@@ -46,7 +46,7 @@ class Perception:
     Args:
         mode: ``"exact"`` or ``"position_only"``.
         noise_std: standard deviation (m) of zero-mean Gaussian noise added to each position
-            coordinate, drawn anew on every call (``position_only`` only).
+            coordinate, drawn once per object and episode (``position_only`` only).
         bias: (3,) constant position offset (m) (``position_only`` only).
     """
 
@@ -67,12 +67,26 @@ class Perception:
         if self.mode == "exact" and (self.noise_std > 0.0 or np.any(bias != 0.0)):
             raise PerceptionSpecError("noise_std and bias apply to 'position_only' perception only")
 
-    def observe(
-        self, position: np.ndarray, quat: np.ndarray, rng: np.random.Generator
-    ) -> PerceivedPose:
-        """Perceive an object at a true world pose (``position`` m, ``quat`` w-x-y-z)."""
+    def draw_error(self, rng: np.random.Generator) -> np.ndarray:
+        """One perception error (3,) in metres: the bias plus a noise draw.
+
+        The env draws one per object and episode (one look of a camera at the scene) and adds
+        it to every report of that object.
+        """
+        if self.mode == "exact":
+            return np.zeros(3)
+        noise = rng.normal(0.0, self.noise_std, 3) if self.noise_std > 0.0 else np.zeros(3)
+        return np.asarray(self.bias, dtype=float) + noise
+
+    def observe(self, position: np.ndarray, quat: np.ndarray, error: np.ndarray) -> PerceivedPose:
+        """Perceive an object at a true world pose (``position`` m, ``quat`` w-x-y-z).
+
+        Args:
+            position: true position (m).
+            quat: true orientation (w, x, y, z).
+            error: this object's perception error from :meth:`draw_error` (m).
+        """
         if self.mode == "exact":
             return PerceivedPose(np.array(position, dtype=float), np.array(quat, dtype=float), True)
-        noise = rng.normal(0.0, self.noise_std, 3) if self.noise_std > 0.0 else np.zeros(3)
-        perceived = np.asarray(position, dtype=float) + np.asarray(self.bias) + noise
+        perceived = np.asarray(position, dtype=float) + error
         return PerceivedPose(perceived, IDENTITY_QUAT.copy(), False)

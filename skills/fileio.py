@@ -54,7 +54,7 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
 def require_field(
     header: Mapping[str, Any], field: str, path: str | os.PathLike[str], expected: str
 ) -> Any:
-    """Return ``header[field]`` or raise :class:`FileFormatError` naming file, field, expectation."""
+    """Return ``header[field]``, else raise :class:`FileFormatError` (file, field, expected)."""
     if not isinstance(header, Mapping) or field not in header:
         raise FileFormatError(f"{path}: missing field {field!r} (expected {expected})")
     return header[field]

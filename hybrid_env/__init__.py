@@ -1,0 +1,15 @@
+"""The simulator side of hybrid-assembly: robot models, work cell, control and the envs.
+
+Importing the package registers the Gymnasium env ids (by entry-point string, so nothing heavy
+is imported until an env is made):
+
+- ``hybrid_env/IiwaBlockAssembly-v0``: low-level impedance-reference actions at 20 Hz.
+"""
+
+from gymnasium.envs.registration import register
+
+register(
+    id="hybrid_env/IiwaBlockAssembly-v0",
+    entry_point="hybrid_env.envs.assembly:IiwaBlockAssemblyEnv",
+    max_episode_steps=400,
+)
