@@ -1,8 +1,14 @@
-"""Simulation throughput of the work cell.
+"""Simulation throughput of the work cell and of the low-level env.
 
-Measures raw ``mujoco.mj_step`` steps per second of the full scene (robot, gripper, feeder,
-assembly site and the blocks) for both robots, with the arm holding its home configuration under
-constant torques, in one run so the figures compare side by side.
+For both robots, in one run so the figures compare side by side:
+
+- raw ``mujoco.mj_step`` steps per second of the full scene (robot, gripper, feeder, assembly
+  site, three blocks), the arm holding its home configuration under constant torques;
+- physics steps per second inside ``IiwaBlockAssembly-v0``'s ``step`` (the impedance controller
+  at every 1 ms step, random actions) and raw ``mj_step`` on that env's own ``MjModel`` and
+  ``MjData`` right after, with their ratio (goal: at least 0.5);
+- env steps per second at 20 Hz (robosuite publishes 20-100 env steps per second for its
+  MuJoCo envs at 20 Hz control).
 
 Usage: ``python -m benchmarks.env_throughput [--quick] --json OUT.json``
 """
@@ -46,6 +52,42 @@ def raw_step_rate(robot: str, steps: int, repeats: int) -> dict[str, float]:
     }
 
 
+def env_rates(robot: str, env_steps: int, repeats: int) -> dict[str, float]:
+    """Env steps per second, physics steps per second inside ``step``, and raw ``mj_step`` on
+    the env's own model in the same process, alternating, medians over ``repeats``."""
+    import gymnasium as gym
+
+    import hybrid_env  # noqa: F401  (registers the env ids)
+
+    env = gym.make("hybrid_env/IiwaBlockAssembly-v0", robot=robot).unwrapped
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() * 0.3 for _ in range(env_steps)]
+    env_rate, raw_rate = [], []
+    for _ in range(repeats):
+        env.reset(seed=0)
+        start = time.perf_counter()
+        for action in actions:
+            env.step(action)
+        env_rate.append(env_steps / (time.perf_counter() - start))
+        steps = env_steps * env.n_substeps
+        start = time.perf_counter()
+        for _ in range(steps):
+            mujoco.mj_step(env.model, env.data)
+        raw_rate.append(steps / (time.perf_counter() - start))
+    env.close()
+    env_median = float(np.median(env_rate))
+    physics = env_median * env.n_substeps
+    raw = float(np.median(raw_rate))
+    return {
+        "env_steps_per_second": env_median,
+        "physics_steps_per_second_in_env": physics,
+        "raw_mj_step_per_second_same_model": raw,
+        "ratio_env_physics_to_raw": physics / raw,
+        "control_freq_hz": env.control_freq,
+    }
+
+
 def main(argv: list[str] | None = None) -> dict[str, object]:
     """Run the benchmark, print a table and write the JSON file."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -54,6 +96,8 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     args = parser.parse_args(argv)
     steps, repeats = (2000, 3) if args.quick else (10000, 5)
     results = {name: raw_step_rate(name, steps, repeats) for name in ROBOT_NAMES}
+    env_steps = 40 if args.quick else 200
+    envs = {name: env_rates(name, env_steps, repeats) for name in ROBOT_NAMES}
     report = {
         "benchmark": "env_throughput",
         "machine": {"python": platform.python_version(), "processor": platform.machine()},
@@ -61,12 +105,23 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
         "steps": steps,
         "repeats": repeats,
         "raw_mj_step": results,
+        "env": envs,
     }
     print(f"{'robot':8s} {'mj_step/s (median)':>20s} {'min':>10s} {'max':>10s} {'x realtime':>11s}")
     for name, row in results.items():
         print(
             f"{name:8s} {row['steps_per_second_median']:20.0f} {row['steps_per_second_min']:10.0f} "
             f"{row['steps_per_second_max']:10.0f} {row['realtime_factor']:11.1f}"
+        )
+    print()
+    print(
+        f"{'robot':8s} {'env steps/s':>12s} {'physics/s in env':>17s} {'raw mj_step/s':>14s} {'ratio':>6s}"
+    )
+    for name, row in envs.items():
+        print(
+            f"{name:8s} {row['env_steps_per_second']:12.0f} "
+            f"{row['physics_steps_per_second_in_env']:17.0f} "
+            f"{row['raw_mj_step_per_second_same_model']:14.0f} {row['ratio_env_physics_to_raw']:6.2f}"
         )
     atomic_write_text(args.json, json.dumps(report, indent=2) + "\n")
     return report

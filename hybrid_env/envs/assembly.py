@@ -44,10 +44,12 @@ REST_SPIN = 0.05
 
 IMPEDANCE_MODES = ("fixed", "variable")
 RENDER_MODES = ("human", "rgb_array", "depth_array")
-_UNSTABLE_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
+_UNSTABLE_WARNINGS = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    ]
 )
 
 
@@ -215,6 +217,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         )
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
+        self._warnings = self.data.warning.number
         timestep = self.model.opt.timestep
         if not np.isfinite(control_freq) or control_freq <= 0:
             raise EnvSpecError(
@@ -318,9 +321,8 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     def after_substep(self) -> None:
         """Track the peak robot contact force and detect simulator instability."""
         data = self.data
-        for warning in _UNSTABLE_WARNINGS:
-            if data.warning[warning].number > 0:
-                self._unstable = True
+        if self._warnings[_UNSTABLE_WARNINGS].any():
+            self._unstable = True
         ncon = data.ncon
         if ncon:
             geoms = data.contact.geom[:ncon]
