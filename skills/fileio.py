@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
+import zipfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import IO, Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 from skills.errors import FileFormatError
 
@@ -77,3 +82,57 @@ def check_version(
     version = require_field(header, "version", path, str(supported))
     if version != supported:
         raise FileFormatError(f"{path}: field 'version' is {version!r}, expected {supported}")
+
+
+def write_npz(
+    path: str | os.PathLike[str], header: Mapping[str, Any], arrays: Mapping[str, NDArray[Any]]
+) -> Path:
+    """Write ``arrays`` and a JSON ``header`` (the 0-d string array ``header``) atomically."""
+    payload = {"header": np.array(json.dumps(dict(header))), **arrays}
+    return atomic_write(path, lambda handle: np.savez(handle, **payload))
+
+
+def read_npz(path: str | os.PathLike[str], kind: str) -> dict[str, NDArray[Any]]:
+    """All arrays of an npz file, or :class:`FileFormatError` if it is not one.
+
+    Args:
+        path: the file.
+        kind: the file kind expected, for the message.
+    """
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise FileFormatError(
+            f"{path}: unreadable as npz ({exc}); expected a {kind!r} file"
+        ) from exc
+    if not isinstance(archive, np.lib.npyio.NpzFile):
+        raise FileFormatError(f"{path}: not an npz archive (expected a {kind!r} file)")
+    try:
+        with archive:
+            return {name: archive[name] for name in archive.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise FileFormatError(
+            f"{path}: corrupt npz archive ({exc}); expected a {kind!r} file"
+        ) from exc
+
+
+def read_header(arrays: Mapping[str, NDArray[Any]], path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The JSON header stored as the 0-d string array ``header`` of an npz file.
+
+    Raises:
+        FileFormatError: if it is missing, not a string or not a JSON object.
+    """
+    if "header" not in arrays:
+        raise FileFormatError(f"{path}: missing array 'header' (expected a JSON object string)")
+    raw = arrays["header"]
+    if raw.shape != () or raw.dtype.kind != "U":
+        raise FileFormatError(f"{path}: array 'header' is not a string (expected a JSON object)")
+    try:
+        header = json.loads(str(raw))
+    except json.JSONDecodeError as exc:
+        raise FileFormatError(f"{path}: field 'header' is not valid JSON ({exc})") from exc
+    if not isinstance(header, dict):
+        raise FileFormatError(
+            f"{path}: field 'header' is {type(header).__name__}, expected a JSON object"
+        )
+    return header
