@@ -33,6 +33,11 @@ GRASP_CLEARANCE = 0.008
 """Gap (m) left between the static pads and the block when the gripper descends; closing the
 movable finger then pushes the block this far against the static pads."""
 
+GRASP_TOP_OFFSET = 0.005
+"""Depth (m) of the grasping TCP below a block's top face. The pads reach 0.015 m past the TCP
+(gripper.xml), so a 4 cm block is held over its upper 2 cm and the fingertips clear slot walls
+lower than the block's mid-height."""
+
 MAX_GRASP_WIDTH = 0.12
 """Widest block (m) across its grasp axis that the gripper (0.13 m stroke) takes with margin."""
 
@@ -47,8 +52,9 @@ class Block:
         height: prism height (m).
         centre: (2,) cell centroid in the patch frame (m): the block's target position.
         mass: block mass (kg), from its volume and the print density.
-        grasp_point: (2,) TCP position for a grasp in the block frame (m), at half height, with
-            the static pads :data:`GRASP_CLEARANCE` outside the block's narrowest side.
+        grasp_point: (3,) TCP position for a grasp in the block frame (m), with the static pads
+            :data:`GRASP_CLEARANCE` outside the chosen side and :data:`GRASP_TOP_OFFSET` below
+            the block's top face, so the fingertips stay above the fixed cells of the slot.
         grasp_yaw: yaw (rad) about the block z axis of the grasping gripper: the gripper frame
             is ``Rz(grasp_yaw) · Rx(π)`` in the block frame (approach from above, the closing
             axis along the inward normal of the block's narrowest side).
@@ -67,11 +73,7 @@ class Block:
     @property
     def vertices(self) -> np.ndarray:
         """(2n, 3) prism vertices in the block frame (m): the mesh MuJoCo hulls."""
-        n = len(self.polygon)
-        half = self.height / 2.0
-        bottom = np.column_stack([self.polygon, np.full(n, -half)])
-        top = np.column_stack([self.polygon, np.full(n, half)])
-        return np.vstack([bottom, top])
+        return prism_vertices(self.polygon, self.height)
 
     @property
     def diameter(self) -> float:
@@ -96,6 +98,8 @@ class BlockPatch:
         targets: indices of the cells the robot places, in placement order; the other cells are
             fixed parts of the assembly site and form the slots.
         gap: inward shrink of every cell (m); neighbours are ``2 * gap`` apart.
+        slot_depth: height (m) of the fixed cells, i.e. the depth of the slots they form; lower
+            than the blocks so the fingers that hold a block clear them.
     """
 
     seed: int
@@ -103,11 +107,20 @@ class BlockPatch:
     blocks: tuple[Block, ...]
     targets: tuple[int, ...]
     gap: float
+    slot_depth: float
 
     @property
     def fixed(self) -> tuple[int, ...]:
         """Indices of the cells that are fixed parts of the assembly site."""
         return tuple(i for i in range(len(self.blocks)) if i not in self.targets)
+
+
+def prism_vertices(polygon: np.ndarray, height: float) -> np.ndarray:
+    """(2n, 3) vertices (m) of ``polygon`` extruded to ``height``, centred on z = 0."""
+    n = len(polygon)
+    bottom = np.column_stack([polygon, np.full(n, -height / 2.0)])
+    top = np.column_stack([polygon, np.full(n, height / 2.0)])
+    return np.vstack([bottom, top])
 
 
 def polygon_area(polygon: np.ndarray) -> float:
@@ -218,6 +231,7 @@ def make_patch(
     cell_size: float = 0.09,
     height: float = 0.04,
     gap: float = 0.0015,
+    slot_depth: float = 0.016,
     density: float = PLA_PRINT_DENSITY,
     jitter: float = 0.3,
 ) -> BlockPatch:
@@ -231,6 +245,8 @@ def make_patch(
         cell_size: grid pitch (m); blocks come out about this size across their narrow side.
         height: block height (m).
         gap: inward shrink of every cell (m).
+        slot_depth: height of the fixed cells (m), at most ``height - 0.02`` so the fingertips
+            (at least 0.02 m above the table with a block in its slot) clear them.
         density: block density (kg/m³).
         jitter: seed displacement as a fraction of ``cell_size`` (0 to 0.45).
 
@@ -252,6 +268,11 @@ def make_patch(
         raise BlockSpecError(
             f"cell_size must be in [0.05, 0.2] m and height in [0.01, 0.1] m, "
             f"got {cell_size} and {height}"
+        )
+    if not 0.005 <= slot_depth <= height - 0.02:
+        raise BlockSpecError(
+            f"slot_depth must be in [0.005, height - 0.02] = [0.005, {height - 0.02:.3f}] m, "
+            f"got {slot_depth}"
         )
     if not 0.0 <= gap <= 0.01 or not 0.0 <= jitter <= 0.45 or density <= 0.0:
         raise BlockSpecError(
@@ -284,7 +305,7 @@ def make_patch(
                 height=height,
                 centre=centre,
                 mass=polygon_area(polygon) * height * density,
-                grasp_point=point,
+                grasp_point=np.array([*point, height / 2.0 - GRASP_TOP_OFFSET]),
                 grasp_yaw=yaw,
                 grasp_width=width,
             )
@@ -297,4 +318,5 @@ def make_patch(
         blocks=tuple(blocks),
         targets=tuple(int(i) for i in by_distance[:n_blocks]),
         gap=gap,
+        slot_depth=slot_depth,
     )

@@ -198,8 +198,8 @@ def _block_index(scene: Scene, block: object) -> int:
 def grasp_tcp_in_block(scene: Scene, block: int) -> Pose:
     """Pose of the TCP in the frame of placed block ``block`` at its grasp, before closing.
 
-    The TCP is at the block's :attr:`~hybrid_env.blocks.Block.grasp_point` at half block height
-    (the block frame's z = 0), oriented ``Rz(grasp_yaw) · Rx(π)`` in the block frame: approach
+    The TCP is at the block's :attr:`~hybrid_env.blocks.Block.grasp_point` (just below its top
+    face), oriented ``Rz(grasp_yaw) · Rx(π)`` in the block frame: approach
     from above, static pads :data:`~hybrid_env.blocks.GRASP_CLEARANCE` outside the block. The
     TCP's world pose for a block at world pose ``P`` is ``P ∘ grasp_tcp_in_block``.
 
@@ -216,7 +216,7 @@ def grasp_tcp_in_block(scene: Scene, block: int) -> Pose:
     spec = scene.patch.blocks[scene.patch.targets[_block_index(scene, block)]]
     c, s = math.cos(spec.grasp_yaw / 2.0), math.sin(spec.grasp_yaw / 2.0)
     # Rz(yaw) · Rx(π) as a quaternion: (c, 0, 0, s) ⊗ (0, 1, 0, 0) = (0, c, s, 0)
-    return np.array([*spec.grasp_point, 0.0]), np.array([0.0, c, s, 0.0])
+    return spec.grasp_point.copy(), np.array([0.0, c, s, 0.0])
 
 
 def nominal_block_pose_in_tcp(scene: Scene, block: int) -> Pose:

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from hybrid_env.blocks import BlockPatch, make_patch
+from hybrid_env.blocks import BlockPatch, make_patch, prism_vertices
 from hybrid_env.errors import SceneSpecError
 from hybrid_env.robot import (
     ARM_JOINTS,
@@ -347,12 +347,14 @@ def _add_blocks(spec: mujoco.MjSpec, config: SceneConfig, patch: BlockPatch) -> 
     site.add_site(name="assembly_site", size=[0.01, 0.01, 0.01], rgba=[0.9, 0.9, 0.2, 1])
     for index in patch.fixed:
         block = patch.blocks[index]
-        spec.add_mesh(name=f"cell_{index}", uservert=block.vertices.ravel())
+        spec.add_mesh(
+            name=f"cell_{index}", uservert=prism_vertices(block.polygon, patch.slot_depth).ravel()
+        )
         site.add_geom(
             name=f"cell_{index}",
             type=mujoco.mjtGeom.mjGEOM_MESH,
             meshname=f"cell_{index}",
-            pos=[*block.centre, block.height / 2.0],
+            pos=[*block.centre, patch.slot_depth / 2.0],
             rgba=[0.62, 0.6, 0.56, 1],
             friction=[0.6, 0.005, 0.0001],
         )

@@ -21,7 +21,7 @@ def _grasp_frame(scene, lift: float) -> tuple[np.ndarray, np.ndarray]:
         [[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]]
     )
     rx_pi = np.diag([1.0, -1.0, -1.0])
-    tcp = position + block_rot @ np.array([*block.grasp_point, 0.0]) + [0, 0, lift]
+    tcp = position + block_rot @ block.grasp_point + [0, 0, lift]
     return tcp, block_rot @ rz @ rx_pi
 
 
@@ -58,16 +58,11 @@ def test_closed_gripper_holds_a_block_while_the_wrist_swings(robot):
     offset0, rot0 = _relative_block_pose(scene, data)
     dt = scene.model.opt.timestep
     worst_shift, worst_turn = 0.0, 0.0
-    # joint 7 through ±90° and joint 6 through ±45°, both at 1 rad/s
+    # joint 7 through ±90° and joint 6 through ±45°: one sinusoidal cycle each, peaking at
+    # 1 rad/s (angle A sin(t / A)), so reversals are smooth as on a real arm
     for joint, amplitude in ((6, math.pi / 2), (5, math.pi / 4)):
         q0 = data.qpos[scene.arm_qpos].copy()
-        sweep = np.concatenate(
-            [
-                np.arange(0, amplitude, dt),
-                np.arange(amplitude, -amplitude, -dt),
-                np.arange(-amplitude, 0, dt),
-            ]
-        )
+        sweep = amplitude * np.sin(np.arange(0.0, 2.0 * math.pi * amplitude, dt) / amplitude)
         for angle in sweep:
             q_des = q0.copy()
             q_des[joint] += angle

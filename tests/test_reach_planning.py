@@ -92,7 +92,9 @@ def test_stored_configurations_are_free_with_the_planning_margin(iiwa14: Cell, i
             q = cell.store.get(name)
             assert cell.checker(q, margin=0.02), cell.checker.contacts(q, margin=0.02)
             position, _ = cell.scene.robot.tcp_pose(q)
-            assert position[2] == pytest.approx(TABLE_TOP + 0.02 + 0.10, abs=1e-4)
+            block = cell.scene.patch.blocks[cell.scene.patch.targets[0]]
+            grasp_height = TABLE_TOP + block.height / 2.0 + block.grasp_point[2]
+            assert position[2] == pytest.approx(grasp_height + 0.10, abs=1e-4)
 
 
 @pytest.mark.slow

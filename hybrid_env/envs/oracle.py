@@ -88,7 +88,7 @@ class ScriptedOracle:
         body = scene.block_bodies[k]
         block_pos, block_quat = env.data.xpos[body].copy(), env.data.xquat[body].copy()
         grasp_quat = _mul(_mul(block_quat, _yaw(block.grasp_yaw)), _RX_PI)
-        grasp_pos = block_pos + _rotate(block_quat, np.array([*block.grasp_point, 0.0]))
+        grasp_pos = block_pos + _rotate(block_quat, block.grasp_point)
         up = np.array([0.0, 0.0, 0.1])
         return [
             _Waypoint(grasp_pos + up, grasp_quat, 1.0),
