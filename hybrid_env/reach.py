@@ -84,6 +84,98 @@ def reference_path(
     return positions, quats, twists
 
 
+class TrajectoryFollower:
+    """Follows a timed joint path step by step (the reach option's engine).
+
+    Args:
+        sim: the simulated arm (its controller must drive ``scene.robot``'s TCP frame).
+        trajectory: the timed joint path (from :class:`skills.planning.JointSpacePlanner`).
+        tolerance: success when every joint is within this of the goal (rad) and the joint
+            speeds are below 0.05 rad/s.
+        settle_timeout: how long (s) to hold the goal reference for the joints to settle.
+        nullspace_stiffness: nullspace stiffness (N·m/rad) while following; restored at the end.
+    """
+
+    def __init__(
+        self,
+        sim: ArmSimulation,
+        trajectory: TimedPath,
+        *,
+        tolerance: float = 0.01,
+        settle_timeout: float = 2.0,
+        nullspace_stiffness: float = 40.0,
+    ) -> None:
+        self.sim = sim
+        robot = sim.scene.robot
+        dt = sim.scene.model.opt.timestep
+        self.dt = dt
+        _, self._q_ref, qd_ref = trajectory.sample_uniform(dt)
+        pin_data = robot.model.createData()
+        self._positions, self._quats, self._twists = reference_path(
+            robot.model, pin_data, robot.tcp_frame, self._q_ref, qd_ref
+        )
+        self.tolerance = tolerance
+        self.settle_timeout = settle_timeout
+        self._previous_ns = sim.controller.target("nullspace_stiffness")
+        sim.controller.set_nullspace(stiffness=nullspace_stiffness)
+        self._velocity_limit = robot.limits.velocity
+        self._goal = self._q_ref[-1]
+        self._total = len(self._q_ref) + round(settle_timeout / dt)
+        self._path = np.empty((self._total, 7))
+        self._index = 0
+        self._peak = 0.0
+        self.done = False
+        self.outcome: ReachOutcome | None = None
+
+    def step(self, n_steps: int) -> ReachOutcome | None:
+        """Advance up to ``n_steps`` physics steps; the outcome once finished, else None."""
+        sim, scene, data = self.sim, self.sim.scene, self.sim.data
+        controller = sim.controller
+        path_length = len(self._q_ref)
+        zero = np.zeros(6)
+        for _ in range(n_steps):
+            if self.done:
+                break
+            i = self._index
+            k = min(i, path_length - 1)
+            controller.set_reference(
+                self._positions[k], self._quats[k], self._twists[k] if i < path_length else zero
+            )
+            controller.set_nullspace(configuration=self._q_ref[k])
+            sim.physics_step()
+            q = data.qpos[scene.arm_qpos]
+            qd = data.qvel[scene.arm_dof]
+            self._path[i] = q
+            self._index = i + 1
+            self._peak = max(self._peak, float(np.max(np.abs(qd) / self._velocity_limit)))
+            if sim.sim_unstable:
+                self._finish(False, "the simulation became unstable")
+            elif i >= path_length - 1:
+                error = float(np.max(np.abs(q - self._goal)))
+                if error < self.tolerance and float(np.max(np.abs(qd))) < 0.05:
+                    self._finish(True, f"reached the goal within {error:.4f} rad")
+                elif self._index >= self._total:
+                    self._finish(
+                        False,
+                        f"the joints did not settle within {self.tolerance} rad of the goal in "
+                        f"{self.settle_timeout} s after the path ended (error {error:.4f} rad)",
+                    )
+        return self.outcome
+
+    def _finish(self, success: bool, reason: str) -> None:
+        self.done = True
+        self.sim.controller.set_nullspace(stiffness=self._previous_ns)
+        steps = self._index
+        self.outcome = ReachOutcome(
+            success=success,
+            reason=reason,
+            duration=steps * self.dt,
+            final_joint_error=float(np.max(np.abs(self._path[steps - 1] - self._goal))),
+            joint_path=self._path[:steps].copy(),
+            peak_velocity_ratio=self._peak,
+        )
+
+
 def follow_trajectory(
     sim: ArmSimulation,
     trajectory: TimedPath,
@@ -92,64 +184,15 @@ def follow_trajectory(
     settle_timeout: float = 2.0,
     nullspace_stiffness: float = 40.0,
 ) -> ReachOutcome:
-    """Run ``trajectory`` on the simulated arm through its impedance controller.
-
-    Args:
-        sim: the simulated arm (its controller must drive ``scene.robot``'s TCP frame).
-        trajectory: the timed joint path (from :class:`skills.planning.JointSpacePlanner`).
-        tolerance: success when every joint is within this of the goal (rad) and the joint
-            speeds are below 0.05 rad/s.
-        settle_timeout: how long (s) to hold the goal reference for the joints to settle.
-        nullspace_stiffness: nullspace stiffness (N·m/rad) while following; restored after.
-    """
-    scene, data, controller = sim.scene, sim.data, sim.controller
-    robot = scene.robot
-    dt = scene.model.opt.timestep
-    times, q_ref, qd_ref = trajectory.sample_uniform(dt)
-    pin_data = robot.model.createData()
-    positions, quats, twists = reference_path(robot.model, pin_data, robot.tcp_frame, q_ref, qd_ref)
-    previous_ns = controller.target("nullspace_stiffness")
-    controller.set_nullspace(stiffness=nullspace_stiffness)
-    velocity_limit = robot.limits.velocity
-    goal = q_ref[-1]
-    settle_steps = round(settle_timeout / dt)
-    path = np.empty((len(times) + settle_steps, 7))
-    peak = 0.0
-    steps = 0
-    success = False
-    reason = ""
-    for i in range(len(times) + settle_steps):
-        k = min(i, len(times) - 1)
-        twist = twists[k] if i < len(times) else np.zeros(6)
-        controller.set_reference(positions[k], quats[k], twist)
-        controller.set_nullspace(configuration=q_ref[k])
-        sim.physics_step()
-        q = data.qpos[scene.arm_qpos]
-        qd = data.qvel[scene.arm_dof]
-        path[i] = q
-        steps = i + 1
-        peak = max(peak, float(np.max(np.abs(qd) / velocity_limit)))
-        if sim.sim_unstable:
-            reason = "the simulation became unstable"
-            break
-        if i >= len(times) - 1:
-            error = float(np.max(np.abs(q - goal)))
-            if error < tolerance and float(np.max(np.abs(qd))) < 0.05:
-                success = True
-                reason = f"reached the goal within {error:.4f} rad"
-                break
-    final_error = float(np.max(np.abs(path[steps - 1] - goal)))
-    if not success and not reason:
-        reason = (
-            f"the joints did not settle within {tolerance} rad of the goal in {settle_timeout} s "
-            f"after the path ended (error {final_error:.4f} rad)"
-        )
-    controller.set_nullspace(stiffness=previous_ns)
-    return ReachOutcome(
-        success=success,
-        reason=reason,
-        duration=steps * dt,
-        final_joint_error=final_error,
-        joint_path=path[:steps].copy(),
-        peak_velocity_ratio=peak,
+    """Run ``trajectory`` to the end on the simulated arm (see :class:`TrajectoryFollower`)."""
+    follower = TrajectoryFollower(
+        sim,
+        trajectory,
+        tolerance=tolerance,
+        settle_timeout=settle_timeout,
+        nullspace_stiffness=nullspace_stiffness,
     )
+    outcome = None
+    while outcome is None:
+        outcome = follower.step(1000)
+    return outcome
