@@ -1,0 +1,274 @@
+"""Behaviour trees over options (py_trees), defined in YAML.
+
+The published system sequences its skills with a behaviour tree (BehaviorTree.CPP). Here the
+leaves are :class:`OptionBehaviour` (runs an option of an :class:`~skills.options.OptionProvider`
+tick by tick) and :class:`ConditionBehaviour` (a named predicate); the composites are py_trees'
+sequences and selectors (fallbacks) with memory, and a retry decorator.
+
+Tree files (YAML)::
+
+    version: 1
+    kind: behaviour_tree
+    name: assembly
+    root:
+      sequence: assemble            # or fallback: NAME, with children: [...]
+      children:
+        - retry: reach_grasp        # re-runs (re-plans) its child after a failure
+          attempts: 2
+          child: {option: reach(grasp)}
+        - condition: block_grasped
+
+A run ticks the tree until the root succeeds or fails, or a tick limit is hit (then it fails:
+a tree never hangs), and logs every tick's leaf statuses and the options' reasons.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import py_trees
+import yaml
+
+from skills.errors import FileFormatError, SkillsError
+from skills.fileio import atomic_write_text, check_version, require_field
+from skills.options import Option, OptionProvider, OptionResult, OptionStatus
+
+TREE_KIND = "behaviour_tree"
+TREE_VERSION = 1
+_STATUS = {
+    OptionStatus.RUNNING: py_trees.common.Status.RUNNING,
+    OptionStatus.SUCCESS: py_trees.common.Status.SUCCESS,
+    OptionStatus.FAILURE: py_trees.common.Status.FAILURE,
+}
+
+
+class TreeSpecError(SkillsError, ValueError):
+    """An invalid tree definition."""
+
+
+@dataclass
+class TickRecord:
+    """One leaf's status at one tick: (tick, leaf name, status, reason)."""
+
+    tick: int
+    leaf: str
+    status: str
+    reason: str
+
+
+class OptionBehaviour(py_trees.behaviour.Behaviour):
+    """A leaf that runs one option: initiation check and start on entry, a step per tick.
+
+    Args:
+        name: the option's name, as the provider knows it (e.g. ``"reach(grasp)"``).
+        provider: where the option comes from.
+        log: where to append the leaf's final status and reason.
+    """
+
+    def __init__(self, name: str, provider: OptionProvider, log: list[TickRecord]) -> None:
+        super().__init__(name=name)
+        self._provider = provider
+        self._log = log
+        self._option: Option | None = None
+        self._first: OptionResult | None = None
+        self.tick_count = 0
+
+    def initialise(self) -> None:
+        """Create the option, check it may start, start it."""
+        self._option = self._provider.option(self.name)
+        check = self._option.can_start()
+        self._first = check if check.status is OptionStatus.FAILURE else self._option.start()
+
+    def update(self) -> py_trees.common.Status:
+        """Step the option (or report why it could not start)."""
+        assert self._option is not None and self._first is not None
+        failed_to_start = self._first.status is OptionStatus.FAILURE
+        result = self._first if failed_to_start else self._option.step()
+        if result.done:
+            self._log.append(
+                TickRecord(self.tick_count, self.name, result.status.value, result.reason)
+            )
+            self.feedback_message = result.reason
+        return _STATUS[result.status]
+
+    def terminate(self, new_status: py_trees.common.Status) -> None:
+        """Abort a running option that the tree pre-empts."""
+        pre_empted = new_status == py_trees.common.Status.INVALID
+        if (
+            pre_empted
+            and self._option is not None
+            and self.status == py_trees.common.Status.RUNNING
+        ):
+            self._option.abort()
+        if new_status != py_trees.common.Status.RUNNING:
+            self._option = None
+            self._first = None
+
+
+class ConditionBehaviour(py_trees.behaviour.Behaviour):
+    """A leaf that evaluates a named condition: SUCCESS if it holds, else FAILURE."""
+
+    def __init__(self, name: str, provider: OptionProvider, log: list[TickRecord]) -> None:
+        super().__init__(name=name)
+        self._provider = provider
+        self._log = log
+        self.tick_count = 0
+
+    def update(self) -> py_trees.common.Status:
+        """Evaluate the condition."""
+        holds = self._provider.condition(self.name)
+        status = py_trees.common.Status.SUCCESS if holds else py_trees.common.Status.FAILURE
+        self._log.append(TickRecord(self.tick_count, self.name, status.value.lower(), ""))
+        return status
+
+
+@dataclass
+class AssemblyTree:
+    """A built tree with its tick log.
+
+    Attributes:
+        name: the tree's name.
+        root: the root behaviour.
+        log: leaf results in order (options when they finish, conditions when evaluated).
+    """
+
+    name: str
+    root: py_trees.behaviour.Behaviour
+    log: list[TickRecord] = field(default_factory=list)
+
+    def leaves(self) -> list[py_trees.behaviour.Behaviour]:
+        """Every leaf behaviour."""
+        return [
+            b
+            for b in self.root.iterate()
+            if not b.children and not isinstance(b, py_trees.decorators.Decorator)
+        ]
+
+
+@dataclass(frozen=True)
+class TreeRun:
+    """The end of a tree run.
+
+    Attributes:
+        status: ``"success"`` or ``"failure"``.
+        ticks: how many ticks it took.
+        reason: why it ended (the last failing leaf's reason, or the tick limit).
+        log: the leaf results.
+    """
+
+    status: str
+    ticks: int
+    reason: str
+    log: tuple[TickRecord, ...]
+
+    @property
+    def success(self) -> bool:
+        """Whether the root succeeded."""
+        return self.status == "success"
+
+
+def _node(
+    spec: Any, provider: OptionProvider, log: list[TickRecord], where: str
+) -> py_trees.behaviour.Behaviour:
+    if not isinstance(spec, Mapping):
+        raise TreeSpecError(f"{where}: a node must be a mapping, got {spec!r}")
+    kinds = [k for k in ("sequence", "fallback", "retry", "option", "condition") if k in spec]
+    if len(kinds) != 1:
+        raise TreeSpecError(
+            f"{where}: a node needs exactly one of sequence, fallback, retry, option, condition; "
+            f"got keys {sorted(spec)}"
+        )
+    kind = kinds[0]
+    name = spec[kind]
+    if not isinstance(name, str) or not name:
+        raise TreeSpecError(f"{where}.{kind}: expected a non-empty name, got {name!r}")
+    if kind == "option":
+        return OptionBehaviour(name, provider, log)
+    if kind == "condition":
+        return ConditionBehaviour(name, provider, log)
+    if kind == "retry":
+        attempts = spec.get("attempts")
+        if not isinstance(attempts, int) or isinstance(attempts, bool) or attempts < 1:
+            raise TreeSpecError(f"{where}.attempts: expected an integer >= 1, got {attempts!r}")
+        child = _node(spec.get("child"), provider, log, f"{where}.child")
+        return py_trees.decorators.Retry(name=name, child=child, num_failures=attempts)
+    children = spec.get("children")
+    if not isinstance(children, list) or not children:
+        raise TreeSpecError(f"{where}.children: expected a non-empty list of nodes")
+    built = [_node(c, provider, log, f"{where}.children[{i}]") for i, c in enumerate(children)]
+    if kind == "sequence":
+        return py_trees.composites.Sequence(name=name, memory=True, children=built)
+    return py_trees.composites.Selector(name=name, memory=True, children=built)
+
+
+def build_tree(
+    spec: Mapping[str, Any], provider: OptionProvider, source: str = "<tree>"
+) -> AssemblyTree:
+    """Build a tree from its parsed definition (see the module documentation).
+
+    Raises:
+        FileFormatError: wrong ``kind`` or ``version``.
+        TreeSpecError: a malformed node.
+    """
+    check_version(spec, source, TREE_VERSION, TREE_KIND)
+    name = require_field(spec, "name", source, "a tree name")
+    log: list[TickRecord] = []
+    root = _node(
+        require_field(spec, "root", source, "the root node"), provider, log, f"{source}: root"
+    )
+    return AssemblyTree(str(name), root, log)
+
+
+def load_tree(path: str | os.PathLike[str], provider: OptionProvider) -> AssemblyTree:
+    """Read and build a tree file.
+
+    Raises:
+        FileFormatError: unreadable YAML or a wrong kind/version; TreeSpecError: a bad node.
+    """
+    try:
+        spec = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise FileFormatError(f"{path}: cannot read the tree ({exc})") from exc
+    return build_tree(spec, provider, str(path))
+
+
+def run_tree(tree: AssemblyTree, max_ticks: int = 100_000) -> TreeRun:
+    """Tick ``tree`` until its root succeeds or fails, or ``max_ticks`` ticks have passed."""
+    root = tree.root
+    status = py_trees.common.Status.RUNNING
+    ticks = 0
+    while ticks < max_ticks:
+        ticks += 1
+        for leaf in root.iterate():
+            if isinstance(leaf, OptionBehaviour | ConditionBehaviour):
+                leaf.tick_count = ticks
+        root.tick_once()
+        status = root.status
+        if status != py_trees.common.Status.RUNNING:
+            break
+    if status == py_trees.common.Status.SUCCESS:
+        return TreeRun("success", ticks, "the tree succeeded", tuple(tree.log))
+    if status == py_trees.common.Status.RUNNING:
+        root.stop(py_trees.common.Status.INVALID)
+        return TreeRun("failure", ticks, f"no result within {max_ticks} ticks", tuple(tree.log))
+    failures = [r for r in tree.log if r.status == "failure" and r.reason]
+    reason = failures[-1].reason if failures else "a condition failed"
+    return TreeRun("failure", ticks, reason, tuple(tree.log))
+
+
+def write_dot(tree: AssemblyTree, path: str | os.PathLike[str]) -> list[Path]:
+    """Write the tree as Graphviz DOT (``path``), and as PNG beside it where ``dot`` exists."""
+    graph = py_trees.display.dot_tree(tree.root)
+    target = Path(path)
+    atomic_write_text(target, graph.to_string())
+    written = [target]
+    if shutil.which("dot"):
+        png = target.with_suffix(".png")
+        graph.write_png(str(png))
+        written.append(png)
+    return written
