@@ -114,14 +114,14 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
             f"{row['steps_per_second_max']:10.0f} {row['realtime_factor']:11.1f}"
         )
     print()
-    print(
-        f"{'robot':8s} {'env steps/s':>12s} {'physics/s in env':>17s} {'raw mj_step/s':>14s} {'ratio':>6s}"
-    )
+    header = ("robot", "env steps/s", "physics/s in env", "raw mj_step/s", "ratio")
+    print(f"{header[0]:8s} {header[1]:>12s} {header[2]:>17s} {header[3]:>14s} {header[4]:>6s}")
     for name, row in envs.items():
         print(
             f"{name:8s} {row['env_steps_per_second']:12.0f} "
             f"{row['physics_steps_per_second_in_env']:17.0f} "
-            f"{row['raw_mj_step_per_second_same_model']:14.0f} {row['ratio_env_physics_to_raw']:6.2f}"
+            f"{row['raw_mj_step_per_second_same_model']:14.0f} "
+            f"{row['ratio_env_physics_to_raw']:6.2f}"
         )
     atomic_write_text(args.json, json.dumps(report, indent=2) + "\n")
     return report

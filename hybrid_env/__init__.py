@@ -11,5 +11,5 @@ from gymnasium.envs.registration import register
 register(
     id="hybrid_env/IiwaBlockAssembly-v0",
     entry_point="hybrid_env.envs.assembly:IiwaBlockAssemblyEnv",
-    max_episode_steps=400,
+    max_episode_steps=800,
 )

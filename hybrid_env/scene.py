@@ -1,7 +1,8 @@
 """The work cell, assembled with :class:`mujoco.MjSpec`.
 
-Floor, a table, the robot on a pedestal with its base flush with the table top, a feeder tray
-where the next block lies (the blocks still to come wait in a row behind it), and an assembly site:
+Floor, a table with the robot mounted on a pedestal plate in its middle, a feeder tray on the
+robot's right where the next block lies (the blocks still to come wait in a row behind it, along
+-x), and on its left an assembly site:
 a base plate on which the fixed cells of a Voronoi patch stand, leaving the slots that the
 robot's blocks fill. A front and a top camera.
 
@@ -30,13 +31,15 @@ from hybrid_env.robot import (
 )
 
 TABLE_TOP = 0.75
-TABLE_X = (0.15, 1.05)
-TABLE_Y = (-0.9, 0.9)
+TABLE_X = (-0.7, 0.8)
+TABLE_Y = (-1.0, 1.0)
+MIN_BASE_DISTANCE = 0.3
+"""Closest (m) a feeder or assembly-site centre may come to the robot base axis."""
 ROBOT_PREFIX = "robot/"
 HOME_Q = np.array([0.0, 0.6, 0.0, -1.4, 0.0, 1.14, 0.0])
 """Home configuration (rad): TCP about 0.5 m in front of the base, gripper pointing down."""
 QUEUE_SPACING = 0.14
-"""Distance (m) along -y between the feeder and each block waiting behind it."""
+"""Distance (m) along -x between the feeder and each block waiting behind it."""
 
 
 def _look_at(position: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
@@ -57,7 +60,8 @@ def yaw_quat(yaw: float) -> np.ndarray:
 
 
 def _on_table(name: str, value: tuple[float, float] | np.ndarray) -> np.ndarray:
-    """``value`` as a (2,) array if it is a finite (x, y) at least 0.1 m inside the table edge."""
+    """``value`` as a (2,) array if it is a finite (x, y) at least 0.1 m inside the table edge
+    and at least :data:`MIN_BASE_DISTANCE` from the robot base."""
     xy = np.asarray(value, dtype=float)
     if xy.shape != (2,) or not np.all(np.isfinite(xy)):
         raise SceneSpecError(f"{name} must be two finite numbers (x, y) in metres, got {value!r}")
@@ -68,6 +72,11 @@ def _on_table(name: str, value: tuple[float, float] | np.ndarray) -> np.ndarray:
             f"{name} {tuple(xy)} is off the table: x must be in "
             f"[{TABLE_X[0] + 0.1}, {TABLE_X[1] - 0.1}] m and y in "
             f"[{TABLE_Y[0] + 0.1}, {TABLE_Y[1] - 0.1}] m"
+        )
+    if float(np.hypot(*xy)) < MIN_BASE_DISTANCE:
+        raise SceneSpecError(
+            f"{name} {tuple(xy)} is {np.hypot(*xy):.3f} m from the robot base; it must be at "
+            f"least {MIN_BASE_DISTANCE} m away"
         )
     return xy
 
@@ -89,9 +98,9 @@ class SceneConfig:
     robot: str = "iiwa14"
     n_blocks: int = 1
     block_seed: int = 0
-    feeder_position: tuple[float, float] = (0.45, -0.25)
-    assembly_position: tuple[float, float] = (0.45, 0.25)
-    feeder_yaw: float = 0.5
+    feeder_position: tuple[float, float] = (0.0, -0.6)
+    assembly_position: tuple[float, float] = (0.0, 0.6)
+    feeder_yaw: float = -1.0
     assembly_yaw: float = 0.0
 
     def __post_init__(self) -> None:
@@ -197,7 +206,7 @@ class Scene:
         """World pose of a block lying in the feeder (slot 0) or waiting behind it (slot > 0)."""
         x, y = self.feeder_xy
         height = self.patch.blocks[self.patch.targets[0]].height
-        position = np.array([x, y - slot * QUEUE_SPACING, TABLE_TOP + height / 2.0])
+        position = np.array([x - slot * QUEUE_SPACING, y, TABLE_TOP + height / 2.0])
         return position, yaw_quat(self.config.feeder_yaw)
 
     def move_layout(self, feeder_xy: np.ndarray, assembly_xy: np.ndarray) -> None:
@@ -297,16 +306,18 @@ def _add_world(spec: mujoco.MjSpec) -> None:
     world.add_geom(
         name="pedestal",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[0.12, TABLE_TOP / 2.0],
-        pos=[0, 0, TABLE_TOP / 2.0],
+        size=[0.14, 0.0015],
+        pos=[0, 0, TABLE_TOP + 0.0015 - 0.003],
         rgba=[0.2, 0.2, 0.22, 1],
+        contype=0,
+        conaffinity=0,
     )
-    target = np.array([0.4, 0.0, TABLE_TOP + 0.2])
-    front = np.array([1.45, -1.0, TABLE_TOP + 0.85])
+    target = np.array([0.05, 0.0, TABLE_TOP + 0.15])
+    front = np.array([1.45, -0.5, TABLE_TOP + 0.75])
     world.add_camera(
         name="front", pos=front, quat=_look_at(front, target, np.array([0, 0, 1.0])), fovy=50
     )
-    top = np.array([0.45, 0.0, TABLE_TOP + 1.6])
+    top = np.array([0.05, 0.0, TABLE_TOP + 2.0])
     world.add_camera(
         name="top", pos=top, quat=_look_at(top, target, np.array([1.0, 0, 0])), fovy=55
     )
@@ -318,8 +329,8 @@ def _add_feeder(spec: mujoco.MjSpec, config: SceneConfig, n_blocks: int) -> None
     spec.worldbody.add_geom(
         name="feeder",
         type=mujoco.mjtGeom.mjGEOM_BOX,
-        size=[0.09, length / 2.0, 0.001],
-        pos=[x, y - QUEUE_SPACING * (n_blocks - 1) / 2.0, TABLE_TOP + 0.001 - 0.0015],
+        size=[length / 2.0, 0.09, 0.001],
+        pos=[x - QUEUE_SPACING * (n_blocks - 1) / 2.0, y, TABLE_TOP + 0.001 - 0.0015],
         rgba=[0.2, 0.45, 0.75, 1],
         contype=0,
         conaffinity=0,

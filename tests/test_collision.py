@@ -97,11 +97,12 @@ def test_margin_applies_to_the_environment(
 def test_self_collision_pairs_only_must_not_penetrate(
     scene: Scene, checker: WorkCellChecker
 ) -> None:
-    """Folded back over its base the gripper enters link0: a self-collision, nothing else."""
+    """Folded back over its base the gripper enters link0 (and the table the base stands on)."""
     assert not checker(FOLDED)
     contacts = checker.contacts(FOLDED)
-    assert contacts and all(c.self_collision for c in contacts)
-    assert {c.first for c in contacts} | {c.second for c in contacts} >= {
+    own = [c for c in contacts if c.self_collision]
+    assert own and all(c.second == "table" for c in contacts if not c.self_collision)
+    assert {c.first for c in own} | {c.second for c in own} >= {
         "robot/link0_col",
         "robot/gripper/movable_finger",
     }
@@ -230,7 +231,9 @@ def test_checker_follows_the_scene_layout_and_leaves_its_model_alone() -> None:
     assert not checker(q)
     assert any(c.second.startswith("cell_") for c in checker.contacts(q))
     feeder_block_before = scene.feeder_pose(0)[0]
-    scene.move_layout(np.array([0.45, -0.35]), np.array([0.7, 0.5]))
+    scene.move_layout(
+        scene.feeder_xy + np.array([0.0, -0.1]), scene.assembly_xy + np.array([0.3, 0.0])
+    )
     assert checker(q), checker.contacts(q)
     assert scene.feeder_pose(0)[0][1] == pytest.approx(feeder_block_before[1] - 0.1)
     adr = scene.block_qpos[0]
@@ -262,7 +265,9 @@ def test_sample_free_configurations(scene: Scene, checker: WorkCellChecker) -> N
         x, y, z = scene.robot.tcp_pose(q)[0]
         assert TABLE_X[0] < x < TABLE_X[1] and TABLE_Y[0] < y < TABLE_Y[1]
         assert z >= TABLE_TOP + 0.05
-    with pytest.raises(CollisionCheckError, match="found 0 of 5 valid configurations"):
+    with pytest.raises(
+        CollisionCheckError, match=r"found [01] of 5 valid configurations .* in 1 draws"
+    ):
         sample_free_configurations(checker, 5, np.random.default_rng(0), max_draws=1)
 
 

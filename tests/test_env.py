@@ -231,7 +231,7 @@ def test_scripted_oracle_solves_at_least_90_percent_of_20_seeded_episodes():
         env.reset(seed=seed)
         oracle = ScriptedOracle(env.unwrapped)
         info = {}
-        for _ in range(400):
+        for _ in range(800):
             _, _, terminated, truncated, info = env.step(oracle.act())
             if terminated or truncated:
                 break

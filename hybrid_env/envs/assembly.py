@@ -14,7 +14,7 @@ from gymnasium import spaces
 from hybrid_env.control import CartesianImpedanceController, ControlLoop, FilterFactors
 from hybrid_env.envs.rewards import REWARD_TYPES, compute_reward, is_success, pose_errors
 from hybrid_env.errors import HybridEnvError
-from hybrid_env.perception import Perception
+from hybrid_env.perception import PerceivedPose, Perception
 from hybrid_env.scene import HOME_Q, TABLE_TOP, Scene, SceneConfig, build_scene
 
 MAX_POSITION_STEP = 0.02
@@ -26,8 +26,8 @@ MAX_ROTATION_STEP = 0.1
 MAX_REFERENCE_LEAD = 0.05
 """Farthest (m) the reference position may run ahead of the TCP (anti-windup)."""
 
-WORKSPACE_LOW = np.array([0.15, -0.75, TABLE_TOP + 0.015])
-WORKSPACE_HIGH = np.array([0.95, 0.75, TABLE_TOP + 0.6])
+WORKSPACE_LOW = np.array([-0.6, -0.9, TABLE_TOP + 0.015])
+WORKSPACE_HIGH = np.array([0.7, 0.9, TABLE_TOP + 0.6])
 """Box (m, world) that bounds the reference position."""
 
 DEFAULT_STIFFNESS = np.array([800.0, 800.0, 800.0, 60.0, 60.0, 60.0])
@@ -153,7 +153,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ## Episode end
     Terminated when every block is placed. Truncated when the simulation becomes unstable
     (``info["sim_unstable"] = True``, the last finite observation is returned) and by the
-    ``TimeLimit`` wrapper (``max_episode_steps`` = 400 at 20 Hz, 20 s).
+    ``TimeLimit`` wrapper (``max_episode_steps`` = 800 at 20 Hz, 40 s).
 
     ## Arguments
     ``robot`` ("iiwa14" | "iiwa7"), ``perception`` ("exact" | "position_only"),
@@ -282,6 +282,20 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     def reference_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The impedance reference the actions move: position (m) and quaternion (w, x, y, z)."""
         return self._ref_pos.copy(), self._ref_quat.copy()
+
+    def perceive(self, target: str) -> PerceivedPose:
+        """What the perception model reports now of the current ``"block"`` or its ``"slot"``.
+
+        Raises:
+            EnvSpecError: another target name.
+        """
+        if target == "block":
+            position, quat = self._block_pose(self._current)
+            return self.perception.observe(position, quat, self._block_error)
+        if target == "slot":
+            position, quat = self.scene.target_pose(self._current)
+            return self.perception.observe(position, quat, self._slot_error)
+        raise EnvSpecError(f"unknown perception target {target!r}; accepted: block, slot")
 
     @property
     def current_block(self) -> int:
@@ -540,7 +554,8 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "desired_goal": np.concatenate([slot_pos, slot_quat]),
         }
 
-    def _touching_gripper(self, k: int) -> bool:
+    def touching_gripper(self, k: int) -> bool:
+        """Whether block ``k`` touches any robot or gripper geom."""
         data = self.data
         ncon = data.ncon
         if not ncon:
@@ -560,7 +575,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         at_rest = bool(
             np.linalg.norm(velocity[:3]) < REST_SPEED and np.linalg.norm(velocity[3:]) < REST_SPIN
         )
-        released = not self._touching_gripper(k)
+        released = not self.touching_gripper(k)
         position_error, orientation_error = pose_errors(obs["achieved_goal"], obs["desired_goal"])
         flags = {"block_at_rest": at_rest, "released": released}
         success = bool(is_success(obs["achieved_goal"], obs["desired_goal"], flags))

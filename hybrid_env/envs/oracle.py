@@ -21,6 +21,7 @@ from hybrid_env.envs.assembly import (
     MAX_ROTATION_STEP,
     IiwaBlockAssemblyEnv,
 )
+from hybrid_env.scene import TABLE_TOP
 
 _RX_PI = np.array([0.0, 1.0, 0.0, 0.0])
 
@@ -80,6 +81,29 @@ class ScriptedOracle:
         self._held = 0
         self._block = -1
 
+    @staticmethod
+    def _around_the_base(
+        start: np.ndarray, end: np.ndarray, quat: np.ndarray, gripper: float
+    ) -> list[_Waypoint]:
+        """Via points on an arc around the front of the robot base (radius ≥ 0.55 m, 0.3 m above
+        the table) between two TCP positions: a straight line between the robot's two sides
+        would pass through the arm's own reach-less zone around the base."""
+        a0 = float(np.arctan2(start[1], start[0]))
+        a1 = float(np.arctan2(end[1], end[0]))
+        sweep = a1 - a0  # through the front (azimuth 0), never behind the base
+        count = int(abs(sweep) // 0.35)
+        radius = max(0.55, float(np.hypot(*end[:2])))
+        height = TABLE_TOP + 0.3
+        return [
+            _Waypoint(
+                np.array([radius * np.cos(a), radius * np.sin(a), height]),
+                quat,
+                gripper,
+                tolerance=0.05,
+            )
+            for a in a0 + sweep * np.arange(1, count + 1) / (count + 1)
+        ]
+
     def _grasp_waypoints(self) -> list[_Waypoint]:
         env = self.env
         scene = env.scene
@@ -90,7 +114,9 @@ class ScriptedOracle:
         grasp_quat = _mul(_mul(block_quat, _yaw(block.grasp_yaw)), _RX_PI)
         grasp_pos = block_pos + _rotate(block_quat, block.grasp_point)
         up = np.array([0.0, 0.0, 0.1])
+        tcp = env.data.site_xpos[scene.tcp_site]
         return [
+            *self._around_the_base(tcp, grasp_pos + up, grasp_quat, 1.0),
             _Waypoint(grasp_pos + up, grasp_quat, 1.0),
             _Waypoint(grasp_pos, grasp_quat, 1.0, tolerance=0.002),
             _Waypoint(grasp_pos, grasp_quat, 0.0, hold_steps=12),
@@ -113,6 +139,7 @@ class ScriptedOracle:
         up = np.array([0.0, 0.0, 0.1])
         above_slot = np.array([0.0, 0.0, 0.003])
         return [
+            *self._around_the_base(tcp_pos, place_pos + 1.5 * up, place_quat, 0.0),
             _Waypoint(place_pos + 1.5 * up, place_quat, 0.0),
             _Waypoint(place_pos + up * 0.3, place_quat, 0.0, tolerance=0.002),
             _Waypoint(place_pos + above_slot, place_quat, 0.0, hold_steps=6, tolerance=0.0015),
@@ -130,7 +157,7 @@ class ScriptedOracle:
             self._steps = 0
             self._held = 0
         if self._index >= len(self._plan):
-            if len(self._plan) == 4:
+            if self._plan and self._plan[-1].gripper == 0.0:
                 self._plan += self._place_waypoints()
             else:
                 return np.array([0, 0, 0, 0, 0, 0, 1.0], dtype=np.float32)
