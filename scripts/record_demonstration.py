@@ -1,0 +1,183 @@
+"""Record a kinesthetic demonstration of a fine skill (or of the whole assembly) in simulation.
+
+Headless (the default): a simulated operator's hand guides the arm, in gravity-compensation
+mode, along a human-like path (minimum-jerk segments, hesitations, overshoot, tremor) drawn
+from ``--seed`` (:mod:`hybrid_env.demonstrator`)::
+
+    python -m scripts.record_demonstration --robot iiwa14 --kind grasp --seed 0
+
+Interactive (``--interactive``, needs a display): the MuJoCo viewer opens with the arm in
+gravity-compensation mode at the kind's start configuration; double-click the gripper and drag
+it with Ctrl + right mouse button. F10 starts a recording, F10 again stops it and writes the
+file; F12 toggles the gripper; close the window to quit.
+
+Kinds and where they start (stored configurations of ``configs/configurations/<robot>.yaml``):
+``grasp`` (from ``grasp`` down to the feeder block's grasp), ``place`` (from ``assembly`` down
+to the placing pose above the slot) and ``assembly`` (from ``home``: the whole pick and place in
+one demonstration, for the DMP-only strategy). The file goes to ``--out`` (default
+``configs/demonstrations/<robot>/<kind>.npz``), written atomically; the script prints its
+duration, path length and sample count.
+
+The committed demonstrations are reproduced by::
+
+    for robot in iiwa14 iiwa7; do for kind in grasp place assembly; do
+        python -m scripts.record_demonstration --robot $robot --kind $kind --seed 0
+    done; done
+
+Exit status: 0 on success, 1 when the recording failed or a file was rejected, 2 for a usage
+error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from hybrid_env.demonstrator import (
+    DEFAULT_SAMPLE_RATE,
+    KINDS,
+    START_CONFIGURATIONS,
+    DemonstratorError,
+    NoDisplayError,
+    TeachingError,
+    demonstrate,
+    teach_interactive,
+)
+from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
+from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
+from hybrid_env.scene import Scene
+from skills.configurations import ConfigurationError, ConfigurationStore
+from skills.demonstrations import Demonstration
+from skills.errors import FileFormatError
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG_DIR = ROOT / "configs" / "configurations"
+DEMONSTRATION_DIR = ROOT / "configs" / "demonstrations"
+
+
+class CommandError(Exception):
+    """A failed recording or a rejected file; the message says why."""
+
+
+def default_out(robot: str, kind: str) -> Path:
+    """``configs/demonstrations/<robot>/<kind>.npz``."""
+    return DEMONSTRATION_DIR / robot / f"{kind}.npz"
+
+
+def load_configurations(scene: Scene, path: Path | None = None) -> dict[str, np.ndarray]:
+    """The stored joint configurations (rad) of the scene's robot by name.
+
+    Args:
+        scene: the work cell (its robot's name and joint limits).
+        path: the configuration file; default ``configs/configurations/<robot>.yaml``.
+
+    Raises:
+        CommandError: the file is missing, corrupt or of another robot.
+    """
+    robot = scene.robot
+    path = CONFIG_DIR / f"{robot.name}.yaml" if path is None else path
+    if not path.is_file():
+        raise CommandError(f"configuration file {path} does not exist")
+    limits = robot.limits
+    try:
+        store = ConfigurationStore(path, robot.name, ARM_JOINTS, limits.lower, limits.upper)
+        return {name: store.get(name) for name in store.names()}
+    except (ConfigurationError, FileFormatError) as exc:
+        raise CommandError(str(exc)) from exc
+
+
+def summary(demonstration: Demonstration) -> str:
+    """Duration, path length and sample count of a demonstration, one line."""
+    rate = (len(demonstration) - 1) / demonstration.duration
+    return (
+        f"duration {demonstration.duration:.2f} s, path length {demonstration.path_length:.3f} m, "
+        f"{len(demonstration)} samples ({rate:.0f} Hz)"
+    )
+
+
+def _seed(text: str) -> int:
+    """A non-negative integer seed, for argparse."""
+    try:
+        seed = int(text)
+    except ValueError:
+        seed = -1
+    if seed < 0:
+        raise argparse.ArgumentTypeError(f"the seed must be an integer >= 0, got {text!r}")
+    return seed
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m scripts.record_demonstration",
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14")
+    parser.add_argument("--kind", choices=KINDS, required=True, help="what is demonstrated")
+    parser.add_argument("--seed", type=_seed, default=0, help="seed of the simulated operator")
+    parser.add_argument("--out", type=Path, help="demonstration file (default per robot, kind)")
+    parser.add_argument(
+        "--configurations", type=Path, help="configuration file (default per robot)"
+    )
+    parser.add_argument(
+        "--sample-rate",
+        type=float,
+        default=DEFAULT_SAMPLE_RATE,
+        help="recording rate (Hz), at least 100",
+    )
+    parser.add_argument(
+        "--interactive", action="store_true", help="teach by dragging the arm in the viewer"
+    )
+    return parser
+
+
+def run(args: argparse.Namespace) -> None:
+    """Record as the parsed arguments say.
+
+    Raises:
+        CommandError: a failed recording or a rejected file.
+    """
+    out = args.out or default_out(args.robot, args.kind)
+    env = IiwaBlockAssemblyEnv(robot=args.robot)
+    try:
+        configurations = load_configurations(env.scene, args.configurations)
+        start = START_CONFIGURATIONS[args.kind]
+        if start not in configurations:
+            raise CommandError(f"the configuration file of {args.robot} lacks {start!r}")
+        env.reset(seed=args.seed)
+        if args.interactive:
+            demonstration = teach_interactive(
+                env, configurations[start], out, sample_rate=args.sample_rate
+            )
+            if demonstration is None:
+                print("nothing recorded")
+            return
+        result = demonstrate(
+            args.kind, env, configurations, args.seed, sample_rate=args.sample_rate
+        )
+    except (DemonstratorError, TeachingError, NoDisplayError) as exc:
+        raise CommandError(str(exc)) from exc
+    finally:
+        env.close()
+    result.demonstration.save(out)
+    print(f"wrote {args.kind!r} demonstration of {args.robot} to {out}")
+    print(f"  {summary(result.demonstration)}")
+    print(f"  peak hand force {result.peak_force:.1f} N, torque {result.peak_torque:.2f} N·m")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status (see the module docstring)."""
+    args = _parser().parse_args(argv)
+    try:
+        run(args)
+    except (CommandError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,184 @@
+"""Train a Cartesian DMP from a recorded demonstration and report how well it reproduces it.
+
+::
+
+    python -m scripts.train_dmp --robot iiwa14 --kind grasp
+    python -m scripts.train_dmp --demonstration DEMO.npz --out DMP.npz --n-basis 15
+
+The demonstration (default ``configs/demonstrations/<robot>/<kind>.npz``) is resampled at
+``--dt`` (default 1 ms, the control period the fine option integrates the DMP at) and fitted
+with ``--n-basis`` basis functions per dimension (:meth:`skills.dmp.CartesianDMP.fit`,
+optionally low-passed at ``--cutoff-hz``); the DMP is written atomically to ``--out`` (default
+``configs/dmps/<robot>/<kind>.npz``). The script then rolls the DMP out open loop from the
+demonstrated start to the demonstrated goal over the demonstrated duration and prints the
+reproduction error against the recorded samples: position (mm) and orientation (degrees), mean
+and maximum, and the position error at the samples where the gripper command changes (where a
+DMP-only executor opens or closes the gripper).
+
+The committed DMPs are reproduced by::
+
+    for robot in iiwa14 iiwa7; do for kind in grasp place assembly; do
+        python -m scripts.train_dmp --robot $robot --kind $kind
+    done; done
+
+Exit status: 0 on success, 1 when a file is missing or rejected, 2 for a usage error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hybrid_env.demonstrator import KINDS
+from hybrid_env.robot import ROBOT_NAMES
+from skills.demonstrations import Demonstration
+from skills.dmp import CartesianDMP, DMPError
+from skills.dmp import quaternion as quat
+from skills.errors import FileFormatError
+
+ROOT = Path(__file__).resolve().parents[1]
+DEMONSTRATION_DIR = ROOT / "configs" / "demonstrations"
+DMP_DIR = ROOT / "configs" / "dmps"
+DEFAULT_N_BASIS = 15
+DEFAULT_DT = 1e-3
+"""Resampling step (s) of the fit: the 1 kHz control period at which the DMP is executed."""
+
+
+class CommandError(Exception):
+    """A missing or rejected file or a failed fit; the message says why."""
+
+
+@dataclass(frozen=True)
+class ReproductionError:
+    """How far an open-loop rollout of a DMP is from the demonstration it was fitted to.
+
+    Attributes:
+        position_mean, position_max: TCP position error (m) over the samples.
+        orientation_mean, orientation_max: TCP orientation error (rad) over the samples.
+        at_gripper_events: position error (m) at each sample where the gripper command changes.
+    """
+
+    position_mean: float
+    position_max: float
+    orientation_mean: float
+    orientation_max: float
+    at_gripper_events: tuple[float, ...]
+
+
+def reproduction_error(
+    dmp: CartesianDMP, demonstration: Demonstration, dt: float = DEFAULT_DT
+) -> ReproductionError:
+    """Roll ``dmp`` out (step ``dt`` s, from its start to its goal over ``τ``) and compare it
+    with every sample of ``demonstration`` (positions interpolated at the sample times)."""
+    t, position, attitude = dmp.rollout(dt)
+    samples = demonstration.t - demonstration.t[0]
+    index = np.clip(np.rint(samples / dt).astype(int), 0, len(t) - 1)
+    position_error = np.linalg.norm(position[index] - demonstration.position, axis=1)
+    angle = quat.angle_between(attitude[index], demonstration.quaternion)
+    events: tuple[float, ...] = ()
+    if demonstration.gripper is not None:
+        state = demonstration.gripper > 0.5
+        changes = np.flatnonzero(state[1:] != state[:-1]) + 1
+        events = tuple(float(position_error[i]) for i in changes)
+    return ReproductionError(
+        position_mean=float(position_error.mean()),
+        position_max=float(position_error.max()),
+        orientation_mean=float(angle.mean()),
+        orientation_max=float(angle.max()),
+        at_gripper_events=events,
+    )
+
+
+def train(
+    demonstration: Demonstration,
+    n_basis: int = DEFAULT_N_BASIS,
+    dt: float = DEFAULT_DT,
+    cutoff_hz: float | None = None,
+) -> CartesianDMP:
+    """Fit a DMP to ``demonstration`` (resampled at ``dt`` s, optionally low-passed).
+
+    Raises:
+        CommandError: the fit rejected an argument.
+    """
+    try:
+        return CartesianDMP.fit(
+            demonstration.t,
+            demonstration.position,
+            demonstration.quaternion,
+            n_basis,
+            dt=dt,
+            cutoff_hz=cutoff_hz,
+        )
+    except DMPError as exc:
+        raise CommandError(f"fit failed: {exc}") from exc
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m scripts.train_dmp",
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14")
+    parser.add_argument("--kind", choices=KINDS, help="the skill; sets the default file names")
+    parser.add_argument("--demonstration", type=Path, help="demonstration file (npz)")
+    parser.add_argument("--out", type=Path, help="DMP file to write (npz)")
+    parser.add_argument("--n-basis", type=int, default=DEFAULT_N_BASIS)
+    parser.add_argument("--dt", type=float, default=DEFAULT_DT, help="resampling step (s)")
+    parser.add_argument("--cutoff-hz", type=float, help="low-pass cut-off (Hz); default none")
+    return parser
+
+
+def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    """Train as the parsed arguments say.
+
+    Raises:
+        CommandError: a missing or rejected file or a failed fit.
+    """
+    if args.kind is None and (args.demonstration is None or args.out is None):
+        parser.error("give --kind, or both --demonstration and --out")
+    source = args.demonstration or DEMONSTRATION_DIR / args.robot / f"{args.kind}.npz"
+    out = args.out or DMP_DIR / args.robot / f"{args.kind}.npz"
+    if not source.is_file():
+        raise CommandError(f"demonstration file {source} does not exist")
+    try:
+        demonstration = Demonstration.load(source)
+    except FileFormatError as exc:
+        raise CommandError(str(exc)) from exc
+    dmp = train(demonstration, args.n_basis, args.dt, args.cutoff_hz)
+    dmp.save(out)
+    error = reproduction_error(dmp, demonstration, args.dt)
+    print(f"wrote DMP ({dmp.n_basis} basis functions, tau {dmp.tau:.2f} s) to {out}")
+    print(
+        f"  demonstration {source}: {demonstration.duration:.2f} s, "
+        f"{demonstration.path_length:.3f} m, {len(demonstration)} samples"
+    )
+    print(
+        f"  reproduction error: position mean {error.position_mean * 1e3:.2f} mm, "
+        f"max {error.position_max * 1e3:.2f} mm; orientation mean "
+        f"{np.degrees(error.orientation_mean):.2f} deg, "
+        f"max {np.degrees(error.orientation_max):.2f} deg"
+    )
+    if error.at_gripper_events:
+        at = ", ".join(f"{e * 1e3:.2f}" for e in error.at_gripper_events)
+        print(f"  position error at the gripper events (mm): {at}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status (see the module docstring)."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        run(args, parser)
+    except (CommandError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
