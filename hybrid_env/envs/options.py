@@ -1,0 +1,631 @@
+"""The options of the work cell: reach, fine, gripper, straight moves and reach-to-pose.
+
+:class:`SimulatedRobot` implements :class:`skills.options.OptionProvider` on a low-level env
+(:class:`~hybrid_env.envs.assembly.IiwaBlockAssemblyEnv`): options by name and named
+conditions, every option stepping the same 1 kHz impedance-controlled physics.
+
+Option names:
+
+- ``reach(<configuration>)``: plan (OMPL) to a stored configuration and follow the timed path
+  through the impedance controller (reference = FK of the path, nullspace = the path).
+- ``fine(<skill>)``: run a DMP from the current TCP pose toward the perceived target (block or
+  slot) shifted by the skill's demonstrated offset, with the demonstrated goal orientation.
+- ``gripper(open)`` / ``gripper(close)``.
+- ``move(up)``: a straight Cartesian move 10 cm up.
+- ``reach_pose(block)`` / ``reach_pose(slot)``: the planning-only strategy: IK to 10 cm above
+  the perceived target (a full pose with exact perception; the position only, orientation left
+  to the IK's default, with position-only perception), plan and follow; ``approach(block)`` /
+  ``approach(slot)`` then go straight down to it.
+
+Conditions: ``block_grasped`` (lifted off the table and touching the gripper), ``block_in_slot``
+(within 5 mm and 5° of its target, released).
+
+The option library (``configs/options/<robot>.yaml``)::
+
+    version: 1
+    kind: option_library
+    robot: iiwa14
+    configurations: ../configurations/iiwa14.yaml   # paths relative to the library file
+    planner: {planner: RRTConnect, planning_margin: 0.015, time_limit: 2.0}
+    tick: 0.02                                      # simulated seconds per option step
+    fine:
+      grasp: {dmp: ../dmps/iiwa14/grasp.npz, target: block}
+      place: {dmp: ../dmps/iiwa14/place.npz, target: slot}
+      assembly: {dmp: ../dmps/iiwa14/assembly.npz, target: slot,
+                 demonstration: ../demonstrations/iiwa14/assembly.npz}  # gripper events
+
+Frames and units: world frame; metres, radians, seconds; quaternions (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import yaml
+
+from hybrid_env.collision import (
+    WorkCellChecker,
+    block_pose_in_tcp,
+    grasp_tcp_in_block,
+    nominal_block_pose_in_tcp,
+)
+from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
+from hybrid_env.envs.rewards import is_success
+from hybrid_env.errors import HybridEnvError
+from hybrid_env.fine import DMPFollower, tcp_pose
+from hybrid_env.reach import TrajectoryFollower
+from hybrid_env.scene import HOME_Q, TABLE_TOP
+from skills.configurations import ConfigurationStore
+from skills.demonstrations import Demonstration
+from skills.dmp import CartesianDMP
+from skills.errors import FileFormatError
+from skills.fileio import check_version, require_field
+from skills.options import Option, OptionResult, OptionStatus
+from skills.planning import IKSolver, JointSpacePlanner, PlannerSettings
+
+LIBRARY_KIND = "option_library"
+LIBRARY_VERSION = 1
+TARGETS = ("block", "slot")
+APPROACH_HEIGHT = 0.1
+"""Height (m) above the perceived target at which ``reach_pose`` ends."""
+PLACE_CLEARANCE = 0.003
+"""Height (m) of the held block above its slot when placing ends."""
+_NAME = re.compile(r"^(\w+)\((\w+)\)$")
+
+
+class OptionSpecError(HybridEnvError, ValueError):
+    """An unknown option or condition name, or a bad option library."""
+
+
+@dataclass(frozen=True)
+class FineSkill:
+    """A fine skill of the library.
+
+    Attributes:
+        name: the skill's name (``fine(<name>)``).
+        dmp: the DMP.
+        target: ``"block"`` or ``"slot"``: what its goal is relative to.
+        gripper_events: (time s, ctrl) pairs from the demonstration, applied during the run
+            (time scaled with the DMP's τ); empty for skills without gripper actions.
+        align: move horizontally over the target before the DMP runs (see
+            :class:`FineOption`).
+    """
+
+    name: str
+    dmp: CartesianDMP
+    target: str
+    gripper_events: tuple[tuple[float, float], ...] = ()
+    align: bool = False
+
+
+@dataclass(frozen=True)
+class OptionLibrary:
+    """Configurations, fine skills and planner settings of one robot."""
+
+    robot: str
+    store: ConfigurationStore
+    fine: dict[str, FineSkill]
+    planner: PlannerSettings
+    tick: float
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> OptionLibrary:
+        """Read a library file (see the module documentation).
+
+        Raises:
+            FileFormatError: unreadable, or a wrong kind, version or field.
+        """
+        path = Path(path)
+        try:
+            spec = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except (OSError, yaml.YAMLError) as exc:
+            raise FileFormatError(f"{path}: cannot read the option library ({exc})") from exc
+        check_version(spec, path, LIBRARY_VERSION, LIBRARY_KIND)
+        robot = require_field(spec, "robot", path, "iiwa7 or iiwa14")
+        from hybrid_env.robot import ARM_JOINTS, Robot
+
+        limits = Robot(robot).limits
+        base = path.parent
+        store = ConfigurationStore(
+            base / require_field(spec, "configurations", path, "a configurations file"),
+            robot,
+            ARM_JOINTS,
+            limits.lower,
+            limits.upper,
+        )
+        fine: dict[str, FineSkill] = {}
+        for name, entry in dict(require_field(spec, "fine", path, "a mapping of skills")).items():
+            target = require_field(entry, "target", path, "block or slot")
+            if target not in TARGETS:
+                raise FileFormatError(
+                    f"{path}: field 'fine.{name}.target' is {target!r}, expected block or slot"
+                )
+            dmp = CartesianDMP.load(base / require_field(entry, "dmp", path, "a DMP file"))
+            events: tuple[tuple[float, float], ...] = ()
+            if "demonstration" in entry:
+                events = gripper_events(Demonstration.load(base / entry["demonstration"]))
+            align = entry.get("align", False)
+            if not isinstance(align, bool):
+                raise FileFormatError(
+                    f"{path}: field 'fine.{name}.align' is {align!r}, expected true or false"
+                )
+            fine[name] = FineSkill(name, dmp, target, events, align)
+        planner = PlannerSettings(**dict(spec.get("planner", {})))
+        tick = float(spec.get("tick", 0.02))
+        return cls(robot, store, fine, planner, tick)
+
+
+def gripper_events(demo: Demonstration) -> tuple[tuple[float, float], ...]:
+    """Times (s from the demonstration's start) where its gripper state changes, and the new
+    actuator command (1 open, 0 closed); the demonstration's gripper is 1 when open."""
+    if demo.gripper is None:
+        return ()
+    state = np.asarray(demo.gripper) > 0.5
+    changes = np.flatnonzero(state[1:] != state[:-1]) + 1
+    start = float(demo.t[0])
+    return tuple((float(demo.t[i]) - start, 1.0 if state[i] else 0.0) for i in changes)
+
+
+def default_library_path(robot: str) -> Path:
+    """``configs/options/<robot>.yaml`` of the repository."""
+    return Path(__file__).resolve().parents[2] / "configs" / "options" / f"{robot}.yaml"
+
+
+@dataclass
+class TrajectoryLog:
+    """The TCP path of a run, sampled every 10 ms, with the kind of option that drove it.
+
+    Attributes:
+        positions: TCP positions (m, world).
+        kinds: ``"plan"``, ``"dmp"``, ``"move"`` or ``"gripper"`` for each position.
+    """
+
+    positions: list[np.ndarray] = field(default_factory=list)
+    kinds: list[str] = field(default_factory=list)
+
+
+class _Base:
+    """What every option shares: its robot, its name, the tick length."""
+
+    kind = "move"
+
+    def __init__(self, robot: SimulatedRobot, name: str) -> None:
+        self.robot = robot
+        self.name = name
+        self.steps_per_tick = max(1, round(robot.library.tick / robot.dt))
+
+    def can_start(self) -> OptionResult:
+        if self.robot.sim_unstable:
+            return OptionResult.failure("the simulation is unstable")
+        return OptionResult.success("ready")
+
+    def abort(self) -> None:
+        self.robot.hold_here()
+
+
+class ReachOption(_Base):
+    """Plan to a joint configuration and follow the timed path."""
+
+    kind = "plan"
+
+    def __init__(
+        self, robot: SimulatedRobot, name: str, goal: np.ndarray | None, tolerance: float = 0.01
+    ) -> None:
+        super().__init__(robot, name)
+        self.goal = goal
+        self.tolerance = tolerance
+        self._follower: TrajectoryFollower | None = None
+
+    def start(self) -> OptionResult:
+        if self.goal is None:
+            return OptionResult.failure(f"{self.name}: no goal configuration")
+        result = self.robot.plan(self.goal)
+        if not result.success or result.trajectory is None:
+            return OptionResult.failure(f"{self.name}: {result.status.value}: {result.reason}")
+        self._follower = TrajectoryFollower(self.robot, result.trajectory, tolerance=self.tolerance)
+        return OptionResult.running()
+
+    def step(self) -> OptionResult:
+        assert self._follower is not None
+        outcome = self._follower.step(self.steps_per_tick)
+        if outcome is None:
+            return OptionResult.running()
+        if outcome.success:
+            return OptionResult.success(f"{self.name}: {outcome.reason}")
+        return OptionResult.failure(f"{self.name}: {outcome.reason}")
+
+
+class FineOption(_Base):
+    """Run a fine skill's DMP toward its perceived target.
+
+    With ``skill.align`` the TCP first moves horizontally by the goal's offset from the
+    demonstrated goal, so the DMP then reproduces the demonstrated (vertical) approach into the
+    target: a DMP spreads a goal offset over its whole phase, which would bring a held block
+    sideways into a slot whose walls it then catches on. Orientation is the demonstrated one
+    either way.
+    """
+
+    kind = "dmp"
+
+    def __init__(self, robot: SimulatedRobot, name: str, skill: FineSkill) -> None:
+        super().__init__(robot, name)
+        self.skill = skill
+        self._follower: DMPFollower | None = None
+        self._align: MoveOption | None = None
+        self._goal = np.zeros(3)
+        self._events: list[tuple[float, float]] = []
+
+    def start(self) -> OptionResult:
+        self._goal = self.robot.fine_goal(self.skill)
+        if self.skill.align:
+            shift = self._goal - self.skill.dmp.goal_position
+            shift[2] = 0.0
+            start, _ = tcp_pose(self.robot)
+            self._align = MoveOption(self.robot, self.name, lambda: (start + shift, None))
+            return self._align.start()
+        return self._begin_dmp()
+
+    def _begin_dmp(self) -> OptionResult:
+        self._follower = DMPFollower(
+            self.robot, self.skill.dmp, self._goal, position_tolerance=0.003
+        )
+        scale = self._follower.state.tau / self.skill.dmp.tau
+        self._events = [(t * scale, ctrl) for t, ctrl in self.skill.gripper_events]
+        return OptionResult.running()
+
+    def step(self) -> OptionResult:
+        if self._align is not None:
+            aligned = self._align.step()
+            if not aligned.done:
+                return aligned
+            self._align = None
+            if aligned.status is OptionStatus.FAILURE:
+                return OptionResult.failure(
+                    f"{self.name}: aligning over the target: {aligned.reason}"
+                )
+            return self._begin_dmp()
+        assert self._follower is not None
+        while self._events and self._follower.state.time >= self._events[0][0]:
+            self.robot.set_gripper(self._events.pop(0)[1])
+        outcome = self._follower.step(self.steps_per_tick)
+        if outcome is None:
+            return OptionResult.running()
+        for _, ctrl in self._events:
+            self.robot.set_gripper(ctrl)
+        if outcome.success:
+            return OptionResult.success(f"{self.name}: {outcome.reason}")
+        return OptionResult.failure(f"{self.name}: {outcome.reason}")
+
+
+class GripperOption(_Base):
+    """Open or close the gripper and wait until the finger has settled."""
+
+    kind = "gripper"
+
+    def __init__(self, robot: SimulatedRobot, name: str, ctrl: float) -> None:
+        super().__init__(robot, name)
+        self.ctrl = ctrl
+        self._elapsed = 0
+
+    def start(self) -> OptionResult:
+        self.robot.set_gripper(self.ctrl)
+        self._elapsed = 0
+        return OptionResult.running()
+
+    def step(self) -> OptionResult:
+        robot = self.robot
+        for _ in range(self.steps_per_tick):
+            robot.physics_step()
+        self._elapsed += self.steps_per_tick
+        finger_speed = abs(float(robot.data.qvel[robot.scene.finger_dof]))
+        seconds = self._elapsed * robot.dt
+        if (seconds >= 0.4 and finger_speed < 1e-3) or seconds >= 1.5:
+            opening = float(robot.data.qpos[robot.scene.finger_qpos])
+            return OptionResult.success(f"{self.name}: finger at {opening * 1e3:.1f} mm")
+        return OptionResult.running()
+
+
+class MoveOption(_Base):
+    """A straight Cartesian move of the TCP to a pose (minimum jerk), 3 mm tolerance (the sag of
+    an unmodelled held block at the default stiffness is about 2 mm).
+
+    Args:
+        robot: the robot.
+        name: the option name.
+        target: called at the start: the TCP goal position (m) and orientation (None: keep the
+            current one), or None when there is no target.
+    """
+
+    def __init__(
+        self,
+        robot: SimulatedRobot,
+        name: str,
+        target: Callable[[], tuple[np.ndarray, np.ndarray | None] | None],
+    ) -> None:
+        super().__init__(robot, name)
+        self._target_fn = target
+        self.target = np.zeros(3)
+        self._start = np.zeros(3)
+        self._quat = np.zeros(4)
+        self._duration = 0.0
+        self._elapsed = 0
+
+    def start(self) -> OptionResult:
+        goal = self._target_fn()
+        if goal is None:
+            return OptionResult.failure(f"{self.name}: no target; run the matching reach first")
+        self._start, self._quat = tcp_pose(self.robot)
+        self.target = goal[0]
+        if goal[1] is not None:
+            self._quat = goal[1]
+        distance = float(np.linalg.norm(self.target - self._start))
+        self._duration = max(0.5, distance / 0.08)
+        self._elapsed = 0
+        return OptionResult.running()
+
+    def step(self) -> OptionResult:
+        robot = self.robot
+        total = round((self._duration + 1.0) / robot.dt)
+        for _ in range(self.steps_per_tick):
+            s = min(1.0, self._elapsed * robot.dt / self._duration)
+            blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+            robot.controller.set_reference(
+                self._start + blend * (self.target - self._start), self._quat
+            )
+            robot.physics_step()
+            self._elapsed += 1
+        error = float(np.linalg.norm(robot.data.site_xpos[robot.scene.tcp_site] - self.target))
+        if self._elapsed * robot.dt >= self._duration and error < 0.003:
+            return OptionResult.success(f"{self.name}: within {error * 1e3:.1f} mm")
+        if self._elapsed >= total:
+            return OptionResult.failure(f"{self.name}: stopped {error * 1e3:.1f} mm short")
+        return OptionResult.running()
+
+
+class SimulatedRobot:
+    """The work cell's robot as an option provider over a low-level env.
+
+    Args:
+        env: the unwrapped low-level env, reset to an episode.
+        library: the option library of the env's robot.
+    """
+
+    def __init__(self, env: IiwaBlockAssemblyEnv, library: OptionLibrary) -> None:
+        if library.robot != env.scene.robot.name:
+            raise OptionSpecError(
+                f"the option library is for {library.robot}, "
+                f"the env's robot is {env.scene.robot.name}"
+            )
+        self.env = env
+        self.library = library
+        self.scene = env.scene
+        self.data = env.data
+        self.controller = env.controller
+        self.dt = env.model.opt.timestep
+        robot = self.scene.robot
+        self.checker = WorkCellChecker(self.scene)
+        limits = robot.limits
+        self.planner = JointSpacePlanner(
+            limits.lower, limits.upper, limits.velocity, self.checker, library.planner
+        )
+        self.ik = IKSolver(robot.model, robot.tcp_frame, rest=HOME_Q)
+        self.log = TrajectoryLog()
+        self._kind = "move"
+        self._steps = 0
+        self._approach: dict[str, np.ndarray] = {}
+        self._demo_offsets = self._demonstrated_offsets()
+
+    # ---------------------------------------------------------------- ArmSimulation
+    @property
+    def sim_unstable(self) -> bool:
+        """Whether the simulation became unstable."""
+        return self.env.sim_unstable
+
+    def physics_step(self) -> None:
+        """One physics step of the env, logging the TCP every 10 ms."""
+        self.env.physics_step()
+        self._steps += 1
+        if self._steps % 10 == 0:
+            self.log.positions.append(self.data.site_xpos[self.scene.tcp_site].copy())
+            self.log.kinds.append(self._kind)
+
+    def close(self) -> None:
+        """Release the planner's OMPL objects."""
+        self.planner.close()
+
+    # ---------------------------------------------------------------- OptionProvider
+    def option(self, name: str) -> Option:
+        """A fresh option for ``name`` (see the module documentation)."""
+        match = _NAME.match(name)
+        if match is None:
+            raise OptionSpecError(f"option {name!r} is not of the form kind(argument)")
+        kind, argument = match.groups()
+        option = self._make(kind, argument, name)
+        self._kind = option.kind
+        return option
+
+    def _make(self, kind: str, argument: str, name: str) -> _Base:
+        if kind == "reach":
+            return ReachOption(self, name, self.library.store.get(argument))
+        if kind == "fine":
+            if argument not in self.library.fine:
+                raise OptionSpecError(
+                    f"unknown fine skill {argument!r}; "
+                    f"known: {', '.join(sorted(self.library.fine))}"
+                )
+            return FineOption(self, name, self.library.fine[argument])
+        if kind == "gripper" and argument in ("open", "close"):
+            return GripperOption(self, name, 1.0 if argument == "open" else 0.0)
+        if kind == "move" and argument == "up":
+            return MoveOption(self, name, self._above)
+        if kind == "reach_pose" and argument in TARGETS:
+            return ReachOption(self, name, self._pose_goal(argument))
+        if kind == "approach" and argument in TARGETS:
+            return MoveOption(self, name, lambda: self._approach_goal(argument))
+        raise OptionSpecError(
+            f"unknown option {name!r}; accepted: reach(<configuration>), fine(<skill>), "
+            "gripper(open|close), move(up), reach_pose(block|slot), approach(block|slot)"
+        )
+
+    def condition(self, name: str) -> bool:
+        """``block_grasped`` or ``block_in_slot``."""
+        if name == "block_grasped":
+            return self.block_grasped()
+        if name == "block_in_slot":
+            return self.block_in_slot()
+        raise OptionSpecError(f"unknown condition {name!r}; accepted: block_grasped, block_in_slot")
+
+    # ---------------------------------------------------------------- world facts
+    @property
+    def block(self) -> int:
+        """The block being placed."""
+        return self.env.current_block
+
+    def block_grasped(self) -> bool:
+        """The block is off the table (its centre 2 cm above rest) and touches the gripper."""
+        body = self.scene.block_bodies[self.block]
+        height = self.scene.patch.blocks[self.scene.patch.targets[self.block]].height
+        lifted = self.data.xpos[body][2] > TABLE_TOP + height / 2.0 + 0.02
+        return bool(lifted and self.env.touching_gripper(self.block))
+
+    def block_in_slot(self) -> bool:
+        """The block is within 5 mm and 5° of its target and released."""
+        body = self.scene.block_bodies[self.block]
+        achieved = np.concatenate([self.data.xpos[body], self.data.xquat[body]])
+        desired = np.concatenate(self.scene.target_pose(self.block))
+        released = not self.env.touching_gripper(self.block)
+        return bool(is_success(achieved, desired, {"released": released, "block_at_rest": True}))
+
+    # ---------------------------------------------------------------- helpers for options
+    def set_gripper(self, ctrl: float) -> None:
+        """Command the gripper: 1 opens, 0 lets the band close it."""
+        self.data.ctrl[self.scene.gripper_actuator] = ctrl
+
+    def hold_here(self) -> None:
+        """Make the current TCP pose the reference (the robot stops where it is)."""
+        self.controller.set_reference(*tcp_pose(self))
+
+    def plan(self, goal: np.ndarray) -> Any:
+        """Plan from the current joints to ``goal`` in the current scene (holding the block if
+        it is grasped)."""
+        self.checker.sync(self.data)
+        if self.block_grasped():
+            self.checker.hold(self.block, block_pose_in_tcp(self.scene, self.data, self.block))
+        else:
+            self.checker.release()
+        return self.planner.plan(self.data.qpos[self.scene.arm_qpos].copy(), goal)
+
+    def _demonstrated_offsets(self) -> dict[str, np.ndarray]:
+        """Each fine skill's demonstrated goal minus its target's position at the home layout."""
+        home = {
+            "block": self._home_position("block"),
+            "slot": self._home_position("slot"),
+        }
+        return {
+            name: skill.dmp.goal_position - home[skill.target]
+            for name, skill in self.library.fine.items()
+        }
+
+    def _home_position(self, target: str) -> np.ndarray:
+        config = self.scene.config
+        if target == "block":
+            position, _ = self.scene.feeder_pose(0)
+            shift = self.scene.feeder_xy - np.asarray(config.feeder_position)
+        else:
+            position, _ = self.scene.target_pose(self.block)
+            shift = self.scene.assembly_xy - np.asarray(config.assembly_position)
+        return position - np.array([*shift, 0.0])
+
+    def fine_goal(self, skill: FineSkill) -> np.ndarray:
+        """The goal of ``skill`` now: the perceived target plus the demonstrated offset (m).
+
+        For a skill toward the slot with the block in the hand, the goal also corrects for where
+        the block sits in the hand now versus where it sat in the demonstration (the nominal
+        grasp): both are positions, so a position-only perception of the held block suffices;
+        the goal orientation is the demonstrated one.
+        """
+        goal = self.env.perceive(skill.target).position + self._demo_offsets[skill.name]
+        if skill.target == "slot" and self.block_grasped():
+            tcp_position, tcp_quat = tcp_pose(self)
+            held = self.env.perceive("block").position
+            in_hand = _rotate(_conj(tcp_quat), held - tcp_position)
+            nominal, _ = nominal_block_pose_in_tcp(self.scene, self.block)
+            goal = goal + _rotate(skill.dmp.goal_quaternion, nominal - in_hand)
+        return goal
+
+    def _above(self) -> tuple[np.ndarray, None]:
+        position, _ = tcp_pose(self)
+        return position + np.array([0.0, 0.0, APPROACH_HEIGHT]), None
+
+    def _target_pose(self, target: str) -> tuple[np.ndarray, np.ndarray | None]:
+        """The TCP pose that grasps the perceived block or puts the held block on its perceived
+        slot (``PLACE_CLEARANCE`` above it), for the planning-only strategy.
+
+        With exact perception it is a full pose. With position-only perception the orientation is
+        unknown (None): the block's grasp point is taken at its perceived position, and the held
+        block is assumed to keep its current offset from the TCP in world axes.
+        """
+        seen = self.env.perceive(target)
+        if target == "block":
+            grasp_position, grasp_quat = grasp_tcp_in_block(self.scene, self.block)
+            if seen.has_orientation:
+                return seen.position + _rotate(seen.quat, grasp_position), _mul(
+                    seen.quat, grasp_quat
+                )
+            return seen.position + np.array([0.0, 0.0, grasp_position[2]]), None
+        tcp_position, tcp_quat = tcp_pose(self)
+        held = self.env.perceive("block")
+        lift = np.array([0.0, 0.0, PLACE_CLEARANCE])
+        if seen.has_orientation and held.has_orientation:
+            block_in_tcp = _mul(_conj(tcp_quat), held.quat)
+            goal_quat = _mul(seen.quat, _conj(block_in_tcp))
+            in_hand = _rotate(_conj(tcp_quat), tcp_position - held.position)
+            return seen.position + _rotate(goal_quat, in_hand) + lift, goal_quat
+        return seen.position + (tcp_position - held.position) + lift, None
+
+    def _approach_goal(self, target: str) -> tuple[np.ndarray, np.ndarray | None] | None:
+        """The approach's goal, perceived anew (the block may have shifted in the hand)."""
+        if target not in self._approach:
+            return None
+        return self._target_pose(target)
+
+    def _pose_goal(self, target: str) -> np.ndarray | None:
+        """Joint goal 10 cm above the perceived target pose (see :meth:`_target_pose`); IK from
+        the current joints, then the home and the stored configurations as seeds."""
+        goal, goal_quat = self._target_pose(target)
+        self._approach[target] = goal
+        above = goal + np.array([0.0, 0.0, APPROACH_HEIGHT])
+        if goal_quat is None:
+            result = self.ik.solve_position(above, HOME_Q)
+            return result.q if result.success else None
+        store = self.library.store
+        seeds = [self.data.qpos[self.scene.arm_qpos].copy(), HOME_Q]
+        seeds += [store.get(name) for name in store.names()]
+        for seed in seeds:
+            result = self.ik.solve_pose(above, goal_quat, seed)
+            if result.success:
+                return result.q
+        return None
+
+
+def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(4)
+    mujoco.mju_mulQuat(out, a, b)
+    return out
+
+
+def _conj(q: np.ndarray) -> np.ndarray:
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    out = np.empty(3)
+    mujoco.mju_rotVecQuat(out, v, q)
+    return out
