@@ -1,10 +1,18 @@
-"""The project's main job, headless.
+"""The project's main job: the hybrid assembly, headless.
 
-For now (the assembly strategies are still being built) it builds the work cell, renders it
-from the front and the top camera to PNG files and prints a model summary: the robot's limits,
-masses, the blocks and their target poses. It grows into the hybrid assembly demo.
+Runs the hybrid strategy (reach by planning, grasp and place by DMPs, sequenced by the behaviour
+tree) on the default work cell with position-only perception and the feeder and assembly site
+moved by a seeded offset, and writes to ``--out``:
 
-Usage: ``python -m scripts.run_assembly [--robot iiwa14] [--out outputs]``
+- ``assembly.mp4``: the run from the front camera;
+- ``tcp_trajectory.png``: the 3-D TCP path, planned segments red, DMP segments yellow (Fig. 12);
+- ``assembly_summary.json``: outcome, errors, times, the tree's leaf log;
+- ``scene_front.png``, ``scene_top.png``, ``model_summary.json``: the work cell at rest.
+
+It prints a success summary. Usage::
+
+    python -m scripts.run_assembly [--robot iiwa14] [--strategy hybrid] [--perception position_only]
+        [--offset 0.16] [--seed 0] [--episodes 1] [--no-video] [--out outputs]
 """
 
 from __future__ import annotations
@@ -12,17 +20,24 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import tempfile
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import imageio.v2 as imageio
 import imageio.v3 as iio
 import mujoco
 import numpy as np
 
+from hybrid_env.perception import PERCEPTION_MODES
+from hybrid_env.plots import plot_trajectory
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.scene import Scene, build_scene
+from hybrid_env.strategies import STRATEGIES, EpisodeResult, run_episode
 from skills.fileio import atomic_write, atomic_write_text
+
+VIDEO_FPS = 20
 
 
 def render(scene: Scene, camera: str, width: int, height: int) -> np.ndarray:
@@ -71,39 +86,126 @@ def summary(scene: Scene) -> dict[str, object]:
     }
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Render the work cell and write the summary."""
+class VideoRecorder:
+    """Renders frames at :data:`VIDEO_FPS` of simulated time into an MP4 written atomically."""
+
+    def __init__(self, path: Path, width: int, height: int) -> None:
+        self.path = path
+        self.width, self.height = width, height
+        self._renderer: mujoco.Renderer | None = None
+        self._frames: list[np.ndarray] = []
+        self._next = 0.0
+
+    def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Add a frame if 1/fps of simulated time has passed since the last one."""
+        if data.time + 1e-9 < self._next:
+            return
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(model, height=self.height, width=self.width)
+        self._renderer.update_scene(data, camera="front")
+        self._frames.append(self._renderer.render())
+        self._next = data.time + 1.0 / VIDEO_FPS
+
+    def close(self) -> int:
+        """Write the video; returns the number of frames."""
+        if self._renderer is not None:
+            self._renderer.close()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=self.path.parent) as folder:
+            temporary = Path(folder) / self.path.name
+            with imageio.get_writer(temporary, fps=VIDEO_FPS, macro_block_size=8) as writer:
+                for frame in self._frames:
+                    writer.append_data(frame)
+            os.replace(temporary, self.path)
+        return len(self._frames)
+
+
+def episode_summary(result: EpisodeResult) -> dict[str, object]:
+    """The JSON record of one episode."""
+    return {
+        "strategy": result.strategy,
+        "robot": result.robot,
+        "perception": result.perception,
+        "seed": result.seed,
+        "success": result.success,
+        "position_error_mm": round(result.position_error * 1e3, 3),
+        "orientation_error_deg": round(float(np.degrees(result.orientation_error)), 3),
+        "simulated_time_s": round(result.duration, 3),
+        "compute_time_s": round(result.compute_time, 3),
+        "peak_contact_force_n": round(result.peak_contact_force, 2),
+        "tree": {
+            "status": result.run.status,
+            "ticks": result.run.ticks,
+            "reason": result.run.reason,
+        },
+        "leaves": [
+            {"leaf": r.leaf, "status": r.status, "reason": r.reason, "tick": r.tick}
+            for r in result.run.log
+        ],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the assembly, write the outputs, print the summary; 0 if every episode succeeded."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14")
-    parser.add_argument("--n-blocks", type=int, default=3)
-    parser.add_argument("--block-seed", type=int, default=0)
-    parser.add_argument("--width", type=int, default=960)
-    parser.add_argument("--height", type=int, default=720)
+    parser.add_argument("--strategy", choices=STRATEGIES, default="hybrid")
+    parser.add_argument("--perception", choices=PERCEPTION_MODES, default="position_only")
+    parser.add_argument("--offset", type=float, default=0.16, help="± feeder/site offset (m)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--episodes", type=int, default=1)
+    parser.add_argument("--no-video", action="store_true")
+    parser.add_argument("--width", type=int, default=480)
+    parser.add_argument("--height", type=int, default=360)
     parser.add_argument("--out", type=Path, default=Path("outputs"))
     args = parser.parse_args(argv)
-    scene = build_scene(robot=args.robot, n_blocks=args.n_blocks, block_seed=args.block_seed)
+    if args.episodes < 1 or args.offset < 0:
+        parser.error("--episodes must be >= 1 and --offset >= 0")
+    scene = build_scene(robot=args.robot)
     for camera in ("front", "top"):
         image = render(scene, camera, args.width, args.height)
-        path = args.out / f"scene_{camera}.png"
         atomic_write(
-            path,
+            args.out / f"scene_{camera}.png",
             lambda handle, img=image: handle.write(iio.imwrite("<bytes>", img, extension=".png")),
         )
-        print(f"wrote {path}")
-    facts = summary(scene)
-    atomic_write_text(args.out / "model_summary.json", json.dumps(facts, indent=2) + "\n")
-    print(f"wrote {args.out / 'model_summary.json'}")
-    print(
-        f"{facts['robot']}: nq={facts['nq']} nv={facts['nv']} nu={facts['nu']} "
-        f"bodies={facts['nbody']} geoms={facts['ngeom']} robot mass={facts['robot_mass_kg']} kg, "
-        f"dt={facts['timestep_s']} s"
-    )
-    for block in facts["blocks"]:
-        print(
-            f"  {block['name']}: cell {block['cell']}, {block['mass_kg']} kg, "
-            f"{block['across_m']} m across, target {block['target_position_m']}"
+    atomic_write_text(args.out / "model_summary.json", json.dumps(summary(scene), indent=2) + "\n")
+    records = []
+    for index in range(args.episodes):
+        seed = args.seed + index
+        video = (
+            None
+            if args.no_video or index > 0
+            else VideoRecorder(args.out / "assembly.mp4", args.width, args.height)
         )
+        result = run_episode(
+            args.strategy,
+            robot=args.robot,
+            perception=args.perception,
+            pick_offset=args.offset,
+            place_offset=args.offset,
+            seed=seed,
+            on_step=video,
+        )
+        if video is not None:
+            frames = video.close()
+            print(f"wrote {video.path} ({frames} frames)")
+        if index == 0:
+            title = f"{args.strategy}, {args.robot}, {args.perception}, seed {seed}"
+            figure = plot_trajectory(result.trajectory, args.out / "tcp_trajectory.png", title)
+            print(f"wrote {figure}")
+        records.append(episode_summary(result))
+        print(
+            f"seed {seed}: {'SUCCESS' if result.success else 'FAILURE'} — block "
+            f"{result.position_error * 1e3:.1f} mm, {np.degrees(result.orientation_error):.1f}° "
+            f"from its slot; {result.duration:.1f} s simulated in {result.compute_time:.1f} s; "
+            f"peak contact {result.peak_contact_force:.0f} N; {result.run.reason}"
+        )
+    successes = sum(r["success"] for r in records)
+    report = {"episodes": records, "successes": successes, "episodes_run": len(records)}
+    atomic_write_text(args.out / "assembly_summary.json", json.dumps(report, indent=2) + "\n")
+    print(f"{args.strategy}: {successes}/{len(records)} assembled; summary in {args.out}")
+    return 0 if successes == len(records) else 1
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

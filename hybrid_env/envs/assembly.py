@@ -325,6 +325,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         mujoco.mju_mat2Quat(self._ref_quat, self.data.site_xmat[self.scene.tcp_site])
         self._current = 0
         self._unstable = False
+        self._peak_force = 0.0
 
     def before_substep(self) -> None:
         """Compute the impedance controller's torques for this 1 ms step."""
@@ -359,6 +360,12 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.before_substep()
         mujoco.mj_step(self.model, self.data)
         self.after_substep()
+
+    @property
+    def peak_contact_force(self) -> float:
+        """Largest robot contact normal force (N) since the last :meth:`step` (or, for skills
+        that only call :meth:`physics_step`, since the episode started)."""
+        return self._peak_force
 
     @property
     def sim_unstable(self) -> bool:

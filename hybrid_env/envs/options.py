@@ -39,6 +39,7 @@ Frames and units: world frame; metres, radians, seconds; quaternions (w, x, y, z
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from collections.abc import Callable
@@ -77,6 +78,8 @@ APPROACH_HEIGHT = 0.1
 """Height (m) above the perceived target at which ``reach_pose`` ends."""
 PLACE_CLEARANCE = 0.003
 """Height (m) of the held block above its slot when placing ends."""
+FINE_SETTLE_TIME = 5.0
+"""Time (s) a fine option may run past 1.5 τ of its DMP (phase stopping slows it down)."""
 _NAME = re.compile(r"^(\w+)\((\w+)\)$")
 
 
@@ -93,7 +96,8 @@ class FineSkill:
         dmp: the DMP.
         target: ``"block"`` or ``"slot"``: what its goal is relative to.
         gripper_events: (time s, ctrl) pairs from the demonstration, applied during the run
-            (time scaled with the DMP's τ); empty for skills without gripper actions.
+            when the DMP's phase reaches the demonstration's phase at that time (so they slow
+            down with phase stopping); empty for skills without gripper actions.
         align: move horizontally over the target before the DMP runs (see
             :class:`FineOption`).
     """
@@ -274,10 +278,16 @@ class FineOption(_Base):
 
     def _begin_dmp(self) -> OptionResult:
         self._follower = DMPFollower(
-            self.robot, self.skill.dmp, self._goal, position_tolerance=0.003
+            self.robot,
+            self.skill.dmp,
+            self._goal,
+            position_tolerance=0.003,
+            timeout=1.5 * self.skill.dmp.tau + FINE_SETTLE_TIME,
         )
-        scale = self._follower.state.tau / self.skill.dmp.tau
-        self._events = [(t * scale, ctrl) for t, ctrl in self.skill.gripper_events]
+        dmp = self.skill.dmp
+        self._events = [
+            (math.exp(-dmp.alpha_x * t / dmp.tau), ctrl) for t, ctrl in self.skill.gripper_events
+        ]
         return OptionResult.running()
 
     def step(self) -> OptionResult:
@@ -292,7 +302,7 @@ class FineOption(_Base):
                 )
             return self._begin_dmp()
         assert self._follower is not None
-        while self._events and self._follower.state.time >= self._events[0][0]:
+        while self._events and self._follower.state.phase <= self._events[0][0]:
             self.robot.set_gripper(self._events.pop(0)[1])
         outcome = self._follower.step(self.steps_per_tick)
         if outcome is None:
@@ -395,9 +405,16 @@ class SimulatedRobot:
     Args:
         env: the unwrapped low-level env, reset to an episode.
         library: the option library of the env's robot.
+        on_step: called with the model and data every 10 ms of simulated time (e.g. to record
+            video frames).
     """
 
-    def __init__(self, env: IiwaBlockAssemblyEnv, library: OptionLibrary) -> None:
+    def __init__(
+        self,
+        env: IiwaBlockAssemblyEnv,
+        library: OptionLibrary,
+        on_step: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
+    ) -> None:
         if library.robot != env.scene.robot.name:
             raise OptionSpecError(
                 f"the option library is for {library.robot}, "
@@ -417,6 +434,7 @@ class SimulatedRobot:
         )
         self.ik = IKSolver(robot.model, robot.tcp_frame, rest=HOME_Q)
         self.log = TrajectoryLog()
+        self._on_step = on_step
         self._kind = "move"
         self._steps = 0
         self._approach: dict[str, np.ndarray] = {}
@@ -435,6 +453,8 @@ class SimulatedRobot:
         if self._steps % 10 == 0:
             self.log.positions.append(self.data.site_xpos[self.scene.tcp_site].copy())
             self.log.kinds.append(self._kind)
+            if self._on_step is not None:
+                self._on_step(self.env.model, self.data)
 
     def close(self) -> None:
         """Release the planner's OMPL objects."""
