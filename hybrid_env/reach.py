@@ -6,6 +6,15 @@ pose follows the forward kinematics of the timed path, ``FK(q(t))``, with the pa
 the redundant elbow goes where the planner put it. After the path ends the reference holds the
 goal until the joints settle within a tolerance or a time-out passes.
 
+A path through the iiwa's elbow or wrist singularity (joint 4 or joint 6 changes sign or comes
+within :data:`SINGULAR_ANGLE` of zero) cannot be followed in Cartesian space: at the elbow
+singularity the two elbow branches have the same TCP pose and the controller may take the other
+one (seen in 5 of 50 random reaches, ending 2.5 rad from the goal); near the wrist singularity
+the Cartesian controller drives joints 5 and 7 past their velocity limits (1.39 × once in 50).
+Such a path is followed by the joint impedance controller instead
+(:class:`~hybrid_env.control.JointImpedanceController` tracking ``q(t)``, ``q̇(t)``), with a
+bumpless hand-over in both directions.
+
 Frames and units: world frame; metres, radians, seconds; quaternions (w, x, y, z).
 """
 
@@ -18,7 +27,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from hybrid_env.control import CartesianImpedanceController
+from hybrid_env.control import CartesianImpedanceController, ControlLoop, JointImpedanceController
 from hybrid_env.scene import Scene
 from skills.planning import TimedPath
 
@@ -29,6 +38,7 @@ class ArmSimulation(Protocol):
     scene: Scene
     data: mujoco.MjData
     controller: CartesianImpedanceController
+    loop: ControlLoop
 
     @property
     def sim_unstable(self) -> bool:
@@ -38,6 +48,23 @@ class ArmSimulation(Protocol):
     def physics_step(self) -> None:
         """Apply the controller and advance the physics by one timestep."""
         ...
+
+
+SINGULAR_ANGLE = 0.1
+"""Joint-4 or joint-6 angle (rad) below which a path counts as passing the elbow or wrist
+singularity."""
+
+JOINT_STIFFNESS = np.array([800.0, 800.0, 500.0, 500.0, 200.0, 100.0, 100.0])
+"""Joint impedance stiffness (N·m/rad) for paths through a singularity."""
+
+
+def passes_singularity(q: np.ndarray) -> bool:
+    """Whether a joint path (T, 7) takes joint 4 (elbow) or joint 6 (wrist) within
+    :data:`SINGULAR_ANGLE` of zero, or across it."""
+    joints = q[:, [3, 5]]
+    near = np.abs(joints) < SINGULAR_ANGLE
+    crossing = np.sign(joints[1:]) != np.sign(joints[:-1])
+    return bool(np.any(near) or np.any(crossing))
 
 
 @dataclass(frozen=True)
@@ -51,6 +78,8 @@ class ReachOutcome:
         final_joint_error: largest absolute joint error (rad) at the end.
         joint_path: (T, 7) joint positions (rad) recorded at every physics step.
         peak_velocity_ratio: largest |q̇_i| / velocity limit_i seen during the reach.
+        joint_space: whether the joint impedance controller followed the path (it passes a
+            singularity), rather than the Cartesian one.
     """
 
     success: bool
@@ -59,6 +88,7 @@ class ReachOutcome:
     final_joint_error: float
     joint_path: np.ndarray
     peak_velocity_ratio: float
+    joint_space: bool = False
 
 
 def reference_path(
@@ -109,7 +139,8 @@ class TrajectoryFollower:
         robot = sim.scene.robot
         dt = sim.scene.model.opt.timestep
         self.dt = dt
-        _, self._q_ref, qd_ref = trajectory.sample_uniform(dt)
+        _, self._q_ref, self._qd_ref = trajectory.sample_uniform(dt)
+        qd_ref = self._qd_ref
         pin_data = robot.model.createData()
         self._positions, self._quats, self._twists = reference_path(
             robot.model, pin_data, robot.tcp_frame, self._q_ref, qd_ref
@@ -126,6 +157,11 @@ class TrajectoryFollower:
         self._peak = 0.0
         self.done = False
         self.outcome: ReachOutcome | None = None
+        self.joint_space = passes_singularity(self._q_ref)
+        self._joint: JointImpedanceController | None = None
+        if self.joint_space:
+            self._joint = JointImpedanceController(robot.model, stiffness=JOINT_STIFFNESS)
+            sim.loop.switch(self._joint, sim.data)
 
     def step(self, n_steps: int) -> ReachOutcome | None:
         """Advance up to ``n_steps`` physics steps; the outcome once finished, else None."""
@@ -138,10 +174,14 @@ class TrajectoryFollower:
                 break
             i = self._index
             k = min(i, path_length - 1)
-            controller.set_reference(
-                self._positions[k], self._quats[k], self._twists[k] if i < path_length else zero
-            )
-            controller.set_nullspace(configuration=self._q_ref[k])
+            if self._joint is not None:
+                moving = i < path_length
+                self._joint.set_reference(self._q_ref[k], self._qd_ref[k] if moving else None)
+            else:
+                controller.set_reference(
+                    self._positions[k], self._quats[k], self._twists[k] if i < path_length else zero
+                )
+                controller.set_nullspace(configuration=self._q_ref[k])
             sim.physics_step()
             q = data.qpos[scene.arm_qpos]
             qd = data.qvel[scene.arm_dof]
@@ -164,6 +204,8 @@ class TrajectoryFollower:
 
     def _finish(self, success: bool, reason: str) -> None:
         self.done = True
+        if self._joint is not None:
+            self.sim.loop.switch(self.sim.controller, self.sim.data)
         self.sim.controller.set_nullspace(stiffness=self._previous_ns)
         steps = self._index
         self.outcome = ReachOutcome(
@@ -173,6 +215,7 @@ class TrajectoryFollower:
             final_joint_error=float(np.max(np.abs(self._path[steps - 1] - self._goal))),
             joint_path=self._path[:steps].copy(),
             peak_velocity_ratio=self._peak,
+            joint_space=self.joint_space,
         )
 
 

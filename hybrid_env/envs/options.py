@@ -425,6 +425,7 @@ class SimulatedRobot:
         self.scene = env.scene
         self.data = env.data
         self.controller = env.controller
+        self.loop = env.loop
         self.dt = env.model.opt.timestep
         robot = self.scene.robot
         self.checker = WorkCellChecker(self.scene)

@@ -1,0 +1,362 @@
+"""Plan a reach to a stored, named joint configuration and execute it in the simulator.
+
+The published planning node: given the name of a stored configuration it plans a collision-free
+joint path from the arm's current configuration to it in the work cell
+(:class:`hybrid_env.collision.WorkCellChecker`, :class:`skills.planning.JointSpacePlanner`,
+RRTConnect with a 0.015 m planning margin and a dense re-check) and executes the timed path
+through the Cartesian impedance controller (:func:`hybrid_env.reach.follow_trajectory`)::
+
+    python -m scripts.move_to [NAME] [--robot iiwa14|iiwa7] [--file PATH] [--start NAME|home]
+                              [--viewer | --video PATH.mp4] [--seed N]
+
+Without NAME the valid names are listed and one is read from stdin (asked again while it is
+unknown). ``--file`` defaults to ``configs/configurations/<robot>.yaml``; ``--start`` names the
+configuration the arm rests at before the reach (default ``home``: the stored one, else
+:data:`hybrid_env.scene.HOME_Q`). ``--viewer`` shows the execution in the MuJoCo viewer
+(needs a display; close the window to quit). ``--video`` renders it headless from the
+``front`` camera at :data:`VIDEO_FPS` frames per second into an mp4 file, written atomically.
+``--seed`` seeds the episode and OMPL's sampler (OMPL can be seeded once per process).
+
+Printed: the plan's status and reason, the stage timings (ms, wall clock), the trajectory's
+duration (s), the execution outcome, the peak joint speed as a fraction of the velocity limits
+and the final joint error (rad).
+
+Exit status: 0 when the plan succeeded and the arm settled at the goal, 1 when a name, file or
+option is rejected, the plan fails (its status and reason are printed) or the execution fails,
+2 for a usage error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TextIO
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium
+import imageio.v2 as imageio
+import mujoco
+import numpy as np
+
+from hybrid_env.collision import WorkCellChecker
+from hybrid_env.demonstrator import start_at
+from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
+from hybrid_env.reach import ReachOutcome, TrajectoryFollower
+from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
+from hybrid_env.scene import HOME_Q
+from scripts.store_configuration import has_display
+from skills.configurations import ConfigurationError, ConfigurationStore
+from skills.errors import FileFormatError
+from skills.planning import JointSpacePlanner, PlannerSettings, PlanResult, TimedPath, seed_ompl
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "configurations"
+ENV_ID = "hybrid_env/IiwaBlockAssembly-v0"
+PLANNER_SETTINGS = PlannerSettings(planning_margin=0.015, time_limit=2.0)
+"""The planning query: RRTConnect, 0.015 m clearance while searching, 2 s time-out, half the
+joint velocity limits and 2 rad/s² in the time parameterisation."""
+VIDEO_FPS = 30
+"""Frame rate (Hz) of the rendered video."""
+VIDEO_SIZE = (640, 480)
+"""Width and height (pixels) of the rendered video."""
+VIEWER_FPS = 60
+"""Rate (Hz) at which the viewer is refreshed, in real time."""
+
+FrameCallback = Callable[[], None]
+
+
+class CommandError(Exception):
+    """A rejected name, file or option, or a failed plan or execution; the message says why."""
+
+
+def default_file(robot: str) -> Path:
+    """The configuration file of ``robot``: ``configs/configurations/<robot>.yaml``."""
+    return CONFIG_DIR / f"{robot}.yaml"
+
+
+def make_env(robot: str, seed: int | None) -> IiwaBlockAssemblyEnv:
+    """The low-level assembly env of ``robot``, reset with ``seed``."""
+    env = gymnasium.make(ENV_ID, robot=robot).unwrapped
+    assert isinstance(env, IiwaBlockAssemblyEnv)
+    env.reset(seed=seed)
+    return env
+
+
+def open_store(env: IiwaBlockAssemblyEnv, path: Path) -> ConfigurationStore:
+    """The configuration store of the env's robot in ``path``.
+
+    Raises:
+        CommandError: the file is missing, invalid or for another robot.
+    """
+    robot = env.scene.robot
+    if not path.is_file():
+        raise CommandError(f"no configuration file {path}")
+    try:
+        return ConfigurationStore(
+            path, robot.name, ARM_JOINTS, robot.limits.lower, robot.limits.upper
+        )
+    except (ConfigurationError, FileFormatError) as exc:
+        raise CommandError(str(exc)) from exc
+
+
+def valid_names(store: ConfigurationStore) -> str:
+    """The stored names, comma-separated."""
+    return ", ".join(store.names())
+
+
+def ask_name(store: ConfigurationStore, stdin: TextIO) -> str:
+    """Read a stored configuration's name from ``stdin``, asking again while it is unknown.
+
+    Raises:
+        CommandError: ``stdin`` ended before a valid name was given.
+    """
+    print(f"configurations: {valid_names(store)}")
+    while True:
+        print("move to: ", end="", flush=True)
+        line = stdin.readline()
+        if not line:
+            print()
+            raise CommandError("no configuration name given (end of input)")
+        name = line.strip()
+        if name in store:
+            return name
+        print(f"unknown configuration {name!r}; valid names: {valid_names(store)}")
+
+
+def configuration(store: ConfigurationStore, name: str, what: str) -> np.ndarray:
+    """Joint positions (rad) stored under ``name``.
+
+    Raises:
+        CommandError: ``name`` is not stored.
+    """
+    if name not in store:
+        raise CommandError(
+            f"unknown {what} configuration {name!r} in {store.path}; "
+            f"valid names: {valid_names(store)}"
+        )
+    return store.get(name)
+
+
+def start_configuration(store: ConfigurationStore, name: str) -> np.ndarray:
+    """The start's joint positions (rad): ``name``'s, or ``HOME_Q`` for an unstored ``home``."""
+    if name == "home" and name not in store:
+        return HOME_Q.copy()
+    return configuration(store, name, "start")
+
+
+def plan(env: IiwaBlockAssemblyEnv, start: np.ndarray, goal: np.ndarray) -> PlanResult:
+    """Plan from ``start`` to ``goal`` (rad) in the env's work cell with its current blocks."""
+    checker = WorkCellChecker(env.scene)
+    checker.sync(env.data)
+    limits = env.scene.robot.limits
+    with JointSpacePlanner(
+        limits.lower, limits.upper, limits.velocity, checker, PLANNER_SETTINGS
+    ) as planner:
+        return planner.plan(start, goal)
+
+
+def execute(
+    env: IiwaBlockAssemblyEnv,
+    trajectory: TimedPath,
+    on_frame: FrameCallback | None = None,
+    fps: float = VIDEO_FPS,
+) -> ReachOutcome:
+    """Follow ``trajectory`` through the impedance controller until the joints settle.
+
+    Args:
+        env: the env, its arm at rest at the trajectory's start.
+        trajectory: the timed joint path.
+        on_frame: called once at the start and then every ``1 / fps`` s of simulated time.
+        fps: the frame rate (Hz) of ``on_frame``.
+    """
+    follower = TrajectoryFollower(env, trajectory)
+    steps_per_frame = 1.0 / (fps * env.model.opt.timestep)
+    if on_frame is not None:
+        on_frame()
+    steps, frame, outcome = 0, 0, None
+    while outcome is None:
+        frame += 1
+        target = round(frame * steps_per_frame)
+        outcome = follower.step(target - steps)
+        steps = target
+        if on_frame is not None:
+            on_frame()
+    return outcome
+
+
+def write_video(env: IiwaBlockAssemblyEnv, trajectory: TimedPath, path: Path) -> ReachOutcome:
+    """Execute ``trajectory`` while rendering the ``front`` camera into the mp4 file ``path``.
+
+    The frames go to a temporary file in ``path``'s folder that replaces ``path`` once complete,
+    so ``path`` never holds a partial video. Shadows are off: rendered in software, the shadow
+    map would take three quarters of each frame's time.
+    """
+    width, height = VIDEO_SIZE
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, temporary = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".mp4", dir=path.parent)
+    os.fchmod(fd, 0o666 & ~_umask())
+    os.close(fd)
+    try:
+        with (
+            mujoco.Renderer(env.model, height=height, width=width) as renderer,
+            imageio.get_writer(temporary, format="FFMPEG", fps=VIDEO_FPS) as writer,
+        ):
+            renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+
+            def record() -> None:
+                renderer.update_scene(env.data, camera="front")
+                writer.append_data(renderer.render())
+
+            outcome = execute(env, trajectory, record)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return outcome
+
+
+def _umask() -> int:
+    """The process's file-creation mask (read by setting and restoring it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+@contextmanager
+def viewer_frames(env: IiwaBlockAssemblyEnv) -> Iterator[FrameCallback]:
+    """Open the passive viewer; yield a frame callback that syncs it in real time.
+
+    On leaving, the controller keeps holding the goal until the window is closed.
+
+    """
+    import mujoco.viewer
+
+    with mujoco.viewer.launch_passive(env.model, env.data) as viewer:
+        period = 1.0 / VIEWER_FPS
+        deadline = time.perf_counter()
+
+        def sync() -> None:
+            nonlocal deadline
+            viewer.sync()
+            deadline += period
+            time.sleep(max(0.0, deadline - time.perf_counter()))
+
+        yield sync
+        steps = round(period / env.model.opt.timestep)
+        while viewer.is_running():
+            for _ in range(steps):
+                env.physics_step()
+            sync()
+
+
+def run_execution(
+    env: IiwaBlockAssemblyEnv, trajectory: TimedPath, args: argparse.Namespace
+) -> ReachOutcome:
+    """Execute the trajectory headless, into a video or in the viewer, as ``args`` ask, and
+    print the outcome (in the viewer before the window is closed)."""
+    if args.viewer:
+        with viewer_frames(env) as on_frame:
+            outcome = execute(env, trajectory, on_frame, VIEWER_FPS)
+            report_outcome(outcome)
+        return outcome
+    if args.video is not None:
+        outcome = write_video(env, trajectory, args.video)
+        print(f"video: {args.video}")
+    else:
+        outcome = execute(env, trajectory)
+    report_outcome(outcome)
+    return outcome
+
+
+def report_plan(result: PlanResult) -> None:
+    """Print the plan's status, reason and stage timings (ms)."""
+    print(f"plan: {result.status.value}: {result.reason}")
+    timings = result.timings
+    stages = {
+        "planning": timings.planning,
+        "simplification": timings.simplification,
+        "time parameterisation": timings.time_parameterisation,
+        "dense check": timings.dense_check,
+        "total": timings.total,
+    }
+    print("  timings (ms): " + ", ".join(f"{k} {1e3 * v:.1f}" for k, v in stages.items()))
+    if result.trajectory is not None:
+        print(f"  trajectory: {result.trajectory.duration:.3f} s, {len(result.path)} waypoints")
+
+
+def report_outcome(outcome: ReachOutcome) -> None:
+    """Print how the execution ended."""
+    status = "success" if outcome.success else "failure"
+    print(f"execution: {status}: {outcome.reason}")
+    print(f"  duration (simulated): {outcome.duration:.3f} s")
+    print(f"  peak joint speed / velocity limit: {outcome.peak_velocity_ratio:.3f}")
+    print(f"  final joint error: {outcome.final_joint_error:.5f} rad")
+
+
+def run(args: argparse.Namespace, stdin: TextIO) -> None:
+    """Carry out the parsed command.
+
+    Raises:
+        CommandError: a rejected name, file or option, a failed plan or a failed execution.
+    """
+    if args.viewer and not has_display():
+        raise CommandError("--viewer needs a display (DISPLAY is not set); use --video PATH.mp4")
+    if args.video is not None and args.video.suffix.lower() != ".mp4":
+        raise CommandError(f"--video must name an .mp4 file, got {args.video}")
+    if args.seed is not None:
+        seed_ompl(args.seed)
+    env = make_env(args.robot, args.seed)
+    try:
+        store = open_store(env, args.file or default_file(args.robot))
+        start = start_configuration(store, args.start)
+        name = args.name if args.name is not None else ask_name(store, stdin)
+        goal = configuration(store, name, "goal")
+        start_at(env, start)
+        print(f"{args.robot}: {args.start} -> {name}")
+        result = plan(env, start, goal)
+        report_plan(result)
+        if result.trajectory is None:
+            raise CommandError(f"planning failed: {result.status.value}: {result.reason}")
+        outcome = run_execution(env, result.trajectory, args)
+        if not outcome.success:
+            raise CommandError(f"execution failed: {outcome.reason}")
+    finally:
+        env.close()
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m scripts.move_to",
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("name", nargs="?", help="the goal configuration (asked for if omitted)")
+    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14")
+    parser.add_argument("--file", type=Path, help="configuration file (default per robot)")
+    parser.add_argument("--start", default="home", help="start configuration (default home)")
+    output = parser.add_mutually_exclusive_group()
+    output.add_argument("--viewer", action="store_true", help="show the execution in the viewer")
+    output.add_argument("--video", type=Path, metavar="PATH.mp4", help="render it to an mp4")
+    parser.add_argument("--seed", type=int, help="seed of the episode and of OMPL's sampler")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status (see the module docstring)."""
+    args = _parser().parse_args(argv)
+    try:
+        run(args, sys.stdin)
+    except CommandError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
