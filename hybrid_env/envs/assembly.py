@@ -297,6 +297,14 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             return self.perception.observe(position, quat, self._slot_error)
         raise EnvSpecError(f"unknown perception target {target!r}; accepted: block, slot")
 
+    def observation(self) -> dict[str, np.ndarray]:
+        """The observation of the current state (see the class documentation)."""
+        return self._observation()
+
+    def step_info(self, obs: dict[str, np.ndarray]) -> dict[str, Any]:
+        """The ``info`` dict that :meth:`step` would return for ``obs`` now."""
+        return self._info(obs)
+
     @property
     def current_block(self) -> int:
         """Index of the block the episode is placing now."""

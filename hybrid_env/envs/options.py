@@ -281,6 +281,7 @@ class FineOption(_Base):
             self.robot,
             self.skill.dmp,
             self._goal,
+            self.robot.fine_orientation(self.skill),
             position_tolerance=0.003,
             timeout=1.5 * self.skill.dmp.tau + FINE_SETTLE_TIME,
         )
@@ -435,6 +436,8 @@ class SimulatedRobot:
         )
         self.ik = IKSolver(robot.model, robot.tcp_frame, rest=HOME_Q)
         self.log = TrajectoryLog()
+        self.goal_correction = np.zeros(4)
+        """Added to fine goals: dx, dy, dz (m, world) and dyaw (rad about world z)."""
         self._on_step = on_step
         self._kind = "move"
         self._steps = 0
@@ -573,6 +576,7 @@ class SimulatedRobot:
         the goal orientation is the demonstrated one.
         """
         goal = self.env.perceive(skill.target).position + self._demo_offsets[skill.name]
+        goal = goal + self.goal_correction[:3]
         if skill.target == "slot" and self.block_grasped():
             tcp_position, tcp_quat = tcp_pose(self)
             held = self.env.perceive("block").position
@@ -580,6 +584,13 @@ class SimulatedRobot:
             nominal, _ = nominal_block_pose_in_tcp(self.scene, self.block)
             goal = goal + _rotate(skill.dmp.goal_quaternion, nominal - in_hand)
         return goal
+
+    def fine_orientation(self, skill: FineSkill) -> np.ndarray:
+        """The goal orientation of ``skill``: the demonstrated one, turned by the correction's
+        dyaw about the world z axis."""
+        yaw = float(self.goal_correction[3])
+        turn = np.array([math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0)])
+        return _mul(turn, skill.dmp.goal_quaternion)
 
     def _above(self) -> tuple[np.ndarray, None]:
         position, _ = tcp_pose(self)
