@@ -42,3 +42,33 @@ def test_planning_only_succeeds_with_exact_perception():
 def test_unknown_strategy_names_the_accepted_ones():
     with pytest.raises(StrategyError, match="planning_only, dmp_only, hybrid"):
         run_episode("learned")
+
+
+class Push:
+    """A person's push: a constant force (N, world) on an arm link during a time window (s)."""
+
+    def __init__(self, body: str, force: np.ndarray, start: float, duration: float) -> None:
+        self.body, self.force = body, force
+        self.start, self.end = start, start + duration
+        self.applied = 0.0
+
+    def __call__(self, model, data) -> None:
+        body = model.body(self.body).id
+        if self.start <= data.time < self.end:
+            data.xfrc_applied[body, :3] = self.force
+            self.applied = max(self.applied, float(np.linalg.norm(self.force)))
+        else:
+            data.xfrc_applied[body, :3] = 0.0
+
+
+@pytest.mark.slow
+def test_a_20_newton_push_during_a_reach_is_absorbed_and_the_assembly_succeeds():
+    # reach(grasp) runs from about 0.4 s to 3.4 s of the episode
+    push = Push("robot/link4", np.array([0.0, 20.0, 0.0]), start=1.5, duration=0.5)
+    result = run_episode(
+        "hybrid", perception="position_only", pick_offset=0.1, seed=2, on_step=push
+    )
+    assert push.applied == pytest.approx(20.0)
+    assert result.success, result.run.reason
+    # the impedance-controlled arm meets nothing hard: contacts stay those of grasping and placing
+    assert result.peak_contact_force < 60.0
