@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from hybrid_env import quaternions
 from hybrid_env.errors import ModelFileError, UnknownRobotError
 
 ROBOT_NAMES: tuple[str, ...] = ("iiwa7", "iiwa14")
@@ -57,12 +58,6 @@ def arm_spec(name: str, *, gripper: bool = True) -> mujoco.MjSpec:
     return spec
 
 
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, a, b)
-    return out
-
-
 def inline_frames(xml: str) -> str:
     """Fold every ``<frame>`` element of an MJCF string into the elements it holds.
 
@@ -88,7 +83,7 @@ def inline_frames(xml: str) -> str:
                 rotated = np.empty(3)
                 mujoco.mju_rotVecQuat(rotated, c_pos, f_quat)
                 grandchild.set("pos", " ".join(repr(float(v)) for v in f_pos + rotated))
-                quat = _quat_mul(f_quat, c_quat / np.linalg.norm(c_quat))
+                quat = quaternions.multiply(f_quat, c_quat / np.linalg.norm(c_quat))
                 grandchild.set("quat", " ".join(repr(float(v)) for v in quat))
                 parent.insert(index + offset, grandchild)
             fold(parent)

@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
 
+from hybrid_env import quaternions as quat
 from hybrid_env.control import CartesianImpedanceController, ControlLoop, FilterFactors
 from hybrid_env.envs.rewards import REWARD_TYPES, compute_reward, is_success, pose_errors
 from hybrid_env.errors import HybridEnvError
@@ -73,22 +74,6 @@ def _offset_range(
             f"{name} must be a range >= 0 m or [[x_lo, x_hi], [y_lo, y_hi]], got {value!r}"
         )
     return arr
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, a, b)
-    return out
-
-
-def _quat_conj(q: np.ndarray) -> np.ndarray:
-    return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    out = np.empty(3)
-    mujoco.mju_rotVecQuat(out, v, q)
-    return out
 
 
 class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
@@ -512,7 +497,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if angle > 1e-12:
             delta = np.empty(4)
             mujoco.mju_axisAngle2Quat(delta, rotation / angle, angle)
-            self._ref_quat = _quat_mul(delta, self._ref_quat)
+            self._ref_quat = quat.multiply(delta, self._ref_quat)
             self._ref_quat /= np.linalg.norm(self._ref_quat)
         self.controller.set_reference(self._ref_pos, self._ref_quat)
         self.data.ctrl[self.scene.gripper_actuator] = float(np.clip(action[6], 0.0, 1.0))
@@ -543,9 +528,9 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         slot_pos, slot_quat = scene.target_pose(self._current)
         seen_block = self.perception.observe(block_pos, block_quat, self._block_error)
         seen_slot = self.perception.observe(slot_pos, slot_quat, self._slot_error)
-        inverse = _quat_conj(tcp_quat)
-        block_in_tcp = _rotate(inverse, seen_block.position - tcp_pos)
-        quat_in_tcp = _quat_mul(inverse, seen_block.quat)
+        inverse = quat.conjugate(tcp_quat)
+        block_in_tcp = quat.rotate(inverse, seen_block.position - tcp_pos)
+        quat_in_tcp = quat.multiply(inverse, seen_block.quat)
         observation = np.concatenate(
             [
                 data.qpos[scene.arm_qpos],

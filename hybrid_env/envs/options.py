@@ -51,6 +51,7 @@ import mujoco
 import numpy as np
 import yaml
 
+from hybrid_env import quaternions as quat
 from hybrid_env.collision import (
     WorkCellChecker,
     block_pose_in_tcp,
@@ -580,9 +581,9 @@ class SimulatedRobot:
         if skill.target == "slot" and self.block_grasped():
             tcp_position, tcp_quat = tcp_pose(self)
             held = self.env.perceive("block").position
-            in_hand = _rotate(_conj(tcp_quat), held - tcp_position)
+            in_hand = quat.rotate(quat.conjugate(tcp_quat), held - tcp_position)
             nominal, _ = nominal_block_pose_in_tcp(self.scene, self.block)
-            goal = goal + _rotate(skill.dmp.goal_quaternion, nominal - in_hand)
+            goal = goal + quat.rotate(skill.dmp.goal_quaternion, nominal - in_hand)
         return goal
 
     def fine_orientation(self, skill: FineSkill) -> np.ndarray:
@@ -590,7 +591,7 @@ class SimulatedRobot:
         dyaw about the world z axis."""
         yaw = float(self.goal_correction[3])
         turn = np.array([math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0)])
-        return _mul(turn, skill.dmp.goal_quaternion)
+        return quat.multiply(turn, skill.dmp.goal_quaternion)
 
     def _above(self) -> tuple[np.ndarray, None]:
         position, _ = tcp_pose(self)
@@ -608,7 +609,7 @@ class SimulatedRobot:
         if target == "block":
             grasp_position, grasp_quat = grasp_tcp_in_block(self.scene, self.block)
             if seen.has_orientation:
-                return seen.position + _rotate(seen.quat, grasp_position), _mul(
+                return seen.position + quat.rotate(seen.quat, grasp_position), quat.multiply(
                     seen.quat, grasp_quat
                 )
             return seen.position + np.array([0.0, 0.0, grasp_position[2]]), None
@@ -616,10 +617,10 @@ class SimulatedRobot:
         held = self.env.perceive("block")
         lift = np.array([0.0, 0.0, PLACE_CLEARANCE])
         if seen.has_orientation and held.has_orientation:
-            block_in_tcp = _mul(_conj(tcp_quat), held.quat)
-            goal_quat = _mul(seen.quat, _conj(block_in_tcp))
-            in_hand = _rotate(_conj(tcp_quat), tcp_position - held.position)
-            return seen.position + _rotate(goal_quat, in_hand) + lift, goal_quat
+            block_in_tcp = quat.multiply(quat.conjugate(tcp_quat), held.quat)
+            goal_quat = quat.multiply(seen.quat, quat.conjugate(block_in_tcp))
+            in_hand = quat.rotate(quat.conjugate(tcp_quat), tcp_position - held.position)
+            return seen.position + quat.rotate(goal_quat, in_hand) + lift, goal_quat
         return seen.position + (tcp_position - held.position) + lift, None
 
     def _approach_goal(self, target: str) -> tuple[np.ndarray, np.ndarray | None] | None:
@@ -645,19 +646,3 @@ class SimulatedRobot:
             if result.success:
                 return result.q
         return None
-
-
-def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, a, b)
-    return out
-
-
-def _conj(q: np.ndarray) -> np.ndarray:
-    return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    out = np.empty(3)
-    mujoco.mju_rotVecQuat(out, v, q)
-    return out

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from hybrid_env import quaternions as quat
 from hybrid_env.envs.assembly import (
     MAX_POSITION_STEP,
     MAX_ROTATION_STEP,
@@ -24,26 +25,6 @@ from hybrid_env.envs.assembly import (
 from hybrid_env.scene import TABLE_TOP
 
 _RX_PI = np.array([0.0, 1.0, 0.0, 0.0])
-
-
-def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, a, b)
-    return out
-
-
-def _conj(q: np.ndarray) -> np.ndarray:
-    return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    out = np.empty(3)
-    mujoco.mju_rotVecQuat(out, v, q)
-    return out
-
-
-def _yaw(angle: float) -> np.ndarray:
-    return np.array([np.cos(angle / 2.0), 0.0, 0.0, np.sin(angle / 2.0)])
 
 
 def _rotation_vector(q: np.ndarray) -> np.ndarray:
@@ -111,8 +92,8 @@ class ScriptedOracle:
         block = scene.patch.blocks[scene.patch.targets[k]]
         body = scene.block_bodies[k]
         block_pos, block_quat = env.data.xpos[body].copy(), env.data.xquat[body].copy()
-        grasp_quat = _mul(_mul(block_quat, _yaw(block.grasp_yaw)), _RX_PI)
-        grasp_pos = block_pos + _rotate(block_quat, block.grasp_point)
+        grasp_quat = quat.multiply(quat.multiply(block_quat, quat.about_z(block.grasp_yaw)), _RX_PI)
+        grasp_pos = block_pos + quat.rotate(block_quat, block.grasp_point)
         up = np.array([0.0, 0.0, 0.1])
         tcp = env.data.site_xpos[scene.tcp_site]
         return [
@@ -131,11 +112,11 @@ class ScriptedOracle:
         tcp_pos = data.site_xpos[scene.tcp_site].copy()
         tcp_quat = np.empty(4)
         mujoco.mju_mat2Quat(tcp_quat, data.site_xmat[scene.tcp_site])
-        in_hand_pos = _rotate(_conj(tcp_quat), data.xpos[body] - tcp_pos)
-        in_hand_quat = _mul(_conj(tcp_quat), data.xquat[body])
+        in_hand_pos = quat.rotate(quat.conjugate(tcp_quat), data.xpos[body] - tcp_pos)
+        in_hand_quat = quat.multiply(quat.conjugate(tcp_quat), data.xquat[body])
         target_pos, target_quat = scene.target_pose(k)
-        place_quat = _mul(target_quat, _conj(in_hand_quat))
-        place_pos = target_pos - _rotate(place_quat, in_hand_pos)
+        place_quat = quat.multiply(target_quat, quat.conjugate(in_hand_quat))
+        place_pos = target_pos - quat.rotate(place_quat, in_hand_pos)
         up = np.array([0.0, 0.0, 0.1])
         above_slot = np.array([0.0, 0.0, 0.003])
         return [
@@ -168,7 +149,10 @@ class ScriptedOracle:
         # push the reference so that the TCP, not the reference, reaches the waypoint
         goal = waypoint.position + (ref_pos - tcp)
         move = np.clip((goal - ref_pos) / MAX_POSITION_STEP, -1.0, 1.0)
-        turn = _rotation_vector(_mul(waypoint.quat, _conj(ref_quat))) / MAX_ROTATION_STEP
+        turn = (
+            _rotation_vector(quat.multiply(waypoint.quat, quat.conjugate(ref_quat)))
+            / MAX_ROTATION_STEP
+        )
         norm = float(np.linalg.norm(turn))
         if norm > 1.0:
             turn /= norm
