@@ -21,8 +21,8 @@ TCP pose by inverse kinematics (:meth:`skills.planning.IKSolver.solve_pose`, see
 pulled toward ``HOME_Q``). NAME defaults to the preset's name with ``--preset``.
 
 Presets, computed on the work cell with ``block_seed`` 0 and the default layout
-(:class:`hybrid_env.scene.SceneConfig`: feeder at (0.45, -0.25) m with yaw 0.5 rad, assembly
-site at (0.45, 0.25) m with yaw 0):
+(:class:`hybrid_env.scene.SceneConfig`: feeder at (0, -0.6) m with yaw -1.0 rad, assembly
+site at (0, 0.6) m with yaw 0):
 
 - ``home``: :data:`hybrid_env.scene.HOME_Q`;
 - ``grasp``: gripper pointing down, TCP 0.10 m above the grasp pose of the block lying in the
