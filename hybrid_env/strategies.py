@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from hybrid_env.envs.options import (
+    Operator,
     OptionLibrary,
     SimulatedRobot,
     TrajectoryLog,
@@ -89,6 +90,7 @@ def run_episode(
     library: OptionLibrary | None = None,
     on_step: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
     max_ticks: int = 20_000,
+    human_gripper: bool = False,
 ) -> EpisodeResult:
     """Run one seeded episode of ``strategy``.
 
@@ -101,6 +103,8 @@ def run_episode(
         library: the option library (default ``configs/options/<robot>.yaml``).
         on_step: called with the model and data every 10 ms of simulated time (video).
         max_ticks: the tree's tick limit (one tick is ``library.tick`` simulated seconds).
+        human_gripper: the gripper waits for a simulated operator's signal (reaction times
+            drawn from the episode seed), as the hand-actuated gripper of the published setup.
     """
     check_strategy(strategy)
     library = library or OptionLibrary.load(default_library_path(robot))
@@ -112,7 +116,8 @@ def run_episode(
         place_offset=place_offset,
     ).unwrapped
     env.reset(seed=seed)
-    sim = SimulatedRobot(env, library, on_step=on_step)
+    operator = Operator(np.random.default_rng([seed, 1])) if human_gripper else None
+    sim = SimulatedRobot(env, library, on_step=on_step, operator=operator)
     start = time.perf_counter()
     try:
         run = run_tree(load_tree(TREE_DIR / f"{strategy}.yaml", sim), max_ticks=max_ticks)

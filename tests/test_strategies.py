@@ -72,3 +72,14 @@ def test_a_20_newton_push_during_a_reach_is_absorbed_and_the_assembly_succeeds()
     assert result.success, result.run.reason
     # the impedance-controlled arm meets nothing hard: contacts stay those of grasping and placing
     assert result.peak_contact_force < 60.0
+
+
+@pytest.mark.slow
+def test_a_hand_actuated_gripper_waits_for_the_operator_and_the_assembly_succeeds():
+    alone = run_episode("hybrid", pick_offset=0.1, place_offset=0.1, seed=1)
+    helped = run_episode("hybrid", pick_offset=0.1, place_offset=0.1, seed=1, human_gripper=True)
+    assert alone.success and helped.success, helped.run.reason
+    signals = [r.reason for r in helped.run.log if r.leaf.startswith("gripper(")]
+    assert len(signals) == 3 and all("operator's signal" in reason for reason in signals)
+    # three gripper commands, each waiting 0.5 to 2 s for the operator
+    assert 1.5 <= helped.duration - alone.duration <= 6.5

@@ -317,7 +317,12 @@ class FineOption(_Base):
 
 
 class GripperOption(_Base):
-    """Open or close the gripper and wait until the finger has settled."""
+    """Open or close the gripper and wait until the finger has settled.
+
+    With a human operator (the published gripper was actuated by hand), the command waits for
+    the operator's signal: the robot holds its pose until the operator's reaction time has
+    passed, then the gripper moves.
+    """
 
     kind = "gripper"
 
@@ -325,23 +330,53 @@ class GripperOption(_Base):
         super().__init__(robot, name)
         self.ctrl = ctrl
         self._elapsed = 0
+        self._wait = 0
 
     def start(self) -> OptionResult:
-        self.robot.set_gripper(self.ctrl)
+        operator = self.robot.operator
+        self._wait = 0 if operator is None else round(operator.reaction_time() / self.robot.dt)
         self._elapsed = 0
+        if self._wait == 0:
+            self.robot.set_gripper(self.ctrl)
         return OptionResult.running()
 
     def step(self) -> OptionResult:
         robot = self.robot
         for _ in range(self.steps_per_tick):
+            if self._elapsed == self._wait:
+                robot.set_gripper(self.ctrl)
             robot.physics_step()
-        self._elapsed += self.steps_per_tick
+            self._elapsed += 1
+        moving = self._elapsed - self._wait
         finger_speed = abs(float(robot.data.qvel[robot.scene.finger_dof]))
-        seconds = self._elapsed * robot.dt
+        seconds = moving * robot.dt
         if (seconds >= 0.4 and finger_speed < 1e-3) or seconds >= 1.5:
             opening = float(robot.data.qpos[robot.scene.finger_qpos])
-            return OptionResult.success(f"{self.name}: finger at {opening * 1e3:.1f} mm")
+            waited = (
+                f" after the operator's signal at {self._wait * robot.dt:.2f} s"
+                if self._wait
+                else ""
+            )
+            return OptionResult.success(f"{self.name}: finger at {opening * 1e3:.1f} mm{waited}")
         return OptionResult.running()
+
+
+@dataclass
+class Operator:
+    """The person who actuates the gripper by hand, as in the published setup.
+
+    Attributes:
+        rng: the source of the reaction times.
+        reaction: (least, largest) time (s) from the robot's request to the operator's action,
+            drawn uniformly for every gripper command.
+    """
+
+    rng: np.random.Generator
+    reaction: tuple[float, float] = (0.5, 2.0)
+
+    def reaction_time(self) -> float:
+        """How long (s) the operator takes to act on this request."""
+        return float(self.rng.uniform(*self.reaction))
 
 
 class MoveOption(_Base):
@@ -409,6 +444,8 @@ class SimulatedRobot:
         library: the option library of the env's robot.
         on_step: called with the model and data every 10 ms of simulated time (e.g. to record
             video frames).
+        operator: a person who actuates the gripper when signalled (``None``: the gripper
+            actuates itself).
     """
 
     def __init__(
@@ -416,6 +453,7 @@ class SimulatedRobot:
         env: IiwaBlockAssemblyEnv,
         library: OptionLibrary,
         on_step: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
+        operator: Operator | None = None,
     ) -> None:
         if library.robot != env.scene.robot.name:
             raise OptionSpecError(
@@ -440,6 +478,7 @@ class SimulatedRobot:
         self.goal_correction = np.zeros(4)
         """Added to fine goals: dx, dy, dz (m, world) and dyaw (rad about world z)."""
         self._on_step = on_step
+        self.operator = operator
         self._kind = "move"
         self._steps = 0
         self._approach: dict[str, np.ndarray] = {}

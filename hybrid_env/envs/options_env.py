@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hybrid_env.envs.assembly import EnvSpecError, IiwaBlockAssemblyEnv
-from hybrid_env.envs.options import OptionLibrary, SimulatedRobot, default_library_path
+from hybrid_env.envs.options import Operator, OptionLibrary, SimulatedRobot, default_library_path
 from hybrid_env.envs.rewards import REWARD_TYPES
 from skills.options import OptionStatus
 
@@ -62,8 +62,9 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
 
     ## Arguments
     The low-level env's arguments (``robot``, ``perception``, ``pick_offset``, ...), plus
-    ``options`` (the option names), ``parameterised`` and ``library`` (an option library file;
-    default ``configs/options/<robot>.yaml``).
+    ``options`` (the option names), ``parameterised``, ``library`` (an option library file;
+    default ``configs/options/<robot>.yaml``) and ``human_gripper`` (gripper commands wait for a
+    simulated operator's signal, 0.5 to 2 s).
 
     ## Version history
     * v0: initial version.
@@ -77,6 +78,7 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
         parameterised: bool = False,
         library: str | None = None,
         reward_type: str = "sparse",
+        human_gripper: bool = False,
         **low_level: Any,
     ) -> None:
         if reward_type not in REWARD_TYPES:
@@ -90,6 +92,7 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
         if not self.options:
             raise EnvSpecError("options must name at least one option")
         self._robot: SimulatedRobot | None = None
+        self.human_gripper = bool(human_gripper)
         self._check_names()
         self.parameterised = bool(parameterised)
         n = len(self.options)
@@ -119,7 +122,8 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
         obs, info = self.low.reset(seed=seed)
         if self._robot is not None:
             self._robot.close()
-        self._robot = SimulatedRobot(self.low, self.library)
+        operator = Operator(np.random.default_rng([seed or 0, 1])) if self.human_gripper else None
+        self._robot = SimulatedRobot(self.low, self.library, operator=operator)
         return obs, info
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
