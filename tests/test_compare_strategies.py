@@ -1,0 +1,121 @@
+"""The strategy benchmark: statistics, worker-count independence and resuming from the journal."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from benchmarks.compare_strategies import (
+    episode_key,
+    journal_path,
+    main,
+    mean_squared_jerk,
+    path_length,
+    run_grid,
+    wilson_interval,
+)
+
+GRID: dict[str, Any] = {
+    "strategies": ("planning_only", "hybrid"),
+    "robots": ("iiwa14",),
+    "perceptions": ("position_only",),
+    "conditions": ("none",),
+    "seeds": (0, 1),
+    "progress": False,
+    "figures": False,
+}
+DETERMINISTIC = (
+    "success",
+    "position_error",
+    "orientation_error",
+    "duration",
+    "path_length",
+    "mean_squared_jerk",
+    "peak_contact_force",
+    "decisions",
+)
+
+
+def test_wilson_interval_matches_the_published_figures() -> None:
+    low, high = wilson_interval(100, 100)
+    assert low == pytest.approx(0.963, abs=5e-4)
+    assert high == 1.0
+    low, high = wilson_interval(5, 10)
+    assert low == pytest.approx(0.2366, abs=1e-4)
+    assert high == pytest.approx(0.7634, abs=1e-4)
+
+
+def test_path_length_and_jerk_of_known_paths() -> None:
+    t = np.arange(0.0, 1.0, 0.01)
+    line = np.stack([t, 0 * t, 0 * t], axis=1)
+    assert path_length(line) == pytest.approx(t[-1])
+    cubic = np.stack([t**3, 0 * t, 0 * t], axis=1)
+    assert mean_squared_jerk(cubic) == pytest.approx(36.0)
+    assert mean_squared_jerk(line) == pytest.approx(0.0, abs=1e-12)
+
+
+def _episodes(document: dict[str, Any]) -> list[tuple[Any, ...]]:
+    """The deterministic fields of every episode, in key order."""
+    return [
+        (episode_key(record), *(record[name] for name in DETERMINISTIC))
+        for record in document["episodes"]
+    ]
+
+
+def _cells(document: dict[str, Any]) -> list[dict[str, Any]]:
+    """The cells without the wall-clock figures."""
+    return [
+        {k: v for k, v in cell.items() if not k.startswith("compute_per_decision")}
+        for cell in document["cells"]
+    ]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """The tiny grid run in one go with two workers (its JSON path under ``"path"``)."""
+    output = tmp_path_factory.mktemp("two") / "out.json"
+    return run_grid(output, workers=2, **GRID) | {"path": output}
+
+
+@pytest.mark.slow
+def test_results_do_not_depend_on_the_worker_count(
+    uninterrupted: dict[str, Any], tmp_path: Path
+) -> None:
+    serial = run_grid(tmp_path / "out.json", workers=1, **GRID)
+    assert serial["executed"] == uninterrupted["executed"] == 4
+    assert _episodes(serial) == _episodes(uninterrupted)
+    assert _cells(serial) == _cells(uninterrupted)
+
+
+@pytest.mark.slow
+def test_a_killed_run_resumes_without_rerunning_journaled_episodes(
+    uninterrupted: dict[str, Any], tmp_path: Path
+) -> None:
+    output = tmp_path / "out.json"
+    lines = journal_path(uninterrupted["path"]).read_text()
+    first, second, third, _ = lines.splitlines(keepends=True)
+    # killed while writing the third episode: two whole lines and a torn one
+    journal_path(output).write_text(first + second + third[: len(third) // 2])
+    argv = ["--json", str(output), "--strategies", "planning_only,hybrid", "--robots", "iiwa14"]
+    argv += ["--perceptions", "position_only", "--conditions", "none", "--episodes", "2"]
+    resumed = main([*argv, "--workers", "2", "--no-progress"])
+    assert resumed["executed"] == 2
+    assert _episodes(resumed) == _episodes(uninterrupted)
+    assert _cells(resumed) == _cells(uninterrupted)
+    journal = journal_path(output).read_text().splitlines()
+    assert len(journal) == 4
+    assert all(json.loads(line) for line in journal)
+    written = json.loads(output.read_text())
+    assert written["executed"] == 2
+    assert all(Path(path).exists() for path in written["outputs"])
+    assert output.with_suffix(".md").read_text().count("| iiwa14 |") == 2
+    again = main([*argv, "--workers", "1", "--no-progress"])
+    assert again["executed"] == 0
+    assert not any(
+        isinstance(v, float) and math.isnan(v) for cell in again["cells"] for v in cell.values()
+    )
