@@ -57,13 +57,15 @@ import yaml
 from matplotlib.figure import Figure
 from tqdm import tqdm
 
+from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
+from hybrid_env.robot import ROBOT_NAMES
+from hybrid_env.strategies import STRATEGIES
 from skills.demonstrations import Demonstration
 from skills.fileio import atomic_write, atomic_write_text
 
 ROOT = Path(__file__).resolve().parents[1]
-STRATEGIES: tuple[str, ...] = ("planning_only", "dmp_only", "hybrid")
-ROBOTS: tuple[str, ...] = ("iiwa14", "iiwa7")
-PERCEPTIONS: tuple[str, ...] = ("exact", "position_only")
+ROBOTS: tuple[str, ...] = ROBOT_NAMES[::-1]
+"""The robots, the iiwa 14 first."""
 Offset = float | tuple[tuple[float, float], tuple[float, float]]
 CONDITIONS: dict[str, Offset] = {
     "none": 0.0,
