@@ -74,6 +74,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from hybrid_env.control.base import LimitedTorqueController
 from hybrid_env.control.errors import (
     ControlError,
     ControllerModelError,
@@ -151,7 +152,7 @@ def default_torque_limit(
     )
 
 
-class CartesianImpedanceController:
+class CartesianImpedanceController(LimitedTorqueController):
     """Cartesian impedance controller of one frame of an arm (see the module documentation).
 
     Use, once per 1 ms physics step (:class:`hybrid_env.control.ControlLoop` does the state
@@ -308,11 +309,6 @@ class CartesianImpedanceController:
         self._update_derived_gains()
 
     @property
-    def model(self) -> pin.Model:
-        """The controller's Pinocchio model."""
-        return self._model
-
-    @property
     def frame_id(self) -> int:
         """The controlled frame."""
         return self._frame
@@ -331,16 +327,6 @@ class CartesianImpedanceController:
     def filters(self) -> FilterFactors:
         """The per-cycle filter factors."""
         return self._factors
-
-    @property
-    def torque_limit(self) -> np.ndarray:
-        """Torque saturation per joint (N·m)."""
-        return self._limiter.torque_limit
-
-    @property
-    def delta_tau_max(self) -> np.ndarray:
-        """Rate limit per joint (N·m per cycle)."""
-        return self._limiter.delta_tau_max
 
     @property
     def max_wrench(self) -> np.ndarray:
@@ -372,11 +358,6 @@ class CartesianImpedanceController:
     def error(self) -> np.ndarray:
         """Pose error ``e`` of the last :meth:`compute` (m, then rad; world axes)."""
         return self._error.copy()
-
-    @property
-    def last_torque(self) -> np.ndarray:
-        """The torque commanded at the last cycle (N·m)."""
-        return self._limiter.last
 
     def set_stiffness(self, stiffness: Sequence[float] | np.ndarray) -> None:
         """Set the target stiffness ``K``: N/m along world x, y, z, then N·m/rad about them.

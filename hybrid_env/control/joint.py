@@ -25,6 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
+from hybrid_env.control.base import LimitedTorqueController
 from hybrid_env.control.errors import check_choice, check_finite, check_scalar, check_vector
 from hybrid_env.control.filters import FilterFactors, FirstOrderFilter, TorqueLimiter
 from hybrid_env.control.impedance import (
@@ -36,7 +37,7 @@ from hybrid_env.control.impedance import (
 )
 
 
-class JointImpedanceController:
+class JointImpedanceController(LimitedTorqueController):
     """Joint impedance around a joint reference (see the module documentation).
 
     Args:
@@ -83,26 +84,6 @@ class JointImpedanceController:
         self.set_stiffness(stiffness)
         self.set_damping_ratio(damping_ratio)
         self._initialised = False
-
-    @property
-    def model(self) -> pin.Model:
-        """The controller's Pinocchio model."""
-        return self._model
-
-    @property
-    def last_torque(self) -> np.ndarray:
-        """The torque commanded at the last cycle (N·m)."""
-        return self._limiter.last
-
-    @property
-    def torque_limit(self) -> np.ndarray:
-        """Torque saturation per joint (N·m)."""
-        return self._limiter.torque_limit
-
-    @property
-    def delta_tau_max(self) -> np.ndarray:
-        """Rate limit per joint (N·m per cycle)."""
-        return self._limiter.delta_tau_max
 
     def current(self, name: str) -> np.ndarray:
         """The filtered value in use: ``"stiffness"``, ``"damping_ratio"``, ``"position"`` or
@@ -251,7 +232,7 @@ def position_controller(
     return controller
 
 
-class GravityCompensation:
+class GravityCompensation(LimitedTorqueController):
     """Gravity and Coriolis compensation with optional joint damping, for kinesthetic teaching.
 
     Args:
@@ -281,29 +262,9 @@ class GravityCompensation:
         self._initialised = False
 
     @property
-    def model(self) -> pin.Model:
-        """The controller's Pinocchio model."""
-        return self._model
-
-    @property
     def damping(self) -> np.ndarray:
         """The joint damping ``d`` (N·m·s/rad)."""
         return self._damping.copy()
-
-    @property
-    def torque_limit(self) -> np.ndarray:
-        """Torque saturation per joint (N·m)."""
-        return self._limiter.torque_limit
-
-    @property
-    def delta_tau_max(self) -> np.ndarray:
-        """Rate limit per joint (N·m per cycle)."""
-        return self._limiter.delta_tau_max
-
-    @property
-    def last_torque(self) -> np.ndarray:
-        """The torque commanded at the last cycle (N·m)."""
-        return self._limiter.last
 
     def reset(
         self,
