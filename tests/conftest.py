@@ -1,4 +1,16 @@
 import os
 
+import pytest
+import torch
+
 # headless rendering for every test; must be set before mujoco is first imported
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    """Small linear algebra runs about 100x faster on one thread on a busy 2-core machine."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
