@@ -7,7 +7,12 @@ conditions move the feeder and the assembly site:
 - ``none``: not at all;
 - ``x16``: both +16 cm along x;
 - ``x40``: both +40 cm along x;
-- ``uniform16``: each uniformly within ±16 cm in x and y.
+- ``uniform16``: each uniformly within ±16 cm in x and y;
+- ``uniform8``: each uniformly within ±8 cm (not in the default grid: for patches of several
+  blocks, whose outer slots a ±16 cm offset can put beyond the arms' reach).
+
+``--blocks K`` builds K-block patches (one tree run per block; ``dmp_only`` places one block
+only and is left out), success meaning every block in its slot; errors are the worst block's.
 
 Per cell it reports the success rate with a 95 % Wilson score interval; the final block position
 error (mm, median and mean) and orientation error (deg); the execution time (simulated s); the
@@ -22,17 +27,20 @@ generator is process-wide and can be seeded only once, so each episode seeds it 
 seed, and the results do not depend on the number of workers or on the order of the episodes.
 Every finished episode is appended to a JSONL journal next to the JSON output
 (``OUT.json`` → ``OUT.episodes.jsonl``); a new run skips the episodes already journaled, and the
-tables are computed from the journal. Outputs: ``OUT.json``, ``OUT.csv``, ``OUT.md``, the 3-D
-TCP path of the first episode of each strategy in the position-only / uniform16 cell
-(``OUT.trajectory_<robot>_<strategy>.png``) and a bar chart per condition of success rate and
-orientation error (``OUT.bars_<condition>.png``).
+tables are computed from the journal. An episode that raises is journaled as a failure with its
+error (``error``; its metrics NaN) and the run goes on.
+
+Outputs: ``OUT.json``, ``OUT.csv``, ``OUT.md``, the 3-D TCP path of the first episode of each
+strategy in the position-only / uniform16 cell (``OUT.trajectory_<robot>_<strategy>.png``) and a
+bar chart per condition of success rate and orientation error (``OUT.bars_<condition>.png``).
 
 ``--quick`` runs the iiwa 14, both perceptions, conditions none and uniform16, 2 episodes, and
 skips ``dmp_only`` (its long DMP runs into the tick limit: about 85 s of compute per episode).
 
 Usage: ``python -m benchmarks.compare_strategies [--quick] --json OUT.json [--episodes N]
 [--seeds START] [--workers N] [--robots iiwa14,iiwa7] [--strategies hybrid,...]
-[--perceptions exact,position_only] [--conditions none,x16,x40,uniform16] [--no-progress]``
+[--perceptions exact,position_only] [--conditions none,x16,x40,uniform16,uniform8] [--blocks K]
+[--no-progress]``
 """
 
 from __future__ import annotations
@@ -72,7 +80,9 @@ CONDITIONS: dict[str, Offset] = {
     "x16": ((0.16, 0.16), (0.0, 0.0)),
     "x40": ((0.4, 0.4), (0.0, 0.0)),
     "uniform16": 0.16,
+    "uniform8": 0.08,
 }
+DEFAULT_CONDITIONS: tuple[str, ...] = ("none", "x16", "x40", "uniform16")
 COLLISION_FORCE = 150.0
 SAMPLE_PERIOD = 0.01
 WILSON_Z = 1.959963984540054
@@ -155,6 +165,7 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
         pick_offset=offset,
         place_offset=offset,
         seed=int(task["seed"]),
+        n_blocks=int(task["blocks"]),
     )
     positions = np.asarray(result.trajectory.positions, dtype=float).reshape(-1, 3)
     record: dict[str, Any] = {name: task[name] for name in KEY_FIELDS}
@@ -171,12 +182,38 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
         tree_status=result.run.status,
         tree_reason=result.run.reason,
         ticks=result.run.ticks,
+        blocks=int(task["blocks"]),
+        blocks_placed=result.blocks_placed,
     )
     if task["keep_trajectory"]:
         record["trajectory"] = {
             "positions": positions.tolist(),
             "kinds": list(result.trajectory.kinds),
         }
+    return record
+
+
+def failed_record(task: dict[str, Any], error: BaseException) -> dict[str, Any]:
+    """The record of an episode that raised ``error``: a failure, metrics NaN."""
+    record: dict[str, Any] = {name: task[name] for name in KEY_FIELDS}
+    nan = math.nan
+    record.update(
+        success=False,
+        position_error=nan,
+        orientation_error=nan,
+        duration=nan,
+        compute_time=nan,
+        peak_contact_force=nan,
+        path_length=nan,
+        mean_squared_jerk=nan,
+        decisions=0,
+        tree_status="error",
+        tree_reason=f"{type(error).__name__}: {error}",
+        ticks=0,
+        blocks=int(task["blocks"]),
+        blocks_placed=0,
+        error=f"{type(error).__name__}: {error}",
+    )
     return record
 
 
@@ -231,7 +268,8 @@ def setup_effort(strategy: str, robot: str) -> dict[str, Any]:
 
 
 def _median_mean(values: Sequence[float]) -> tuple[float, float]:
-    """Median and mean of ``values`` (NaN for none)."""
+    """Median and mean of the finite ``values`` (NaN for none)."""
+    values = [value for value in values if math.isfinite(value)]
     if not values:
         return (math.nan, math.nan)
     return (float(np.median(values)), float(np.mean(values)))
@@ -247,12 +285,17 @@ def aggregate(records: Sequence[dict[str, Any]], setup: dict[str, Any]) -> dict[
     per_decision = [
         1000.0 * record["compute_time"] / max(record["decisions"], 1) for record in records
     ]
-    forces = [record["peak_contact_force"] for record in records]
+    forces = [
+        record["peak_contact_force"]
+        for record in records
+        if math.isfinite(record["peak_contact_force"])
+    ]
     cell: dict[str, Any] = {
         "episodes": n,
         "successes": successes,
         "success_rate": successes / n if n else math.nan,
         "success_ci95": [low, high],
+        "errors": sum("error" in record for record in records),
     }
     for name, values in (
         ("position_error_mm", position),
@@ -276,6 +319,7 @@ def _tasks(
     perceptions: Sequence[str],
     conditions: Sequence[str],
     seeds: Sequence[int],
+    blocks: int,
 ) -> list[dict[str, Any]]:
     """Every episode of the grid as a task for :func:`run_one`, in key order."""
     return [
@@ -286,6 +330,7 @@ def _tasks(
             "condition": condition,
             "seed": seed,
             "keep_trajectory": seed == seeds[0],
+            "blocks": blocks,
         }
         for strategy in strategies
         for robot in robots
@@ -308,9 +353,12 @@ def _execute(
         journal.open("a", encoding="utf-8") as handle,
         tqdm(total=len(todo), desc="episodes", unit="ep", disable=not progress) as bar,
     ):
-        futures = [pool.submit(run_one, task) for task in todo]
+        futures = {pool.submit(run_one, task): task for task in todo}
         for future in as_completed(futures):
-            record = future.result()
+            try:
+                record = future.result()
+            except Exception as exc:  # an episode's crash is a result, not the run's end
+                record = failed_record(futures[future], exc)
             handle.write(json.dumps(record) + "\n")
             handle.flush()
             os.fsync(handle.fileno())
@@ -324,8 +372,9 @@ def run_grid(
     strategies: Sequence[str] = STRATEGIES,
     robots: Sequence[str] = ROBOTS,
     perceptions: Sequence[str] = PERCEPTIONS,
-    conditions: Sequence[str] = tuple(CONDITIONS),
+    conditions: Sequence[str] = DEFAULT_CONDITIONS,
     seeds: Sequence[int] = tuple(range(10)),
+    blocks: int = 1,
     workers: int = 2,
     progress: bool = True,
     notes: Sequence[str] = (),
@@ -338,6 +387,7 @@ def run_grid(
         output: the JSON file; the journal, CSV, Markdown and figures go next to it.
         strategies, robots, perceptions, conditions: the grid (names from the module constants).
         seeds: the episode seeds, the same for every cell; the first keeps its trajectory.
+        blocks: blocks per patch (``dmp_only`` only with 1).
         workers: parallel worker processes.
         progress: show a tqdm progress bar.
         notes: extra lines for the report (e.g. what was skipped).
@@ -360,10 +410,20 @@ def run_grid(
             raise ValueError(f"unknown {name} {unknown}; accepted: {', '.join(accepted)}")
     if not seeds:
         raise ValueError("at least one seed is needed")
+    if not 1 <= blocks <= 4:
+        raise ValueError(f"blocks must be from 1 to 4, got {blocks}")
+    if blocks > 1 and "dmp_only" in strategies:
+        raise ValueError("dmp_only places one block; leave it out of a run with blocks > 1")
     output = Path(output)
     journal = journal_path(output)
-    tasks = _tasks(strategies, robots, perceptions, conditions, seeds)
+    tasks = _tasks(strategies, robots, perceptions, conditions, seeds, blocks)
     done = read_journal(journal)
+    other = {record.get("blocks", 1) for record in done.values()} - {blocks}
+    if other:
+        raise ValueError(
+            f"{journal} holds episodes of {sorted(other)}-block patches, this run builds "
+            f"{blocks}-block patches: give another --json"
+        )
     todo = [task for task in tasks if episode_key(task) not in done]
     start = time.perf_counter()
     for record in _execute(todo, journal, workers, progress):
@@ -390,6 +450,7 @@ def run_grid(
             "perceptions": list(perceptions),
             "conditions": {name: CONDITIONS[name] for name in conditions},
             "seeds": list(seeds),
+            "blocks": blocks,
         },
         "notes": [COLLISION_NOTE, *notes],
         "executed": len(todo),
@@ -580,21 +641,25 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--strategies", type=_names, help="comma-separated (default all)")
     parser.add_argument("--perceptions", type=_names, help="comma-separated (default both)")
     parser.add_argument("--conditions", type=_names, help="comma-separated (default all)")
+    parser.add_argument("--blocks", type=int, default=1, help="blocks per patch (default 1)")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
     notes: list[str] = []
+    multi = args.blocks > 1
     if args.quick:
         robots = args.robots or ["iiwa14"]
         conditions: Sequence[str] = args.conditions or ("none", "uniform16")
         strategies = args.strategies or [s for s in STRATEGIES if s != QUICK_SKIPPED]
-        if QUICK_SKIPPED not in strategies:
+        if QUICK_SKIPPED not in strategies and not multi:
             notes.append(QUICK_NOTE)
         episodes = args.episodes or 2
     else:
         robots = args.robots or list(ROBOTS)
-        conditions = args.conditions or tuple(CONDITIONS)
-        strategies = args.strategies or list(STRATEGIES)
+        conditions = args.conditions or DEFAULT_CONDITIONS
+        strategies = args.strategies or [s for s in STRATEGIES if not multi or s != "dmp_only"]
         episodes = args.episodes or 10
+    if multi:
+        notes.append(f"{args.blocks}-block patches; errors are the worst block's")
     command = [sys.executable, "-m", "benchmarks.compare_strategies"]
     command += sys.argv[1:] if argv is None else list(argv)
     document = run_grid(
@@ -604,6 +669,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         perceptions=args.perceptions or PERCEPTIONS,
         conditions=conditions,
         seeds=range(args.seeds, args.seeds + episodes),
+        blocks=args.blocks,
         workers=args.workers,
         progress=not args.no_progress,
         notes=notes,

@@ -68,8 +68,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from hybrid_env.blocks import GRASP_CLEARANCE
+from hybrid_env.blocks import GRASP_CLEARANCE, Block
 from hybrid_env.errors import HybridEnvError
+from hybrid_env.quaternions import Pose, pose_inverse, pose_multiply
 from hybrid_env.robot import GRIPPER_PREFIX
 from hybrid_env.scene import ROBOT_PREFIX, TABLE_TOP, TABLE_X, TABLE_Y, Scene
 from skills.planning import densify
@@ -163,25 +164,6 @@ class PathCheck:
         return f"collision after waypoint {self.waypoint}: {pairs}; q = {self.q.tolist()}"
 
 
-Pose = tuple[np.ndarray, np.ndarray]
-"""A position (3,) in m and a unit quaternion (4,) (w, x, y, z)."""
-
-
-def _pose_inverse(pose: Pose) -> Pose:
-    quat = np.empty(4)
-    mujoco.mju_negQuat(quat, pose[1])
-    position = np.empty(3)
-    mujoco.mju_rotVecQuat(position, -np.asarray(pose[0], dtype=float), quat)
-    return position, quat
-
-
-def _pose_multiply(a: Pose, b: Pose) -> Pose:
-    """The pose ``a ∘ b`` (``b`` expressed in frame ``a``)."""
-    position, quat = np.empty(3), np.empty(4)
-    mujoco.mju_mulPose(position, quat, a[0], a[1], b[0], b[1])
-    return position, quat
-
-
 def _block_index(scene: Scene, block: object) -> int:
     if (
         isinstance(block, bool)
@@ -213,7 +195,12 @@ def grasp_tcp_in_block(scene: Scene, block: int) -> Pose:
     Raises:
         UnknownBlockError: ``block`` is not a placed block's index.
     """
-    spec = scene.patch.blocks[scene.patch.targets[_block_index(scene, block)]]
+    return grasp_pose(scene.patch.blocks[scene.patch.targets[_block_index(scene, block)]])
+
+
+def grasp_pose(spec: Block) -> Pose:
+    """Pose of the TCP in the frame of block ``spec`` at its grasp (see
+    :func:`grasp_tcp_in_block`): position (m) and quaternion (w, x, y, z)."""
     c, s = math.cos(spec.grasp_yaw / 2.0), math.sin(spec.grasp_yaw / 2.0)
     # Rz(yaw) · Rx(π) as a quaternion: (c, 0, 0, s) ⊗ (0, 1, 0, 0) = (0, c, s, 0)
     return spec.grasp_point.copy(), np.array([0.0, c, s, 0.0])
@@ -232,7 +219,7 @@ def nominal_block_pose_in_tcp(scene: Scene, block: int) -> Pose:
     Raises:
         UnknownBlockError: ``block`` is not a placed block's index.
     """
-    position, quat = _pose_inverse(grasp_tcp_in_block(scene, block))
+    position, quat = pose_inverse(grasp_tcp_in_block(scene, block))
     position[1] -= GRASP_CLEARANCE
     return position, quat
 
@@ -252,8 +239,8 @@ def block_pose_in_tcp(scene: Scene, data: mujoco.MjData, block: int) -> Pose:
     body = scene.block_bodies[_block_index(scene, block)]
     tcp_quat = np.empty(4)
     mujoco.mju_mat2Quat(tcp_quat, data.site_xmat[scene.tcp_site])
-    world_in_tcp = _pose_inverse((data.site_xpos[scene.tcp_site].copy(), tcp_quat))
-    return _pose_multiply(world_in_tcp, (data.xpos[body].copy(), data.xquat[body].copy()))
+    world_in_tcp = pose_inverse((data.site_xpos[scene.tcp_site].copy(), tcp_quat))
+    return pose_multiply(world_in_tcp, (data.xpos[body].copy(), data.xquat[body].copy()))
 
 
 def _geom_name(model: mujoco.MjModel, geom: int) -> str:
@@ -386,7 +373,7 @@ class WorkCellChecker:
             )
         self.release()
         self._held = index
-        self._held_in_body = _pose_multiply(self._tcp_in_body, (position, quat / norm))
+        self._held_in_body = pose_multiply(self._tcp_in_body, (position, quat / norm))
         self._set_held_flags(index, held=True)
 
     def release(self) -> None:

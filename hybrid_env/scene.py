@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from hybrid_env.blocks import BlockPatch, make_patch, prism_vertices
+from hybrid_env.blocks import Block, BlockPatch, make_patch, prism_vertices
 from hybrid_env.errors import SceneSpecError
 from hybrid_env.robot import (
     ARM_JOINTS,
@@ -57,6 +57,20 @@ def _look_at(position: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.nda
 def yaw_quat(yaw: float) -> np.ndarray:
     """Quaternion (w, x, y, z) of a rotation by ``yaw`` (rad) about the world z axis."""
     return np.array([math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0)])
+
+
+def slot_pose(
+    block: Block, assembly_xy: np.ndarray | tuple[float, float], assembly_yaw: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """World pose of ``block`` in its slot of a patch centred at ``assembly_xy`` (m) with yaw
+    ``assembly_yaw`` (rad): position (m) of the block centre, quaternion (w, x, y, z)."""
+    c, s = math.cos(assembly_yaw), math.sin(assembly_yaw)
+    x, y = assembly_xy
+    offset = np.array(
+        [c * block.centre[0] - s * block.centre[1], s * block.centre[0] + c * block.centre[1]]
+    )
+    position = np.array([x + offset[0], y + offset[1], TABLE_TOP + block.height / 2.0])
+    return position, yaw_quat(assembly_yaw)
 
 
 def _on_table(name: str, value: tuple[float, float] | np.ndarray) -> np.ndarray:
@@ -193,14 +207,7 @@ class Scene:
     def target_pose(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """World pose of the slot of the ``k``-th placed block: position (m), quaternion (wxyz)."""
         block = self.patch.blocks[self.patch.targets[k]]
-        yaw = self.config.assembly_yaw
-        c, s = math.cos(yaw), math.sin(yaw)
-        x, y = self.assembly_xy
-        offset = np.array(
-            [c * block.centre[0] - s * block.centre[1], s * block.centre[0] + c * block.centre[1]]
-        )
-        position = np.array([x + offset[0], y + offset[1], TABLE_TOP + block.height / 2.0])
-        return position, yaw_quat(yaw)
+        return slot_pose(block, self.assembly_xy, self.config.assembly_yaw)
 
     def feeder_pose(self, slot: int) -> tuple[np.ndarray, np.ndarray]:
         """World pose of a block lying in the feeder (slot 0) or waiting behind it (slot > 0)."""

@@ -9,7 +9,9 @@
 
 Every strategy runs in the same low-level env (``hybrid_env/IiwaBlockAssembly-v0``), at the
 same seeds, so the episodes differ only by the strategy. Success is measured from the simulated
-block pose: within 5 mm and 5° of its slot, released.
+block poses: every block within 5 mm and 5° of its slot, released, at rest. A patch of several
+blocks is built by running the strategy's tree once per block, in the patch's order, each next
+slot bounded by the blocks already placed.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from hybrid_env.envs.options import (
 )
 from hybrid_env.envs.rewards import pose_errors
 from hybrid_env.errors import HybridEnvError
-from skills.tree import TreeRun, load_tree, run_tree
+from skills.tree import TickRecord, TreeRun, load_tree, run_tree
 
 STRATEGIES: tuple[str, ...] = ("planning_only", "dmp_only", "hybrid")
 TREE_DIR = Path(__file__).resolve().parents[1] / "configs" / "trees"
@@ -48,14 +50,16 @@ class EpisodeResult:
 
     Attributes:
         strategy, robot, perception, seed: what ran.
-        success: the block ended within 5 mm and 5° of its slot, released.
-        position_error: final block position error (m).
-        orientation_error: final block orientation error (rad).
+        success: every block ended within 5 mm and 5° of its slot, released, at rest.
+        position_error: final block position error (m), the largest over the blocks.
+        orientation_error: final block orientation error (rad), the largest over the blocks.
         duration: simulated time of the episode (s).
         compute_time: wall-clock time of the episode (s).
         peak_contact_force: largest robot contact normal force (N).
-        run: the behaviour tree's result and tick log.
+        run: the behaviour tree's result and tick log (the runs of all blocks, in order).
         trajectory: the TCP path with the kind of option that drove each point.
+        n_blocks: blocks in the patch.
+        blocks_placed: blocks in their slots at the end.
     """
 
     strategy: str
@@ -70,6 +74,8 @@ class EpisodeResult:
     peak_contact_force: float
     run: TreeRun
     trajectory: TrajectoryLog
+    n_blocks: int = 1
+    blocks_placed: int = 0
 
 
 def check_strategy(name: str) -> str:
@@ -91,6 +97,8 @@ def run_episode(
     on_step: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
     max_ticks: int = 20_000,
     human_gripper: bool = False,
+    n_blocks: int = 1,
+    block_seed: int = 0,
 ) -> EpisodeResult:
     """Run one seeded episode of ``strategy``.
 
@@ -105,8 +113,19 @@ def run_episode(
         max_ticks: the tree's tick limit (one tick is ``library.tick`` simulated seconds).
         human_gripper: the gripper waits for a simulated operator's signal (reaction times
             drawn from the episode seed), as the hand-actuated gripper of the published setup.
+        n_blocks: blocks of the patch to place, one tree run each (``dmp_only`` places one:
+            its demonstration is of one whole assembly motion).
+        block_seed: seed of the Voronoi patch.
+
+    Raises:
+        StrategyError: an unknown strategy, or ``dmp_only`` with more than one block.
     """
     check_strategy(strategy)
+    if strategy == "dmp_only" and n_blocks != 1:
+        raise StrategyError(
+            f"dmp_only places one block (its demonstration is one whole assembly motion), "
+            f"got n_blocks={n_blocks}"
+        )
     library = library or OptionLibrary.load(default_library_path(robot))
     env = gym.make(
         "hybrid_env/IiwaBlockAssembly-v0",
@@ -114,33 +133,65 @@ def run_episode(
         perception=perception,
         pick_offset=pick_offset,
         place_offset=place_offset,
+        n_blocks=n_blocks,
+        block_seed=block_seed,
     ).unwrapped
     env.reset(seed=seed)
     operator = Operator(np.random.default_rng([seed, 1])) if human_gripper else None
     sim = SimulatedRobot(env, library, on_step=on_step, operator=operator)
     start = time.perf_counter()
+    runs = []
     try:
-        run = run_tree(load_tree(TREE_DIR / f"{strategy}.yaml", sim), max_ticks=max_ticks)
+        for k in range(n_blocks):
+            runs.append(
+                run_tree(load_tree(TREE_DIR / f"{strategy}.yaml", sim), max_ticks=max_ticks)
+            )
+            if not runs[-1].success or (k < n_blocks - 1 and not env.advance_block()):
+                break
     finally:
         sim.close()
     compute_time = time.perf_counter() - start
-    body = env.scene.block_bodies[0]
-    achieved = np.concatenate([env.data.xpos[body], env.data.xquat[body]])
-    desired = np.concatenate(env.scene.target_pose(0))
-    position_error, orientation_error = pose_errors(achieved, desired)
+    errors = np.array([_block_errors(env, k) for k in range(n_blocks)])
+    position_error, orientation_error = errors.max(axis=0)
+    placed = sum(env.block_placed(k) for k in range(n_blocks))
     result = EpisodeResult(
         strategy=strategy,
         robot=robot,
         perception=perception,
         seed=seed,
-        success=sim.block_in_slot(),
+        success=placed == n_blocks,
         position_error=float(position_error),
         orientation_error=float(orientation_error),
         duration=float(env.data.time),
         compute_time=compute_time,
         peak_contact_force=env.peak_contact_force,
-        run=run,
+        run=_combine(runs),
         trajectory=sim.log,
+        n_blocks=n_blocks,
+        blocks_placed=placed,
     )
     env.close()
     return result
+
+
+def _block_errors(env: gym.Env, k: int) -> tuple[float, float]:
+    """Position (m) and orientation (rad) error of block ``k`` from its slot."""
+    body = env.scene.block_bodies[k]
+    achieved = np.concatenate([env.data.xpos[body], env.data.xquat[body]])
+    desired = np.concatenate(env.scene.target_pose(k))
+    position, orientation = pose_errors(achieved, desired)
+    return float(position), float(orientation)
+
+
+def _combine(runs: list[TreeRun]) -> TreeRun:
+    """One tree run of the runs for successive blocks: ticks add up, the log runs on, the
+    reason is the last run's, prefixed by its block when there are several."""
+    if len(runs) == 1:
+        return runs[0]
+    log: list[TickRecord] = []
+    ticks = 0
+    for run in runs:
+        log += [TickRecord(r.tick + ticks, r.leaf, r.status, r.reason) for r in run.log]
+        ticks += run.ticks
+    last = runs[-1]
+    return TreeRun(last.status, ticks, f"block {len(runs) - 1}: {last.reason}", tuple(log))

@@ -39,6 +39,27 @@ def test_planning_only_succeeds_with_exact_perception():
     assert result.success, result.run.reason
 
 
+@pytest.mark.slow
+def test_hybrid_builds_a_three_block_patch():
+    result = run_episode(
+        "hybrid",
+        perception="position_only",
+        pick_offset=0.08,
+        place_offset=0.08,
+        seed=3,
+        n_blocks=3,
+    )
+    assert result.success and result.blocks_placed == 3, result.run.reason
+    # every block (the worst one counts) in its slot; later ones dropped the last centimetres
+    assert result.position_error < 0.005 and np.degrees(result.orientation_error) < 5.0
+    assert result.peak_contact_force < 100.0
+
+
+def test_dmp_only_refuses_several_blocks():
+    with pytest.raises(StrategyError, match="dmp_only places one block"):
+        run_episode("dmp_only", n_blocks=2)
+
+
 def test_unknown_strategy_names_the_accepted_ones():
     with pytest.raises(StrategyError, match="planning_only, dmp_only, hybrid"):
         run_episode("learned")

@@ -6,6 +6,9 @@ robot: iiwa14
 configurations: ../configurations/iiwa14.yaml
 planner: {planner: RRTConnect, planning_margin: 0.015, time_limit: 2.0}
 tick: 0.02
+# The block that the configurations and demonstrations were made with; grasp and assembly are
+# turned about the tool axis for other blocks (see hybrid_env/envs/options.py).
+reference_block: {block_seed: 0, block: 0, configurations: [grasp, assembly]}
 fine:
   grasp: {dmp: ../dmps/iiwa14/grasp.npz, target: block, align: true}
   place: {dmp: ../dmps/iiwa14/place.npz, target: slot, align: true}

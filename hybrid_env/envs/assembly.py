@@ -295,6 +295,24 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         """Index of the block the episode is placing now."""
         return self._current
 
+    def block_placed(self, k: int) -> bool:
+        """Whether block ``k`` is in its slot now: within 5 mm and 5° of its target pose,
+        released (not touching the gripper) and at rest (see :meth:`_at_rest`)."""
+        body = self.scene.block_bodies[k]
+        achieved = np.concatenate([self.data.xpos[body], self.data.xquat[body]])
+        desired = np.concatenate(self.scene.target_pose(k))
+        facts = {"released": not self.touching_gripper(k), "block_at_rest": self._at_rest(k)}
+        return bool(is_success(achieved, desired, facts))
+
+    def advance_block(self) -> bool:
+        """Move on to the next block when the current one is placed (see :meth:`block_placed`)
+        and another remains; returns whether it moved on. Skills that drive the physics with
+        :meth:`physics_step` call this between blocks; :meth:`step` does it itself."""
+        if self._current >= self.scene.n_blocks - 1 or not self.block_placed(self._current):
+            return False
+        self._current += 1
+        return True
+
     # ------------------------------------------------------------------ lifecycle hooks
     def initialize_episode(self) -> None:
         """Draw the layout offsets and the start configuration; put everything at rest."""
@@ -566,15 +584,19 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         other = np.where(geoms[:, 0] == block, geoms[:, 1], geoms[:, 0])
         return bool(np.any(with_block & self._robot_geom[other]))
 
+    def _at_rest(self, k: int) -> bool:
+        """Whether block ``k`` moves slower than ``REST_SPEED`` (m/s) and ``REST_SPIN`` (rad/s)."""
+        dof = self._block_dof[k]
+        velocity = self.data.qvel[dof : dof + 6]
+        return bool(
+            np.linalg.norm(velocity[:3]) < REST_SPEED and np.linalg.norm(velocity[3:]) < REST_SPIN
+        )
+
     def _info(
         self, obs: dict[str, np.ndarray], reward_terms: tuple[float, float, float] | None = None
     ) -> dict[str, Any]:
         k = self._current
-        dof = self._block_dof[k]
-        velocity = self.data.qvel[dof : dof + 6]
-        at_rest = bool(
-            np.linalg.norm(velocity[:3]) < REST_SPEED and np.linalg.norm(velocity[3:]) < REST_SPIN
-        )
+        at_rest = self._at_rest(k)
         released = not self.touching_gripper(k)
         position_error, orientation_error = pose_errors(obs["achieved_goal"], obs["desired_goal"])
         flags = {"block_at_rest": at_rest, "released": released}

@@ -28,11 +28,23 @@ The option library (``configs/options/<robot>.yaml``)::
     configurations: ../configurations/iiwa14.yaml   # paths relative to the library file
     planner: {planner: RRTConnect, planning_margin: 0.015, time_limit: 2.0}
     tick: 0.02                                      # simulated seconds per option step
+    reference_block: {block_seed: 0, block: 0, configurations: [grasp, assembly]}
     fine:
       grasp: {dmp: ../dmps/iiwa14/grasp.npz, target: block}
       place: {dmp: ../dmps/iiwa14/place.npz, target: slot}
       assembly: {dmp: ../dmps/iiwa14/assembly.npz, target: slot,
                  demonstration: ../demonstrations/iiwa14/assembly.npz}  # gripper events
+
+Several blocks: the configurations and the demonstrations were made with one block, the
+library's ``reference_block`` (a block of a patch seed, at the default layout). A fine skill's
+goal is the TCP pose relative to its target's grasp as it was demonstrated, carried over to the
+current block: ``target ∘ grasp(block) ∘ (target_ref ∘ grasp(reference))⁻¹ ∘ demonstrated goal``,
+the target's orientation being its nominal one (the feeder's or the patch's yaw; position-only
+perception measures positions only). The reference block's configurations
+(``reference_block.configurations``) hold the TCP above that block's grasp, gripper pointing
+down; ``reach(<one of them>)`` for another block goes to the configuration with joint 7 turned by
+the difference of the two blocks' grasp yaws, so the hand arrives above the new block turned to
+its grasp (within joint 7's limits, else the reach fails with the reason).
 
 Frames and units: world frame; metres, radians, seconds; quaternions (w, x, y, z).
 """
@@ -49,12 +61,15 @@ from typing import Any
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 import yaml
 
 from hybrid_env import quaternions as quat
+from hybrid_env.blocks import Block, make_patch
 from hybrid_env.collision import (
     WorkCellChecker,
     block_pose_in_tcp,
+    grasp_pose,
     grasp_tcp_in_block,
     nominal_block_pose_in_tcp,
 )
@@ -62,8 +77,9 @@ from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.envs.rewards import is_success
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.fine import DMPFollower, tcp_pose
+from hybrid_env.quaternions import Pose, pose_inverse, pose_multiply
 from hybrid_env.reach import TrajectoryFollower
-from hybrid_env.scene import HOME_Q, TABLE_TOP
+from hybrid_env.scene import HOME_Q, TABLE_TOP, slot_pose, yaw_quat
 from skills.configurations import ConfigurationStore
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
@@ -79,6 +95,14 @@ APPROACH_HEIGHT = 0.1
 """Height (m) above the perceived target at which ``reach_pose`` ends."""
 PLACE_CLEARANCE = 0.003
 """Height (m) of the held block above its slot when placing ends."""
+ALIGN_TOLERANCE = 0.01
+"""Largest error (m) of a fine option's horizontal alignment; the DMP that follows starts from
+wherever the TCP is and corrects the rest."""
+FINGERTIP_DEPTH = 0.015
+"""How far (m) the fingertips reach below the TCP (``gripper.xml``: pad bottoms at 0.125 m from
+the flange, the TCP at 0.11 m)."""
+FINGERTIP_CLEARANCE = 0.004
+"""Height (m) of the fingertips above the tops of blocks already placed when placing ends."""
 FINE_SETTLE_TIME = 5.0
 """Time (s) a fine option may run past 1.5 τ of its DMP (phase stopping slows it down)."""
 _NAME = re.compile(r"^(\w+)\((\w+)\)$")
@@ -111,14 +135,37 @@ class FineSkill:
 
 
 @dataclass(frozen=True)
+class ReferenceBlock:
+    """The block that a library's block configurations and demonstrations were made with.
+
+    Attributes:
+        block_seed: seed of its patch (:func:`hybrid_env.blocks.make_patch`).
+        block: its index among the patch's placed blocks.
+        configurations: the stored configurations that hold the TCP above its grasp, gripper
+            pointing down (turned for other blocks; see the module documentation).
+    """
+
+    block_seed: int = 0
+    block: int = 0
+    configurations: tuple[str, ...] = ()
+
+    @property
+    def spec(self) -> Block:
+        """The block's geometry and grasp."""
+        patch = make_patch(self.block_seed, self.block + 1)
+        return patch.blocks[patch.targets[self.block]]
+
+
+@dataclass(frozen=True)
 class OptionLibrary:
-    """Configurations, fine skills and planner settings of one robot."""
+    """Configurations, fine skills, planner settings and the reference block of one robot."""
 
     robot: str
     store: ConfigurationStore
     fine: dict[str, FineSkill]
     planner: PlannerSettings
     tick: float
+    reference: ReferenceBlock = ReferenceBlock()
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> OptionLibrary:
@@ -164,7 +211,32 @@ class OptionLibrary:
             fine[name] = FineSkill(name, dmp, target, events, align)
         planner = PlannerSettings(**dict(spec.get("planner", {})))
         tick = float(spec.get("tick", 0.02))
-        return cls(robot, store, fine, planner, tick)
+        reference = _reference_block(spec.get("reference_block", {}), path, store)
+        return cls(robot, store, fine, planner, tick, reference)
+
+
+def _reference_block(entry: Any, path: Path, store: ConfigurationStore) -> ReferenceBlock:
+    """The ``reference_block`` entry of a library file, checked."""
+    expected = "{block_seed: N, block: K, configurations: [names]}"
+    if not isinstance(entry, dict) or set(entry) - {"block_seed", "block", "configurations"}:
+        raise FileFormatError(f"{path}: field 'reference_block' is {entry!r}, expected {expected}")
+    seed, block = entry.get("block_seed", 0), entry.get("block", 0)
+    names = entry.get("configurations", [])
+    integers = all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in (seed, block))
+    if not integers or not isinstance(names, list):
+        raise FileFormatError(f"{path}: field 'reference_block' is {entry!r}, expected {expected}")
+    for name in names:
+        if name not in store:
+            raise FileFormatError(
+                f"{path}: reference_block configuration {name!r} is not stored; "
+                f"stored: {', '.join(store.names())}"
+            )
+    try:
+        reference = ReferenceBlock(seed, block, tuple(names))
+        reference.spec  # noqa: B018  (checks that the patch has the block)
+    except HybridEnvError as exc:
+        raise FileFormatError(f"{path}: field 'reference_block': {exc}") from exc
+    return reference
 
 
 def gripper_events(demo: Demonstration) -> tuple[tuple[float, float], ...]:
@@ -196,6 +268,34 @@ class TrajectoryLog:
     kinds: list[str] = field(default_factory=list)
 
 
+FINE_START_MARGIN = 0.3
+"""How much farther (m) from its goal than its demonstrated start a fine skill may start: the
+largest layout offset (±16 cm in x and y, 0.23 m) and a margin. A DMP generalises near the
+motion it was taught; from farther away (e.g. the home configuration) it would cross the cell."""
+AT_GOAL = 0.005
+"""A fine skill whose TCP is this close (m) to its goal has nothing left to do."""
+SITE_RADIUS = 0.35
+"""A reach goal whose TCP lies within this horizontal distance (m) of the feeder or of the
+assembly site goes there (the stored ``grasp`` and ``assembly`` configurations stay within
+0.23 m of them under ±16 cm layout offsets; the home configuration is 0.85 m from both)."""
+
+
+def gripper_commanded_open(robot: SimulatedRobot) -> bool:
+    """Whether the gripper's last command was to open (actuator ctrl > 0.5)."""
+    return bool(robot.data.ctrl[robot.scene.gripper_actuator] > 0.5)
+
+
+def reach_site(robot: SimulatedRobot, goal: np.ndarray) -> str | None:
+    """``"feeder"`` or ``"assembly"`` when the TCP at the joint goal ``goal`` (rad) lies within
+    :data:`SITE_RADIUS` of that site horizontally, else None."""
+    position, _ = robot.scene.robot.tcp_pose(goal)
+    scene = robot.scene
+    for site, xy in (("feeder", scene.feeder_xy), ("assembly", scene.assembly_xy)):
+        if np.linalg.norm(position[:2] - xy) < SITE_RADIUS:
+            return site
+    return None
+
+
 class _Base:
     """What every option shares: its robot, its name, the tick length."""
 
@@ -221,16 +321,41 @@ class ReachOption(_Base):
     kind = "plan"
 
     def __init__(
-        self, robot: SimulatedRobot, name: str, goal: np.ndarray | None, tolerance: float = 0.01
+        self,
+        robot: SimulatedRobot,
+        name: str,
+        goal: np.ndarray | None,
+        tolerance: float = 0.01,
+        missing: str = "no goal configuration",
     ) -> None:
         super().__init__(robot, name)
         self.goal = goal
         self.tolerance = tolerance
+        self.missing = missing
         self._follower: TrajectoryFollower | None = None
+
+    def can_start(self) -> OptionResult:
+        """Fails at once when the joints are already within ``tolerance`` of the goal, when the
+        goal is at the feeder and a block is held, or at the assembly site and none is held
+        (see :func:`reach_site`)."""
+        ready = super().can_start()
+        if ready.status is OptionStatus.FAILURE or self.goal is None:
+            return ready
+        robot = self.robot
+        q = robot.data.qpos[robot.scene.arm_qpos]
+        if float(np.max(np.abs(q - self.goal))) < self.tolerance:
+            return OptionResult.failure(f"{self.name}: already at the goal")
+        site = reach_site(robot, self.goal)
+        grasped = robot.block_grasped()
+        if site == "feeder" and grasped:
+            return OptionResult.failure(f"{self.name}: a block is held; the feeder needs it free")
+        if site == "assembly" and not grasped:
+            return OptionResult.failure(f"{self.name}: no block is held to take to the assembly")
+        return ready
 
     def start(self) -> OptionResult:
         if self.goal is None:
-            return OptionResult.failure(f"{self.name}: no goal configuration")
+            return OptionResult.failure(f"{self.name}: {self.missing}")
         result = self.robot.plan(self.goal)
         if not result.success or result.trajectory is None:
             return OptionResult.failure(f"{self.name}: {result.status.value}: {result.reason}")
@@ -267,13 +392,41 @@ class FineOption(_Base):
         self._goal = np.zeros(3)
         self._events: list[tuple[float, float]] = []
 
+    def can_start(self) -> OptionResult:
+        """Fails at once when a skill that leaves the gripper alone (no gripper events) goes to
+        the block with the gripper closed or a block held, or to the slot with no block held;
+        and for every skill when the TCP is within :data:`AT_GOAL` of its goal or farther from
+        it than the demonstrated start was plus :data:`FINE_START_MARGIN`."""
+        ready = super().can_start()
+        if ready.status is OptionStatus.FAILURE:
+            return ready
+        robot, skill = self.robot, self.skill
+        if not skill.gripper_events:
+            grasped = robot.block_grasped()
+            if skill.target == "block" and (grasped or not gripper_commanded_open(robot)):
+                return OptionResult.failure(f"{self.name}: needs an open, empty gripper")
+            if skill.target == "slot" and not grasped:
+                return OptionResult.failure(f"{self.name}: needs the block held")
+        distance = float(np.linalg.norm(tcp_pose(robot)[0] - robot.fine_goal(skill)))
+        demonstrated = float(np.linalg.norm(skill.dmp.start_position - skill.dmp.goal_position))
+        if distance > demonstrated + FINE_START_MARGIN:
+            return OptionResult.failure(
+                f"{self.name}: the TCP is {distance:.2f} m from the goal, beyond the "
+                f"{demonstrated + FINE_START_MARGIN:.2f} m the skill starts from"
+            )
+        if distance < AT_GOAL:
+            return OptionResult.failure(f"{self.name}: already at the goal")
+        return ready
+
     def start(self) -> OptionResult:
         self._goal = self.robot.fine_goal(self.skill)
         if self.skill.align:
             shift = self._goal - self.skill.dmp.goal_position
             shift[2] = 0.0
             start, _ = tcp_pose(self.robot)
-            self._align = MoveOption(self.robot, self.name, lambda: (start + shift, None))
+            self._align = MoveOption(
+                self.robot, self.name, lambda: (start + shift, None), tolerance=ALIGN_TOLERANCE
+            )
             return self._align.start()
         return self._begin_dmp()
 
@@ -332,6 +485,15 @@ class GripperOption(_Base):
         self._elapsed = 0
         self._wait = 0
 
+    def can_start(self) -> OptionResult:
+        """Closing fails at once when the gripper is already commanded closed. Opening may
+        always start: the hybrid tree re-opens an open gripper when it retries a grasp."""
+        ready = super().can_start()
+        closed = self.ctrl < 0.5 and not gripper_commanded_open(self.robot)
+        if ready.status is OptionStatus.SUCCESS and closed:
+            return OptionResult.failure(f"{self.name}: the gripper is already closed")
+        return ready
+
     def start(self) -> OptionResult:
         operator = self.robot.operator
         self._wait = 0 if operator is None else round(operator.reaction_time() / self.robot.dt)
@@ -380,14 +542,15 @@ class Operator:
 
 
 class MoveOption(_Base):
-    """A straight Cartesian move of the TCP to a pose (minimum jerk), 3 mm tolerance (the sag of
-    an unmodelled held block at the default stiffness is about 2 mm).
+    """A straight Cartesian move of the TCP to a pose (minimum jerk).
 
     Args:
         robot: the robot.
         name: the option name.
         target: called at the start: the TCP goal position (m) and orientation (None: keep the
             current one), or None when there is no target.
+        tolerance: the largest final position error (m) of a success; the default 3 mm covers
+            the sag of an unmodelled held block at the default stiffness (about 2 mm).
     """
 
     def __init__(
@@ -395,9 +558,11 @@ class MoveOption(_Base):
         robot: SimulatedRobot,
         name: str,
         target: Callable[[], tuple[np.ndarray, np.ndarray | None] | None],
+        tolerance: float = 0.003,
     ) -> None:
         super().__init__(robot, name)
         self._target_fn = target
+        self.tolerance = tolerance
         self.target = np.zeros(3)
         self._start = np.zeros(3)
         self._quat = np.zeros(4)
@@ -429,7 +594,7 @@ class MoveOption(_Base):
             robot.physics_step()
             self._elapsed += 1
         error = float(np.linalg.norm(robot.data.site_xpos[robot.scene.tcp_site] - self.target))
-        if self._elapsed * robot.dt >= self._duration and error < 0.003:
+        if self._elapsed * robot.dt >= self._duration and error < self.tolerance:
             return OptionResult.success(f"{self.name}: within {error * 1e3:.1f} mm")
         if self._elapsed >= total:
             return OptionResult.failure(f"{self.name}: stopped {error * 1e3:.1f} mm short")
@@ -482,7 +647,8 @@ class SimulatedRobot:
         self._kind = "move"
         self._steps = 0
         self._approach: dict[str, np.ndarray] = {}
-        self._demo_offsets = self._demonstrated_offsets()
+        self._reference = library.reference.spec
+        self._skill_offsets = self._demonstrated_offsets()
 
     # ---------------------------------------------------------------- ArmSimulation
     @property
@@ -517,7 +683,8 @@ class SimulatedRobot:
 
     def _make(self, kind: str, argument: str, name: str) -> _Base:
         if kind == "reach":
-            return ReachOption(self, name, self.library.store.get(argument))
+            goal, missing = self.block_configuration(argument)
+            return ReachOption(self, name, goal, missing=missing)
         if kind == "fine":
             if argument not in self.library.fine:
                 raise OptionSpecError(
@@ -586,51 +753,113 @@ class SimulatedRobot:
             self.checker.release()
         return self.planner.plan(self.data.qpos[self.scene.arm_qpos].copy(), goal)
 
-    def _demonstrated_offsets(self) -> dict[str, np.ndarray]:
-        """Each fine skill's demonstrated goal minus its target's position at the home layout."""
-        home = {
-            "block": self._home_position("block"),
-            "slot": self._home_position("slot"),
-        }
-        return {
-            name: skill.dmp.goal_position - home[skill.target]
-            for name, skill in self.library.fine.items()
-        }
-
-    def _home_position(self, target: str) -> np.ndarray:
+    def _demonstrated_offsets(self) -> dict[str, Pose]:
+        """Each fine skill's demonstrated goal in the frame of its target's grasp, both of the
+        reference block at the default layout (see the module documentation)."""
         config = self.scene.config
-        if target == "block":
-            position, _ = self.scene.feeder_pose(0)
-            shift = self.scene.feeder_xy - np.asarray(config.feeder_position)
-        else:
-            position, _ = self.scene.target_pose(self.block)
-            shift = self.scene.assembly_xy - np.asarray(config.assembly_position)
-        return position - np.array([*shift, 0.0])
+        spec = self._reference
+        targets = {
+            "block": (
+                np.array([*config.feeder_position, TABLE_TOP + spec.height / 2.0]),
+                yaw_quat(config.feeder_yaw),
+            ),
+            "slot": slot_pose(spec, config.assembly_position, config.assembly_yaw),
+        }
+        grasp_inverse = pose_inverse(grasp_pose(spec))
+        offsets = {}
+        for name, skill in self.library.fine.items():
+            goal = (skill.dmp.goal_position, skill.dmp.goal_quaternion)
+            in_target = pose_multiply(pose_inverse(targets[skill.target]), goal)
+            offsets[name] = pose_multiply(grasp_inverse, in_target)
+        return offsets
+
+    def _fine_pose(self, skill: FineSkill) -> Pose:
+        """The TCP goal pose of ``skill`` for the current block at its perceived target, before
+        the goal correction and the in-hand correction."""
+        config = self.scene.config
+        yaw = config.feeder_yaw if skill.target == "block" else config.assembly_yaw
+        target = (self.env.perceive(skill.target).position, yaw_quat(yaw))
+        grasp = grasp_tcp_in_block(self.scene, self.block)
+        return pose_multiply(pose_multiply(target, grasp), self._skill_offsets[skill.name])
 
     def fine_goal(self, skill: FineSkill) -> np.ndarray:
-        """The goal of ``skill`` now: the perceived target plus the demonstrated offset (m).
+        """The goal position (m) of ``skill`` now: the demonstrated goal carried over to the
+        current block at its perceived target (see the module documentation), plus the goal
+        correction.
 
         For a skill toward the slot with the block in the hand, the goal also corrects for where
-        the block sits in the hand now versus where it sat in the demonstration (the nominal
-        grasp): both are positions, so a position-only perception of the held block suffices;
-        the goal orientation is the demonstrated one.
+        the block sits in the hand now versus where it sits in a nominal grasp: both are
+        positions, so a position-only perception of the held block suffices.
         """
-        goal = self.env.perceive(skill.target).position + self._demo_offsets[skill.name]
+        goal, goal_quat = self._fine_pose(skill)
         goal = goal + self.goal_correction[:3]
         if skill.target == "slot" and self.block_grasped():
             tcp_position, tcp_quat = tcp_pose(self)
             held = self.env.perceive("block").position
             in_hand = quat.rotate(quat.conjugate(tcp_quat), held - tcp_position)
             nominal, _ = nominal_block_pose_in_tcp(self.scene, self.block)
-            goal = goal + quat.rotate(skill.dmp.goal_quaternion, nominal - in_hand)
+            goal = goal + quat.rotate(goal_quat, nominal - in_hand)
+            goal[2] += self._release_lift(goal[2])
         return goal
 
+    def _release_lift(self, tcp_height: float) -> float:
+        """How much (m) higher than ``tcp_height`` the hand must let go of the block so that
+        its fingertips stay :data:`FINGERTIP_CLEARANCE` above the blocks already placed.
+
+        The fingers that squeeze a block reach below its top, and a neighbour placed before is
+        as tall as the block: lowering the block fully would drive a finger onto it. The hand
+        then releases the block above its slot and the block drops the rest of the way, guided
+        by the slot's walls.
+        """
+        tops = [
+            self.data.xpos[self.scene.block_bodies[j]][2]
+            + self.scene.patch.blocks[self.scene.patch.targets[j]].height / 2.0
+            for j in range(self.block)
+        ]
+        if not tops:
+            return 0.0
+        return max(0.0, max(tops) + FINGERTIP_CLEARANCE - (tcp_height - FINGERTIP_DEPTH))
+
     def fine_orientation(self, skill: FineSkill) -> np.ndarray:
-        """The goal orientation of ``skill``: the demonstrated one, turned by the correction's
-        dyaw about the world z axis."""
-        yaw = float(self.goal_correction[3])
-        turn = np.array([math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0)])
-        return quat.multiply(turn, skill.dmp.goal_quaternion)
+        """The goal orientation (w, x, y, z) of ``skill``: the demonstrated one carried over to
+        the current block, turned by the correction's dyaw about the world z axis."""
+        turn = quat.about_z(float(self.goal_correction[3]))
+        return quat.multiply(turn, self._fine_pose(skill)[1])
+
+    def block_configuration(self, name: str) -> tuple[np.ndarray | None, str]:
+        """The joint goal (rad) of ``reach(name)`` for the current block, or None and why not.
+
+        A configuration of ``reference_block.configurations`` is turned about the tool axis
+        (joint 7) by the current block's grasp yaw minus the reference block's, choosing among
+        the turns that differ by whole revolutions the smallest one within joint 7's limits.
+        """
+        store = self.library.store
+        if name not in store:
+            return None, f"configuration {name!r} is not stored; stored: {', '.join(store.names())}"
+        q = store.get(name)
+        if name not in self.library.reference.configurations:
+            return q, ""
+        spec = self.scene.patch.blocks[self.scene.patch.targets[self.block]]
+        turn = math.remainder(spec.grasp_yaw - self._reference.grasp_yaw, 2.0 * math.pi)
+        if abs(turn) < 1e-9:
+            return q, ""
+        robot = self.scene.robot
+        jacobian = pin.computeFrameJacobian(
+            robot.model, robot.model.createData(), q, robot.tcp_frame, pin.LOCAL_WORLD_ALIGNED
+        )
+        yaw_rate = float(jacobian[5, 6])
+        if abs(yaw_rate) < 0.99 or np.linalg.norm(jacobian[:3, 6]) > 1e-3:
+            return None, f"configuration {name!r} does not hold the tool axis vertical"
+        lower, upper = robot.limits.lower[6], robot.limits.upper[6]
+        steps = [(turn + 2.0 * math.pi * n) / yaw_rate for n in (-1, 0, 1)]
+        inside = [step for step in steps if lower <= q[6] + step <= upper]
+        if not inside:
+            return None, (
+                f"turning {name!r} by {math.degrees(turn):.0f} deg to block {self.block}'s grasp "
+                f"takes joint 7 out of its limits"
+            )
+        q[6] += min(inside, key=abs)
+        return q, ""
 
     def _above(self) -> tuple[np.ndarray, None]:
         position, _ = tcp_pose(self)
