@@ -17,9 +17,15 @@ DMP-only executor opens or closes the gripper).
 
 The committed DMPs are reproduced by::
 
-    for robot in iiwa14 iiwa7; do for kind in grasp place assembly; do
-        python -m scripts.train_dmp --robot $robot --kind $kind
-    done; done
+    for robot in iiwa14 iiwa7; do
+        for kind in grasp place; do python -m scripts.train_dmp --robot $robot --kind $kind; done
+        python -m scripts.train_dmp --robot $robot --kind assembly --n-basis 150 --end-hold 6
+    done
+
+The whole-assembly demonstration lasts about 53 s and carries the block 4 m: 150 basis
+functions follow it within about 6 mm (15 leave 13 cm), and since the operator's hand still
+trembles when the recording ends, 6 s at rest are appended (``--end-hold``): without them the
+slow attractor of so long a DMP lets it drift 0.2–0.7 m from its goal after ``τ``.
 
 Exit status: 0 on success, 1 when a file is missing or rejected, 2 for a usage error.
 """
@@ -98,8 +104,10 @@ def train(
     n_basis: int = DEFAULT_N_BASIS,
     dt: float = DEFAULT_DT,
     cutoff_hz: float | None = None,
+    end_hold: float = 0.0,
 ) -> CartesianDMP:
-    """Fit a DMP to ``demonstration`` (resampled at ``dt`` s, optionally low-passed).
+    """Fit a DMP to ``demonstration`` (resampled at ``dt`` s, optionally low-passed, with
+    ``end_hold`` s of its last pose at rest appended).
 
     Raises:
         CommandError: the fit rejected an argument.
@@ -112,6 +120,7 @@ def train(
             n_basis,
             dt=dt,
             cutoff_hz=cutoff_hz,
+            end_hold=end_hold,
         )
     except DMPError as exc:
         raise CommandError(f"fit failed: {exc}") from exc
@@ -130,6 +139,12 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--n-basis", type=int, default=DEFAULT_N_BASIS)
     parser.add_argument("--dt", type=float, default=DEFAULT_DT, help="resampling step (s)")
     parser.add_argument("--cutoff-hz", type=float, help="low-pass cut-off (Hz); default none")
+    parser.add_argument(
+        "--end-hold",
+        type=float,
+        default=0.0,
+        help="seconds of the last pose at rest appended before the fit (default 0)",
+    )
     return parser
 
 
@@ -149,7 +164,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
         demonstration = Demonstration.load(source)
     except FileFormatError as exc:
         raise CommandError(str(exc)) from exc
-    dmp = train(demonstration, args.n_basis, args.dt, args.cutoff_hz)
+    dmp = train(demonstration, args.n_basis, args.dt, args.cutoff_hz, args.end_hold)
     dmp.save(out)
     error = reproduction_error(dmp, demonstration, args.dt)
     print(f"wrote DMP ({dmp.n_basis} basis functions, tau {dmp.tau:.2f} s) to {out}")

@@ -129,6 +129,30 @@ def test_reproduction_improves_with_more_basis_functions() -> None:
 # --- execution --------------------------------------------------------------------------------
 
 
+def test_a_long_demonstration_ending_in_motion_drifts_unless_held_at_rest() -> None:
+    # 50 s to 0.5 m away, ending at 2 cm/s (an operator's hand that has not yet stopped)
+    duration = 50.0
+    t = DT * np.arange(round(duration / DT) + 1)
+    s = minimum_jerk(t / duration)[:, None]
+    position = np.array([0.5, 0.0, 0.0]) * s
+    position[:, 1] = 0.02 * np.clip(t - (duration - 2.0), 0.0, None)
+    quaternion = np.repeat(np.array([[0.0, 1.0, 0.0, 0.0]]), len(t), axis=0)
+    end_speed = np.linalg.norm(position[-1] - position[-2]) / DT
+    assert end_speed > 0.015
+    drifting = CartesianDMP.fit(t, position, quaternion, 150)
+    held = CartesianDMP.fit(t, position, quaternion, 150, end_hold=10.0)
+    assert held.tau == pytest.approx(duration + 10.0)
+
+    def worst_after_tau(dmp: CartesianDMP) -> float:
+        times, p, _ = dmp.rollout(0.02, duration=1.5 * dmp.tau)
+        return float(np.max(np.linalg.norm(p[times >= duration] - dmp.goal_position, axis=1)))
+
+    assert worst_after_tau(drifting) > 0.1
+    assert worst_after_tau(held) < 0.002
+    with pytest.raises(DMPError, match="end_hold must be a finite number >= 0"):
+        CartesianDMP.fit(t, position, quaternion, 60, end_hold=-1.0)
+
+
 def test_step_without_feedback_matches_rollout() -> None:
     dmp = random_dmp(2)
     goal_p, goal_q = np.array([0.3, 0.2, 0.2]), quat.from_rotation_vector([0.0, 0.4, 1.0])

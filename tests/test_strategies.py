@@ -55,6 +55,15 @@ def test_hybrid_builds_a_three_block_patch():
     assert result.peak_contact_force < 100.0
 
 
+@pytest.mark.slow
+def test_dmp_only_assembles_at_the_demonstrated_layout():
+    result = run_episode("dmp_only", perception="position_only", seed=0)
+    assert result.success, result.run.reason
+    assert result.position_error < 0.005 and np.degrees(result.orientation_error) < 5.0
+    # one DMP drives the whole assembly: no planned segment
+    assert "plan" not in set(result.trajectory.kinds)
+
+
 def test_dmp_only_refuses_several_blocks():
     with pytest.raises(StrategyError, match="dmp_only places one block"):
         run_episode("dmp_only", n_blocks=2)

@@ -95,6 +95,9 @@ APPROACH_HEIGHT = 0.1
 """Height (m) above the perceived target at which ``reach_pose`` ends."""
 PLACE_CLEARANCE = 0.003
 """Height (m) of the held block above its slot when placing ends."""
+RELEASED_TOLERANCE = 0.005
+"""Position tolerance (m) of a fine skill that opens the gripper itself: once it has let go of
+the block, the open fingers may rest against it a few millimetres off the goal."""
 ALIGN_TOLERANCE = 0.01
 """Largest error (m) of a fine option's horizontal alignment; the DMP that follows starts from
 wherever the TCP is and corrects the rest."""
@@ -272,8 +275,10 @@ FINE_START_MARGIN = 0.3
 """How much farther (m) from its goal than its demonstrated start a fine skill may start: the
 largest layout offset (±16 cm in x and y, 0.23 m) and a margin. A DMP generalises near the
 motion it was taught; from farther away (e.g. the home configuration) it would cross the cell."""
-AT_GOAL = 0.005
-"""A fine skill whose TCP is this close (m) to its goal has nothing left to do."""
+DESCENT_FRACTION = 0.5
+"""A fine skill approaches its target from above, as demonstrated: it starts with the TCP at
+least this fraction of the demonstrated descent (start height minus goal height) above its
+goal."""
 SITE_RADIUS = 0.35
 """A reach goal whose TCP lies within this horizontal distance (m) of the feeder or of the
 assembly site goes there (the stored ``grasp`` and ``assembly`` configurations stay within
@@ -283,6 +288,21 @@ assembly site goes there (the stored ``grasp`` and ``assembly`` configurations s
 def gripper_commanded_open(robot: SimulatedRobot) -> bool:
     """Whether the gripper's last command was to open (actuator ctrl > 0.5)."""
     return bool(robot.data.ctrl[robot.scene.gripper_actuator] > 0.5)
+
+
+HAND_REACH = 0.08
+"""The perceived block or slot is within the hand's reach when its grasp point lies within this
+distance (m) of the TCP (the open hand spans 13 cm; perception errors of a few cm are
+tolerated). The stored grasp and assembly configurations hold the TCP 10 cm above it."""
+
+
+def perceived_grasp_distance(robot: SimulatedRobot, target: str) -> float:
+    """Distance (m) from the TCP to the grasp point of the perceived ``"block"`` or ``"slot"``:
+    its perceived position raised by the grasp's height in the block (positions only, as
+    position-only perception reports)."""
+    grasp, _ = grasp_tcp_in_block(robot.scene, robot.block)
+    aim = robot.env.perceive(target).position + np.array([0.0, 0.0, grasp[2]])
+    return float(np.linalg.norm(robot.data.site_xpos[robot.scene.tcp_site] - aim))
 
 
 def reach_site(robot: SimulatedRobot, goal: np.ndarray) -> str | None:
@@ -337,7 +357,8 @@ class ReachOption(_Base):
     def can_start(self) -> OptionResult:
         """Fails at once when the joints are already within ``tolerance`` of the goal, when the
         goal is at the feeder and a block is held, or at the assembly site and none is held
-        (see :func:`reach_site`)."""
+        (see :func:`reach_site`), or when the hand touches the block without holding it (the
+        planner knows of no contact)."""
         ready = super().can_start()
         if ready.status is OptionStatus.FAILURE or self.goal is None:
             return ready
@@ -347,6 +368,8 @@ class ReachOption(_Base):
             return OptionResult.failure(f"{self.name}: already at the goal")
         site = reach_site(robot, self.goal)
         grasped = robot.block_grasped()
+        if not grasped and robot.env.touching_gripper(robot.block):
+            return OptionResult.failure(f"{self.name}: the hand touches the block; move away first")
         if site == "feeder" and grasped:
             return OptionResult.failure(f"{self.name}: a block is held; the feeder needs it free")
         if site == "assembly" and not grasped:
@@ -380,6 +403,11 @@ class FineOption(_Base):
     target: a DMP spreads a goal offset over its whole phase, which would bring a held block
     sideways into a slot whose walls it then catches on. Orientation is the demonstrated one
     either way.
+
+    A skill toward the slot that grasps the block itself (one with gripper events, the whole
+    assembly of the DMP-only strategy) moves its goal once, when the block is first seen held:
+    by where the block sits in the hand (see :meth:`SimulatedRobot.fine_goal`), the same
+    correction the place skill makes at its start.
     """
 
     kind = "dmp"
@@ -391,12 +419,14 @@ class FineOption(_Base):
         self._align: MoveOption | None = None
         self._goal = np.zeros(3)
         self._events: list[tuple[float, float]] = []
+        self._regoal = skill.target == "slot" and bool(skill.gripper_events)
 
     def can_start(self) -> OptionResult:
         """Fails at once when a skill that leaves the gripper alone (no gripper events) goes to
         the block with the gripper closed or a block held, or to the slot with no block held;
-        and for every skill when the TCP is within :data:`AT_GOAL` of its goal or farther from
-        it than the demonstrated start was plus :data:`FINE_START_MARGIN`."""
+        and for every skill when the TCP is farther from its goal than the demonstrated start
+        was plus :data:`FINE_START_MARGIN`, or lower above it than :data:`DESCENT_FRACTION` of
+        the demonstrated descent."""
         ready = super().can_start()
         if ready.status is OptionStatus.FAILURE:
             return ready
@@ -407,15 +437,21 @@ class FineOption(_Base):
                 return OptionResult.failure(f"{self.name}: needs an open, empty gripper")
             if skill.target == "slot" and not grasped:
                 return OptionResult.failure(f"{self.name}: needs the block held")
-        distance = float(np.linalg.norm(tcp_pose(robot)[0] - robot.fine_goal(skill)))
+        goal = robot.fine_goal(skill)
+        distance = float(np.linalg.norm(tcp_pose(robot)[0] - goal))
         demonstrated = float(np.linalg.norm(skill.dmp.start_position - skill.dmp.goal_position))
         if distance > demonstrated + FINE_START_MARGIN:
             return OptionResult.failure(
                 f"{self.name}: the TCP is {distance:.2f} m from the goal, beyond the "
                 f"{demonstrated + FINE_START_MARGIN:.2f} m the skill starts from"
             )
-        if distance < AT_GOAL:
-            return OptionResult.failure(f"{self.name}: already at the goal")
+        descent = float(skill.dmp.start_position[2] - skill.dmp.goal_position[2])
+        height = float(tcp_pose(robot)[0][2] - goal[2])
+        if height < DESCENT_FRACTION * descent:
+            return OptionResult.failure(
+                f"{self.name}: the TCP is {height:.2f} m above the goal; the skill descends from "
+                f"{DESCENT_FRACTION * descent:.2f} m or higher"
+            )
         return ready
 
     def start(self) -> OptionResult:
@@ -436,7 +472,7 @@ class FineOption(_Base):
             self.skill.dmp,
             self._goal,
             self.robot.fine_orientation(self.skill),
-            position_tolerance=0.003,
+            position_tolerance=RELEASED_TOLERANCE if self.skill.gripper_events else 0.003,
             timeout=1.5 * self.skill.dmp.tau + FINE_SETTLE_TIME,
         )
         dmp = self.skill.dmp
@@ -459,6 +495,10 @@ class FineOption(_Base):
         assert self._follower is not None
         while self._events and self._follower.state.phase <= self._events[0][0]:
             self.robot.set_gripper(self._events.pop(0)[1])
+        if self._regoal and self.robot.block_grasped():
+            self._regoal = False
+            self._goal = self.robot.fine_goal(self.skill)
+            self._follower.state = self._follower.state.with_goal(position=self._goal)
         outcome = self._follower.step(self.steps_per_tick)
         if outcome is None:
             return OptionResult.running()
@@ -486,12 +526,19 @@ class GripperOption(_Base):
         self._wait = 0
 
     def can_start(self) -> OptionResult:
-        """Closing fails at once when the gripper is already commanded closed. Opening may
-        always start: the hybrid tree re-opens an open gripper when it retries a grasp."""
+        """Closing fails at once when the gripper is already commanded closed or the perceived
+        block is out of the hand's reach (:data:`HAND_REACH`). Opening may always start: the
+        hybrid tree re-opens an open gripper when it retries a grasp."""
         ready = super().can_start()
-        closed = self.ctrl < 0.5 and not gripper_commanded_open(self.robot)
-        if ready.status is OptionStatus.SUCCESS and closed:
+        if ready.status is OptionStatus.FAILURE or self.ctrl >= 0.5:
+            return ready
+        if not gripper_commanded_open(self.robot):
             return OptionResult.failure(f"{self.name}: the gripper is already closed")
+        distance = perceived_grasp_distance(self.robot, "block")
+        if distance > HAND_REACH:
+            return OptionResult.failure(
+                f"{self.name}: the perceived block is {distance:.2f} m from the TCP, out of reach"
+            )
         return ready
 
     def start(self) -> OptionResult:
@@ -568,6 +615,21 @@ class MoveOption(_Base):
         self._quat = np.zeros(4)
         self._duration = 0.0
         self._elapsed = 0
+
+    def can_start(self) -> OptionResult:
+        """``move(up)`` lifts a grasped block or retreats from the block or the slot: it fails
+        at once unless the perceived block or slot is within the hand's reach
+        (:data:`HAND_REACH`)."""
+        ready = super().can_start()
+        if ready.status is OptionStatus.FAILURE or self.name != "move(up)":
+            return ready
+        distance = min(perceived_grasp_distance(self.robot, t) for t in TARGETS)
+        if distance > HAND_REACH:
+            return OptionResult.failure(
+                f"{self.name}: neither the perceived block nor the slot is within reach "
+                f"({distance:.2f} m)"
+            )
+        return ready
 
     def start(self) -> OptionResult:
         goal = self._target_fn()

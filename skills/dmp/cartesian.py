@@ -45,7 +45,14 @@ from skills.dmp.canonical import (
     check_positive,
     check_unit_quaternions,
 )
-from skills.dmp.fit import DEFAULT_REGULARISATION, check_samples, fit_weights, low_pass, resample
+from skills.dmp.fit import (
+    DEFAULT_REGULARISATION,
+    check_samples,
+    fit_weights,
+    hold_at_end,
+    low_pass,
+    resample,
+)
 from skills.dmp.position import DEFAULT_ALPHA, Formulation, Gains
 from skills.errors import FileFormatError
 from skills.fileio import check_version, read_header, read_npz, require_field, write_npz
@@ -229,6 +236,7 @@ class CartesianDMP:
         basis_overlap: float = DEFAULT_OVERLAP,
         goal_position: ArrayLike | None = None,
         goal_quaternion: ArrayLike | None = None,
+        end_hold: float = 0.0,
     ) -> CartesianDMP:
         """Fit a DMP to one demonstration (see :mod:`skills.dmp.fit`).
 
@@ -249,9 +257,12 @@ class CartesianDMP:
             basis_overlap: basis-function overlap in (0, 1).
             goal_position: attractor position (3,), m; None takes the last sample.
             goal_quaternion: attractor attitude (4,); None takes the last sample.
+            end_hold: seconds (>= 0) of the last (filtered) pose at rest appended before the
+                fit (:func:`skills.dmp.fit.hold_at_end`), for demonstrations that do not end
+                at rest.
 
         Returns:
-            The fitted DMP with ``τ`` equal to the demonstration's duration.
+            The fitted DMP with ``τ`` equal to the demonstration's duration plus ``end_hold``.
 
         Raises:
             DMPError: for invalid samples or arguments, naming what was wrong.
@@ -260,6 +271,7 @@ class CartesianDMP:
         samples = resample(t, position, quaternion, dt)
         if cutoff_hz is not None:
             samples = low_pass(samples, cutoff_hz, filter_order)
+        samples = hold_at_end(samples, end_hold)
         goal_p = (
             samples.position[-1]
             if goal_position is None

@@ -155,6 +155,26 @@ def low_pass(samples: UniformSamples, cutoff_hz: float, order: int = 2) -> Unifo
     return UniformSamples(samples.dt, position, quaternion)
 
 
+def hold_at_end(samples: UniformSamples, seconds: float) -> UniformSamples:
+    """The samples followed by ``seconds`` (s, >= 0) of the last pose at rest.
+
+    A DMP reproduces the demonstration's end state, velocity included; a demonstration that
+    ends with the hand still moving (an operator's tremor) leaves a forcing term that is still
+    pushing when the phase runs out, and a long DMP, whose attractor is slow (its time constant
+    scales with ``τ``), then drifts far from its goal after ``τ``. Fitting to a demonstration
+    that ends at rest removes that push.
+    """
+    seconds = float(seconds)
+    if not np.isfinite(seconds) or seconds < 0.0:
+        raise DMPError(f"end_hold must be a finite number >= 0 s, got {seconds!r}")
+    n = round(seconds / samples.dt)
+    if n == 0:
+        return samples
+    position = np.concatenate([samples.position, np.repeat(samples.position[-1:], n, axis=0)])
+    quaternion = np.concatenate([samples.quaternion, np.repeat(samples.quaternion[-1:], n, axis=0)])
+    return UniformSamples(samples.dt, position, quaternion)
+
+
 def ridge(design: FloatArray, targets: FloatArray, regularisation: float) -> FloatArray:
     """Ridge regression for all target columns at once.
 
