@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 
 from benchmarks.compare_strategies import (
+    aggregate,
     episode_key,
+    failed_record,
     journal_path,
     main,
     mean_squared_jerk,
@@ -119,3 +121,38 @@ def test_a_killed_run_resumes_without_rerunning_journaled_episodes(
     assert not any(
         isinstance(v, float) and math.isnan(v) for cell in again["cells"] for v in cell.values()
     )
+
+
+@pytest.mark.slow
+def test_the_quick_run_reproduces_the_published_findings(tmp_path: Path) -> None:
+    output = tmp_path / "quick.json"
+    document = main(["--quick", "--json", str(output), "--workers", "2", "--no-progress"])
+    cells = {(c["strategy"], c["perception"], c["condition"]): c for c in document["cells"]}
+    assert len(cells) == 8 and document["executed"] == 16
+    # the hybrid assembles everywhere, with either perception
+    assert all(cells[("hybrid", p, c)]["successes"] == 2 for p, c in _QUICK_CELLS)
+    # planning told only the positions ends with the wrong orientation ...
+    lost = cells[("planning_only", "position_only", "uniform16")]
+    assert lost["successes"] == 0 and lost["orientation_error_deg_median"] > 20.0
+    # ... and succeeds when it is told the orientation too
+    assert cells[("planning_only", "exact", "none")]["successes"] >= 1
+    assert any("skips dmp_only" in note for note in document["notes"])
+    assert all(Path(path).exists() for path in document["outputs"])
+
+
+_QUICK_CELLS = [(p, c) for p in ("exact", "position_only") for c in ("none", "uniform16")]
+
+
+def test_a_crashed_episode_is_a_failure_with_its_error() -> None:
+    task = {"strategy": "hybrid", "robot": "iiwa14", "perception": "exact"}
+    task |= {"condition": "none", "seed": 3, "blocks": 1}
+    record = failed_record(task, RuntimeError("simulator exploded"))
+    assert record["success"] is False and "simulator exploded" in record["error"]
+    good = dict(record, success=True, position_error=0.001, orientation_error=0.01)
+    good |= {"duration": 20.0, "compute_time": 5.0, "peak_contact_force": 40.0}
+    good |= {"path_length": 3.0, "mean_squared_jerk": 1.0, "decisions": 10}
+    del good["error"]
+    cell = aggregate([good, record], setup={})
+    assert cell["successes"] == 1 and cell["episodes"] == 2 and cell["errors"] == 1
+    assert cell["position_error_mm_median"] == pytest.approx(1.0)
+    assert cell["peak_contact_force_n_max"] == pytest.approx(40.0)

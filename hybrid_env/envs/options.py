@@ -95,6 +95,9 @@ APPROACH_HEIGHT = 0.1
 """Height (m) above the perceived target at which ``reach_pose`` ends."""
 PLACE_CLEARANCE = 0.003
 """Height (m) of the held block above its slot when placing ends."""
+GRASP_CHECK_DELAY = 5.0
+"""Time (s of the demonstration) after its gripper closes by which a skill that grasps the block
+itself must hold it lifted; a run without the block by then is stopped (the grasp missed)."""
 RELEASED_TOLERANCE = 0.005
 """Position tolerance (m) of a fine skill that opens the gripper itself: once it has let go of
 the block, the open fingers may rest against it a few millimetres off the goal."""
@@ -407,7 +410,8 @@ class FineOption(_Base):
     A skill toward the slot that grasps the block itself (one with gripper events, the whole
     assembly of the DMP-only strategy) moves its goal once, when the block is first seen held:
     by where the block sits in the hand (see :meth:`SimulatedRobot.fine_goal`), the same
-    correction the place skill makes at its start.
+    correction the place skill makes at its start. Without the block in the hand
+    :data:`GRASP_CHECK_DELAY` after closing, it stops and fails.
     """
 
     kind = "dmp"
@@ -420,6 +424,7 @@ class FineOption(_Base):
         self._goal = np.zeros(3)
         self._events: list[tuple[float, float]] = []
         self._regoal = skill.target == "slot" and bool(skill.gripper_events)
+        self._grasp_deadline = 0.0
 
     def can_start(self) -> OptionResult:
         """Fails at once when a skill that leaves the gripper alone (no gripper events) goes to
@@ -479,6 +484,12 @@ class FineOption(_Base):
         self._events = [
             (math.exp(-dmp.alpha_x * t / dmp.tau), ctrl) for t, ctrl in self.skill.gripper_events
         ]
+        closing = [t for t, ctrl in self.skill.gripper_events if ctrl < 0.5]
+        self._grasp_deadline = (
+            math.exp(-dmp.alpha_x * (closing[0] + GRASP_CHECK_DELAY) / dmp.tau)
+            if self._regoal and closing
+            else 0.0
+        )
         return OptionResult.running()
 
     def step(self) -> OptionResult:
@@ -499,6 +510,12 @@ class FineOption(_Base):
             self._regoal = False
             self._goal = self.robot.fine_goal(self.skill)
             self._follower.state = self._follower.state.with_goal(position=self._goal)
+        elif self._regoal and self._follower.state.phase < self._grasp_deadline:
+            self.abort()
+            return OptionResult.failure(
+                f"{self.name}: no block in the hand {GRASP_CHECK_DELAY:.0f} s (demonstration "
+                "time) after the gripper closed: the grasp missed"
+            )
         outcome = self._follower.step(self.steps_per_tick)
         if outcome is None:
             return OptionResult.running()
