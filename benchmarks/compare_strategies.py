@@ -151,7 +151,7 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
         ``duration`` (simulated s), ``compute_time`` (s), ``peak_contact_force`` (N),
         ``path_length`` (m), ``mean_squared_jerk`` (m²/s⁶), ``decisions`` (leaf results),
         ``tree_status``, ``tree_reason``, ``ticks`` and, if asked, ``trajectory``
-        (``positions``: list of [x, y, z] in m every 10 ms; ``kinds``).
+        (``positions``: list of [x, y, z] in m every 10 ms; ``kinds``; ``quaternions``, w-x-y-z).
     """
     from hybrid_env.strategies import run_episode
     from skills.planning import seed_ompl
@@ -189,6 +189,7 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
         record["trajectory"] = {
             "positions": positions.tolist(),
             "kinds": list(result.trajectory.kinds),
+            "quaternions": np.asarray(result.trajectory.quaternions).tolist(),
         }
     return record
 
@@ -575,6 +576,7 @@ def _write_outputs(
             log = TrajectoryLog(
                 positions=[np.asarray(p) for p in record["trajectory"]["positions"]],
                 kinds=list(record["trajectory"]["kinds"]),
+                quaternions=[np.asarray(q) for q in record["trajectory"].get("quaternions", [])],
             )
             name = f"{output.stem}.trajectory_{record['robot']}_{record['strategy']}.png"
             title = (

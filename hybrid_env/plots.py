@@ -1,7 +1,9 @@
 """Figures of assembly runs: the 3-D TCP path, coloured by the kind of option that drove it.
 
-As in the published Fig. 12: planned segments red, DMP segments yellow; straight moves grey,
-gripper actions black. Start and end are marked. World frame, metres.
+As in the published Figs. 5, 7, 10 and 12: planned segments red, DMP segments yellow; straight
+moves grey, gripper actions black. Start and end are marked, with the TCP's axes there (x red,
+y green, z blue — z is the approach direction, y the fingers' closing direction) when the log
+has orientations. World frame, metres.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ import io
 import os
 from pathlib import Path
 
+import mujoco
 import numpy as np
 from matplotlib.figure import Figure
 
@@ -17,6 +20,9 @@ from hybrid_env.envs.options import TrajectoryLog
 from skills.fileio import atomic_write
 
 COLOURS = {"plan": "#d62728", "dmp": "#e6b800", "move": "#7f7f7f", "gripper": "#000000"}
+AXIS_COLOURS = ("#e41a1c", "#4daf4a", "#377eb8")
+AXIS_LENGTH = 0.06
+"""Length (m) of the TCP axes drawn at the start and the end."""
 LABELS = {
     "plan": "planned (reach)",
     "dmp": "DMP (fine)",
@@ -50,6 +56,13 @@ def plot_trajectory(
         start = end
     axes.scatter(*points[0], color="green", s=40, label="start")
     axes.scatter(*points[-1], color="blue", s=40, label="end")
+    if len(log.quaternions) == len(points):
+        for index in (0, -1):
+            rotation = np.empty(9)
+            mujoco.mju_quat2Mat(rotation, np.asarray(log.quaternions[index], dtype=float))
+            frame = rotation.reshape(3, 3) * AXIS_LENGTH
+            for column, colour in enumerate(AXIS_COLOURS):
+                axes.quiver(*points[index], *frame[:, column], color=colour, linewidth=1.5)
     axes.set_xlabel("x (m)")
     axes.set_ylabel("y (m)")
     axes.set_zlabel("z (m)")

@@ -12,7 +12,10 @@ moved by a seeded offset, and writes to ``--out``:
 It prints a success summary. Usage::
 
     python -m scripts.run_assembly [--robot iiwa14] [--strategy hybrid] [--perception position_only]
-        [--offset 0.16] [--seed 0] [--episodes 1] [--no-video] [--out outputs]
+        [--offset 0.16] [--blocks 1] [--seed 0] [--episodes 1] [--no-video] [--out outputs]
+
+``--blocks 3`` builds a patch of three blocks, one tree run per block (use ``--offset 0.08``: a
+±16 cm offset can put the patch's outer slots beyond the arm's reach).
 """
 
 from __future__ import annotations
@@ -128,6 +131,8 @@ def episode_summary(result: EpisodeResult) -> dict[str, object]:
         "perception": result.perception,
         "seed": result.seed,
         "success": result.success,
+        "blocks": result.n_blocks,
+        "blocks_placed": result.blocks_placed,
         "position_error_mm": round(result.position_error * 1e3, 3),
         "orientation_error_deg": round(float(np.degrees(result.orientation_error)), 3),
         "simulated_time_s": round(result.duration, 3),
@@ -152,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--strategy", choices=STRATEGIES, default="hybrid")
     parser.add_argument("--perception", choices=PERCEPTION_MODES, default="position_only")
     parser.add_argument("--offset", type=float, default=0.16, help="± feeder/site offset (m)")
+    parser.add_argument("--blocks", type=int, default=1, help="blocks of the patch (1 to 4)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--episodes", type=int, default=1)
     parser.add_argument("--no-video", action="store_true")
@@ -159,9 +165,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--height", type=int, default=360)
     parser.add_argument("--out", type=Path, default=Path("outputs"))
     args = parser.parse_args(argv)
-    if args.episodes < 1 or args.offset < 0:
-        parser.error("--episodes must be >= 1 and --offset >= 0")
-    scene = build_scene(robot=args.robot)
+    if args.episodes < 1 or args.offset < 0 or not 1 <= args.blocks <= 4:
+        parser.error("--episodes must be >= 1, --offset >= 0 and --blocks from 1 to 4")
+    if args.strategy == "dmp_only" and args.blocks > 1:
+        parser.error("dmp_only places one block (its demonstration is one whole assembly)")
+    scene = build_scene(robot=args.robot, n_blocks=args.blocks)
     for camera in ("front", "top"):
         image = render(scene, camera, args.width, args.height)
         atomic_write(
@@ -185,6 +193,7 @@ def main(argv: list[str] | None = None) -> int:
             place_offset=args.offset,
             seed=seed,
             on_step=video,
+            n_blocks=args.blocks,
         )
         if video is not None:
             frames = video.close()
@@ -195,7 +204,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {figure}")
         records.append(episode_summary(result))
         print(
-            f"seed {seed}: {'SUCCESS' if result.success else 'FAILURE'} — block "
+            f"seed {seed}: {'SUCCESS' if result.success else 'FAILURE'} — "
+            f"{result.blocks_placed}/{result.n_blocks} placed, worst block "
             f"{result.position_error * 1e3:.1f} mm, {np.degrees(result.orientation_error):.1f}° "
             f"from its slot; {result.duration:.1f} s simulated in {result.compute_time:.1f} s; "
             f"peak contact {result.peak_contact_force:.0f} N; {result.run.reason}"

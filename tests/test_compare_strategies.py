@@ -21,6 +21,7 @@ from benchmarks.compare_strategies import (
     run_grid,
     wilson_interval,
 )
+from benchmarks.readme_results import BEGIN, END, ReadmeError, results_table, update_readme
 
 GRID: dict[str, Any] = {
     "strategies": ("planning_only", "hybrid"),
@@ -156,3 +157,26 @@ def test_a_crashed_episode_is_a_failure_with_its_error() -> None:
     assert cell["successes"] == 1 and cell["episodes"] == 2 and cell["errors"] == 1
     assert cell["position_error_mm_median"] == pytest.approx(1.0)
     assert cell["peak_contact_force_n_max"] == pytest.approx(40.0)
+
+
+@pytest.mark.slow
+def test_the_readme_table_is_generated_from_a_run(
+    uninterrupted: dict[str, Any], tmp_path: Path
+) -> None:
+    document = json.loads(Path(uninterrupted["path"]).read_text())
+    table = results_table(document)
+    rows = [line for line in table.splitlines() if line.startswith("| ") and "---" not in line]
+    assert len(rows) == 1 + 2  # the header and one row per strategy
+    hybrid = next(row for row in rows if row.startswith("| hybrid |"))
+    successes = document["cells"][1]["successes"]
+    assert f"| {successes}/2 (" in hybrid
+    assert "Regenerate: `python -m benchmarks.compare_strategies" in table
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# title\n\n{BEGIN}\nold\n{END}\n\ntail\n")
+    update_readme(readme, table)
+    text = readme.read_text()
+    assert "old" not in text and text.startswith("# title") and text.endswith("tail\n")
+    assert hybrid in text
+    readme.write_text("no markers\n")
+    with pytest.raises(ReadmeError, match="has no <!-- results:begin -->"):
+        update_readme(readme, table)

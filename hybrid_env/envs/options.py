@@ -268,10 +268,12 @@ class TrajectoryLog:
     Attributes:
         positions: TCP positions (m, world).
         kinds: ``"plan"``, ``"dmp"``, ``"move"`` or ``"gripper"`` for each position.
+        quaternions: TCP orientations (w, x, y, z, world) for each position.
     """
 
     positions: list[np.ndarray] = field(default_factory=list)
     kinds: list[str] = field(default_factory=list)
+    quaternions: list[np.ndarray] = field(default_factory=list)
 
 
 FINE_START_MARGIN = 0.3
@@ -742,6 +744,7 @@ class SimulatedRobot:
         if self._steps % 10 == 0:
             self.log.positions.append(self.data.site_xpos[self.scene.tcp_site].copy())
             self.log.kinds.append(self._kind)
+            self.log.quaternions.append(quat.from_matrix(self.data.site_xmat[self.scene.tcp_site]))
             if self._on_step is not None:
                 self._on_step(self.env.model, self.data)
 

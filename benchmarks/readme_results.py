@@ -1,0 +1,157 @@
+"""Write the README's results table from a ``benchmarks.compare_strategies`` JSON output.
+
+The table sits between the markers ``<!-- results:begin -->`` and ``<!-- results:end -->``;
+everything between them is replaced (atomically), the rest of the README is left as it is.
+One row per strategy × robot × perception: the assembled count with its 95 % Wilson interval for
+each goal-offset condition, then the median final position and orientation errors, the largest
+peak contact force and the setup effort, all over the row's conditions. Below the table: when
+and on which machine the run was made, and the command that regenerates it.
+
+Usage: ``python -m benchmarks.readme_results --json OUT.json [--readme README.md]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from skills.fileio import atomic_write_text
+
+BEGIN = "<!-- results:begin -->"
+END = "<!-- results:end -->"
+CONDITION_TITLES = {
+    "none": "no offset",
+    "x16": "+16 cm along x",
+    "x40": "+40 cm along x",
+    "uniform16": "uniform ±16 cm",
+    "uniform8": "uniform ±8 cm",
+}
+
+
+class ReadmeError(ValueError):
+    """A README without the results markers, or a JSON that is not a strategy comparison."""
+
+
+def _finite_median(values: Sequence[float]) -> float:
+    """Median of the finite ``values`` (NaN for none)."""
+    finite = [value for value in values if math.isfinite(value)]
+    return float(np.median(finite)) if finite else math.nan
+
+
+def results_table(document: dict[str, Any]) -> str:
+    """The Markdown table and its provenance lines for a compare_strategies ``document``."""
+    if document.get("benchmark") != "compare_strategies":
+        raise ReadmeError("the JSON is not a benchmarks.compare_strategies output")
+    conditions = list(document["grid"]["conditions"])
+    rows: dict[tuple[str, str, str], dict[str, dict[str, Any]]] = {}
+    for cell in document["cells"]:
+        key = (cell["strategy"], cell["robot"], cell["perception"])
+        rows.setdefault(key, {})[cell["condition"]] = cell
+    titles = [CONDITION_TITLES.get(name, name) for name in conditions]
+    header = ["strategy", "robot", "perception", *titles]
+    header += ["position error (mm)", "orientation error (°)", "peak force (N)", "setup"]
+    lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
+    episodes = {record_key(r): r for r in document["episodes"]}
+    for (strategy, robot, perception), cells in rows.items():
+        counts = []
+        for name in conditions:
+            c = cells[name]
+            low, high = c["success_ci95"]
+            counts.append(f"{c['successes']}/{c['episodes']} ({100 * low:.0f}–{100 * high:.0f} %)")
+        members = [r for k, r in episodes.items() if k[:3] == (strategy, robot, perception)]
+        position = _finite_median([1000.0 * r["position_error"] for r in members])
+        orientation = _finite_median([math.degrees(r["orientation_error"]) for r in members])
+        forces = [
+            r["peak_contact_force"] for r in members if math.isfinite(r["peak_contact_force"])
+        ]
+        setup = next(iter(cells.values()))["setup"]
+        effort = (
+            f"{len(setup['configurations'])} configurations, "
+            f"{setup['demonstration_count']} demonstrations "
+            f"({setup['demonstration_duration_s']:.1f} s, "
+            f"{setup['demonstration_path_length_m']:.2f} m)"
+        )
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    strategy,
+                    robot,
+                    perception,
+                    *counts,
+                    f"{position:.2f}",
+                    f"{orientation:.2f}",
+                    f"{max(forces):.0f}" if forces else "—",
+                    effort,
+                ]
+            )
+            + " |"
+        )
+    machine = document["machine"]
+    seeds = document["grid"]["seeds"]
+    lines += [
+        "",
+        f"Seeds {seeds[0]}–{seeds[-1]} in every cell; errors are medians over the row's "
+        f"episodes; run on {machine['platform']} ({machine['cpu_count']} CPUs, "
+        f"{machine['workers']} workers, Python {machine['python']}).",
+        "Regenerate: `" + " ".join(_relative(document["command"])) + "`, then "
+        "`python -m benchmarks.readme_results --json " + _json_argument(document) + "`.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def record_key(record: dict[str, Any]) -> tuple[str, str, str, str, int]:
+    """(strategy, robot, perception, condition, seed) of an episode record."""
+    return (
+        record["strategy"],
+        record["robot"],
+        record["perception"],
+        record["condition"],
+        int(record["seed"]),
+    )
+
+
+def _relative(command: Sequence[str]) -> list[str]:
+    """The stored command with the interpreter shown as ``python``."""
+    if not command:
+        return ["python", "-m", "benchmarks.compare_strategies"]
+    return ["python", *command[1:]]
+
+
+def _json_argument(document: dict[str, Any]) -> str:
+    command = list(document["command"])
+    if "--json" in command and command.index("--json") + 1 < len(command):
+        return command[command.index("--json") + 1]
+    return "OUT.json"
+
+
+def update_readme(readme: Path, table: str) -> None:
+    """Replace the text between the results markers of ``readme`` with ``table``."""
+    text = readme.read_text(encoding="utf-8")
+    pattern = re.compile(re.escape(BEGIN) + r".*?" + re.escape(END), re.DOTALL)
+    if not pattern.search(text):
+        raise ReadmeError(f"{readme} has no {BEGIN} … {END} block")
+    new = pattern.sub(lambda _: f"{BEGIN}\n{table}{END}", text, count=1)
+    atomic_write_text(readme, new)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse the command line and update the README."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", type=Path, required=True, help="a compare_strategies output")
+    parser.add_argument("--readme", type=Path, default=Path("README.md"))
+    args = parser.parse_args(argv)
+    document = json.loads(args.json.read_text(encoding="utf-8"))
+    update_readme(args.readme, results_table(document))
+    print(f"updated the results table of {args.readme} from {args.json}")
+
+
+if __name__ == "__main__":
+    main()
