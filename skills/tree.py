@@ -85,10 +85,10 @@ class OptionBehaviour(py_trees.behaviour.Behaviour):
         self._first = check if check.status is OptionStatus.FAILURE else self._option.start()
 
     def update(self) -> py_trees.common.Status:
-        """Step the option (or report why it could not start)."""
+        """Step the option (or report how it ended at its start: it could not start, or had
+        nothing to do)."""
         assert self._option is not None and self._first is not None
-        failed_to_start = self._first.status is OptionStatus.FAILURE
-        result = self._first if failed_to_start else self._option.step()
+        result = self._first if self._first.done else self._option.step()
         if result.done:
             self._log.append(
                 TickRecord(self.tick_count, self.name, result.status.value, result.reason)

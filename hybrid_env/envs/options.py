@@ -276,10 +276,11 @@ class TrajectoryLog:
     quaternions: list[np.ndarray] = field(default_factory=list)
 
 
-FINE_START_MARGIN = 0.3
+FINE_START_MARGIN = 0.5
 """How much farther (m) from its goal than its demonstrated start a fine skill may start: the
-largest layout offset (±16 cm in x and y, 0.23 m) and a margin. A DMP generalises near the
-motion it was taught; from farther away (e.g. the home configuration) it would cross the cell."""
+largest layout offset (40 cm along x; ±16 cm in x and y is 0.23 m) and a margin. A DMP
+generalises near the motion it was taught; from farther away (e.g. the home configuration) it
+would cross the cell."""
 DESCENT_FRACTION = 0.5
 """A fine skill approaches its target from above, as demonstrated: it starts with the TCP at
 least this fraction of the demonstrated descent (start height minus goal height) above its
@@ -360,17 +361,14 @@ class ReachOption(_Base):
         self._follower: TrajectoryFollower | None = None
 
     def can_start(self) -> OptionResult:
-        """Fails at once when the joints are already within ``tolerance`` of the goal, when the
-        goal is at the feeder and a block is held, or at the assembly site and none is held
+        """Fails at once when the goal is at the feeder and a block is held, or at the
+        assembly site and none is held
         (see :func:`reach_site`), or when the hand touches the block without holding it (the
         planner knows of no contact)."""
         ready = super().can_start()
         if ready.status is OptionStatus.FAILURE or self.goal is None:
             return ready
         robot = self.robot
-        q = robot.data.qpos[robot.scene.arm_qpos]
-        if float(np.max(np.abs(q - self.goal))) < self.tolerance:
-            return OptionResult.failure(f"{self.name}: already at the goal")
         site = reach_site(robot, self.goal)
         grasped = robot.block_grasped()
         if not grasped and robot.env.touching_gripper(robot.block):
@@ -384,6 +382,9 @@ class ReachOption(_Base):
     def start(self) -> OptionResult:
         if self.goal is None:
             return OptionResult.failure(f"{self.name}: {self.missing}")
+        q = self.robot.data.qpos[self.robot.scene.arm_qpos]
+        if float(np.max(np.abs(q - self.goal))) < self.tolerance:
+            return OptionResult.success(f"{self.name}: already at the goal")
         result = self.robot.plan(self.goal)
         if not result.success or result.trajectory is None:
             return OptionResult.failure(f"{self.name}: {result.status.value}: {result.reason}")
@@ -546,10 +547,18 @@ class GripperOption(_Base):
 
     def can_start(self) -> OptionResult:
         """Closing fails at once when the gripper is already commanded closed or the perceived
-        block is out of the hand's reach (:data:`HAND_REACH`). Opening may always start: the
-        hybrid tree re-opens an open gripper when it retries a grasp."""
+        block is out of the hand's reach (:data:`HAND_REACH`). Opening fails at once when it
+        would drop a grasped block away from its slot (the perceived slot out of reach); an
+        open gripper may be opened again (the hybrid tree does so when it retries a grasp)."""
         ready = super().can_start()
-        if ready.status is OptionStatus.FAILURE or self.ctrl >= 0.5:
+        if ready.status is OptionStatus.FAILURE:
+            return ready
+        if self.ctrl >= 0.5:
+            robot = self.robot
+            if robot.block_grasped() and perceived_grasp_distance(robot, "slot") > HAND_REACH:
+                return OptionResult.failure(
+                    f"{self.name}: it would drop the block away from its slot"
+                )
             return ready
         if not gripper_commanded_open(self.robot):
             return OptionResult.failure(f"{self.name}: the gripper is already closed")
@@ -636,17 +645,18 @@ class MoveOption(_Base):
         self._elapsed = 0
 
     def can_start(self) -> OptionResult:
-        """``move(up)`` lifts a grasped block or retreats from the block or the slot: it fails
-        at once unless the perceived block or slot is within the hand's reach
-        (:data:`HAND_REACH`)."""
+        """``move(up)`` lifts the block off the table or retreats from it or from the slot: it
+        fails at once unless the perceived slot, or the perceived block while not yet lifted,
+        is within the hand's reach (:data:`HAND_REACH`)."""
         ready = super().can_start()
         if ready.status is OptionStatus.FAILURE or self.name != "move(up)":
             return ready
-        distance = min(perceived_grasp_distance(self.robot, t) for t in TARGETS)
+        robot = self.robot
+        targets = ("slot",) if robot.block_grasped() else TARGETS
+        distance = min(perceived_grasp_distance(robot, target) for target in targets)
         if distance > HAND_REACH:
             return OptionResult.failure(
-                f"{self.name}: neither the perceived block nor the slot is within reach "
-                f"({distance:.2f} m)"
+                f"{self.name}: no block on the table nor the slot within reach ({distance:.2f} m)"
             )
         return ready
 
