@@ -1,0 +1,235 @@
+"""A trained policy as an assembly strategy on seeded episodes: ``learned_options``.
+
+:func:`run_learned_episode` runs a checkpoint's policy (deterministic actions) for one seeded
+episode of its env, built from the checkpoint's config with the episode's robot, perception and
+layout offsets, and reports it as a :class:`hybrid_env.strategies.EpisodeResult`, so that it
+compares with ``planning_only``, ``dmp_only`` and ``hybrid`` on the same seeds. Each decision
+(an option of the options env, an action of the low-level env) is one entry of ``run.log``.
+
+:func:`run_tree_episode` runs a behaviour tree of ``configs/trees/`` (e.g. the hand-written
+``hybrid``) on the low-level env of a checkpoint's config, perception bias included, for the
+same comparison under the conditions the policy was trained in.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from hybrid_env.envs.options import OptionLibrary, SimulatedRobot, TrajectoryLog
+from hybrid_env.envs.options import default_library_path as library_path
+from hybrid_env.envs.rewards import pose_errors
+from hybrid_env.strategies import TREE_DIR, EpisodeResult
+from hybrid_env.training.checkpoints import read_sidecar
+from hybrid_env.training.config import (
+    LOW_LEVEL_ENV,
+    OPTIONS_ENV,
+    TrainConfig,
+    algorithm_class,
+    env_arguments,
+)
+from hybrid_env.training.envs import make_env
+from skills.tree import TickRecord, TreeRun, load_tree, run_tree
+
+LEARNED_OPTIONS = "learned_options"
+"""The strategy name of a policy over the options env."""
+LEARNED_LOW_LEVEL = "learned_low_level"
+"""The strategy name of a policy over the low-level env."""
+Offset = float | tuple[tuple[float, float], tuple[float, float]]
+
+
+@dataclass(frozen=True)
+class LoadedPolicy:
+    """A checkpoint's model, ready to act, and its training config."""
+
+    model: Any
+    config: TrainConfig
+
+    @classmethod
+    def load(cls, checkpoint: str | os.PathLike[str]) -> LoadedPolicy:
+        """Load ``checkpoint`` (a ``.zip`` with its sidecar) on the CPU, for acting only (an
+        off-policy model gets a one-transition replay buffer instead of its training one)."""
+        config, _ = read_sidecar(checkpoint)
+        custom: dict[str, Any] = {}
+        if config.algorithm == "sac":
+            custom = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "buffer_size": 1}
+        model = algorithm_class(config.algorithm).load(
+            str(checkpoint), device="cpu", custom_objects=custom
+        )
+        return cls(model, config)
+
+    @property
+    def strategy(self) -> str:
+        """``learned_options`` or ``learned_low_level``."""
+        return LEARNED_OPTIONS if self.config.env == OPTIONS_ENV else LEARNED_LOW_LEVEL
+
+
+def episode_arguments(
+    config: TrainConfig,
+    *,
+    robot: str,
+    perception: str,
+    pick_offset: Offset,
+    place_offset: Offset,
+    perception_bias: tuple[float, float, float] | None,
+) -> dict[str, Any]:
+    """The env arguments of an episode: ``config``'s, with these replacing its own.
+
+    ``perception_bias`` None keeps the config's bias under position-only perception; exact
+    perception has neither bias nor noise (the perception model refuses them).
+    """
+    arguments: dict[str, Any] = {
+        "robot": robot,
+        "perception": perception,
+        "pick_offset": pick_offset,
+        "place_offset": place_offset,
+    }
+    if perception == "exact":
+        arguments.update(perception_bias=None, perception_noise=None)
+    elif perception_bias is not None:
+        arguments["perception_bias"] = tuple(perception_bias)
+    return arguments
+
+
+def run_learned_episode(
+    checkpoint: str | os.PathLike[str] | LoadedPolicy,
+    *,
+    robot: str = "iiwa14",
+    perception: str = "position_only",
+    pick_offset: Offset = 0.0,
+    place_offset: Offset = 0.0,
+    seed: int = 0,
+    perception_bias: tuple[float, float, float] | None = None,
+) -> EpisodeResult:
+    """Run one seeded episode of a trained policy (see the module documentation).
+
+    Args:
+        checkpoint: a checkpoint ``.zip`` (with its sidecar) or a :class:`LoadedPolicy`.
+        robot: ``"iiwa14"`` or ``"iiwa7"``.
+        perception: ``"exact"`` or ``"position_only"``.
+        pick_offset, place_offset: feeder and assembly-site offset ranges (see the env).
+        seed: the episode seed (layout offsets, start configuration, perception error).
+        perception_bias: (3,) m; None: the training config's (see :func:`episode_arguments`).
+            A policy that learnt to correct its training bias expects that bias.
+    """
+    policy = checkpoint if isinstance(checkpoint, LoadedPolicy) else LoadedPolicy.load(checkpoint)
+    arguments = episode_arguments(
+        policy.config,
+        robot=robot,
+        perception=perception,
+        pick_offset=pick_offset,
+        place_offset=place_offset,
+        perception_bias=perception_bias,
+    )
+    env = make_env(policy.config, **arguments)
+    base = env.unwrapped
+    obs, info = env.reset(seed=seed)
+    log: list[TickRecord] = []
+    low_level = TrajectoryLog()
+    peak = 0.0
+    done = False
+    start = time.perf_counter()
+    while not done:
+        action, _ = policy.model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+        peak = max(peak, float(info["peak_contact_force"]))
+        name = info.get("option", "action")
+        log.append(
+            TickRecord(len(log) + 1, name, info.get("outcome", "success"), info.get("reason", ""))
+        )
+        if policy.config.env == LOW_LEVEL_ENV:
+            low_level.positions.append(base.data.site_xpos[base.scene.tcp_site].copy())
+            low_level.kinds.append("policy")
+    compute_time = time.perf_counter() - start
+    success = bool(info["is_success"])
+    status = "success" if success else "failure"
+    reason = "the block is placed" if success else f"not placed after {len(log)} decisions"
+    trajectory = base.trajectory if policy.config.env == OPTIONS_ENV else low_level
+    result = EpisodeResult(
+        strategy=policy.strategy,
+        robot=robot,
+        perception=perception,
+        seed=seed,
+        success=success,
+        position_error=float(info["position_error"]),
+        orientation_error=float(info["orientation_error"]),
+        duration=float(base.data.time),
+        compute_time=compute_time,
+        peak_contact_force=peak,
+        run=TreeRun(status, len(log), reason, tuple(log)),
+        trajectory=trajectory,
+        n_blocks=1,
+        blocks_placed=int(success),
+    )
+    env.close()
+    return result
+
+
+def run_tree_episode(
+    config: TrainConfig,
+    strategy: str = "hybrid",
+    *,
+    robot: str = "iiwa14",
+    perception: str = "position_only",
+    pick_offset: Offset = 0.0,
+    place_offset: Offset = 0.0,
+    seed: int = 0,
+    perception_bias: tuple[float, float, float] | None = None,
+    max_ticks: int = 20_000,
+) -> EpisodeResult:
+    """Run the behaviour tree ``configs/trees/<strategy>.yaml`` for one seeded episode of the
+    low-level env with ``config``'s low-level arguments, replaced as in
+    :func:`run_learned_episode`, the way :func:`hybrid_env.strategies.run_episode` runs it."""
+    replaced = episode_arguments(
+        config,
+        robot=robot,
+        perception=perception,
+        pick_offset=pick_offset,
+        place_offset=place_offset,
+        perception_bias=perception_bias,
+    )
+    allowed = env_arguments(LOW_LEVEL_ENV) - {"reward_type"}
+    arguments = {
+        key: value
+        for key, value in {**config.env_kwargs, **replaced}.items()
+        if key in allowed and value is not None
+    }
+    env = gym.make(LOW_LEVEL_ENV, **arguments).unwrapped
+    env.reset(seed=seed)
+    sim = SimulatedRobot(env, OptionLibrary.load(library_path(robot)))
+    start = time.perf_counter()
+    try:
+        run = run_tree(load_tree(TREE_DIR / f"{strategy}.yaml", sim), max_ticks=max_ticks)
+    finally:
+        sim.close()
+    compute_time = time.perf_counter() - start
+    body = env.scene.block_bodies[0]
+    achieved = np.concatenate([env.data.xpos[body], env.data.xquat[body]])
+    position_error, orientation_error = pose_errors(
+        achieved, np.concatenate(env.scene.target_pose(0))
+    )
+    success = sim.block_in_slot()
+    result = EpisodeResult(
+        strategy=strategy,
+        robot=robot,
+        perception=env.perception.mode,
+        seed=seed,
+        success=success,
+        position_error=float(position_error),
+        orientation_error=float(orientation_error),
+        duration=float(env.data.time),
+        compute_time=compute_time,
+        peak_contact_force=env.peak_contact_force,
+        run=run,
+        trajectory=sim.log,
+        n_blocks=1,
+        blocks_placed=int(success),
+    )
+    env.close()
+    return result

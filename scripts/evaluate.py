@@ -1,0 +1,184 @@
+"""Evaluate a trained policy on seeded episodes, with the strategy comparison's metrics.
+
+Usage::
+
+    python -m scripts.evaluate CHECKPOINT.zip [--episodes 20] [--seed 0] [--workers 2]
+        [--robot iiwa14] [--perception position_only] [--offset 0.16] [--bias 0.04,-0.032,0]
+        [--baseline hybrid] [--json OUT.json]
+
+Runs the checkpoint's policy (deterministic actions; see
+:func:`hybrid_env.training.strategy.run_learned_episode`) for episodes seeded ``seed`` ..
+``seed + episodes - 1``, by default under the conditions of its training config (robot,
+perception, perception bias, feeder and assembly-site offsets); the flags replace them.
+``--baseline hybrid`` also runs the hand-written hybrid behaviour tree on the same episodes
+(with the same perception bias). Each episode runs in a fresh worker process that seeds OMPL
+with the episode's seed, as ``benchmarks.compare_strategies`` does, so the results do not
+depend on ``--workers``.
+
+Prints, per strategy, the figures of ``benchmarks.compare_strategies``: success rate with its
+95 % Wilson interval, final block position error (mm) and orientation error (deg), execution
+time (simulated s), peak robot contact force (N) and compute time per decision (ms, the
+episode's wall-clock time over its decisions: options, or low-level actions); ``--json`` writes
+them with the episode records.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchmarks.compare_strategies import aggregate, mean_squared_jerk, path_length
+from hybrid_env.errors import HybridEnvError
+from hybrid_env.training.checkpoints import read_sidecar
+from hybrid_env.training.config import LOW_LEVEL_ENV
+from skills.fileio import atomic_write_text
+
+BASELINES: tuple[str, ...] = ("hybrid",)
+TREE_SAMPLE_PERIOD = 0.01
+"""Sampling period (s) of option-driven TCP paths."""
+
+
+def run_one(task: dict[str, Any]) -> dict[str, Any]:
+    """One episode in a worker process, as a plain record (the fields of
+    ``benchmarks.compare_strategies.run_one``)."""
+    from hybrid_env.training.strategy import run_learned_episode, run_tree_episode
+    from skills.planning import seed_ompl
+
+    seed = int(task["seed"])
+    seed_ompl(seed + 1)  # OMPL turns a seed of 0 into 1
+    conditions = task["conditions"]
+    period = TREE_SAMPLE_PERIOD
+    if task["strategy"] == "policy":
+        result = run_learned_episode(task["checkpoint"], seed=seed, **conditions)
+        config, _ = read_sidecar(task["checkpoint"])
+        if config.env == LOW_LEVEL_ENV:
+            period = 1.0 / float(config.env_kwargs.get("control_freq", 20.0))
+    else:
+        config, _ = read_sidecar(task["checkpoint"])
+        result = run_tree_episode(config, task["strategy"], seed=seed, **conditions)
+    positions = np.asarray(result.trajectory.positions, dtype=float).reshape(-1, 3)
+    return {
+        "strategy": result.strategy,
+        "robot": result.robot,
+        "perception": result.perception,
+        "seed": seed,
+        "success": bool(result.success),
+        "position_error": result.position_error,
+        "orientation_error": result.orientation_error,
+        "duration": result.duration,
+        "compute_time": result.compute_time,
+        "peak_contact_force": float(result.peak_contact_force),
+        "path_length": path_length(positions),
+        "mean_squared_jerk": mean_squared_jerk(positions, period),
+        "decisions": len(result.run.log),
+        "tree_status": result.run.status,
+        "tree_reason": result.run.reason,
+    }
+
+
+def conditions_of(checkpoint: str, args: argparse.Namespace) -> dict[str, Any]:
+    """The episode conditions: the training config's, replaced by the flags given."""
+    config, _ = read_sidecar(checkpoint)
+    kwargs = config.env_kwargs
+    offset = args.offset
+    perception = args.perception or kwargs.get("perception", "exact")
+    bias = kwargs.get("perception_bias", (0.0, 0.0, 0.0)) if args.bias is None else args.bias
+    return {
+        "robot": args.robot or kwargs.get("robot", "iiwa14"),
+        "perception": perception,
+        "pick_offset": kwargs.get("pick_offset", 0.0) if offset is None else offset,
+        "place_offset": kwargs.get("place_offset", 0.0) if offset is None else offset,
+        "perception_bias": None if perception == "exact" else tuple(float(v) for v in bias),
+    }
+
+
+def table(cells: dict[str, dict[str, Any]]) -> str:
+    """The figures as a Markdown table, one row per strategy."""
+    rows = [
+        "| strategy | success (95 % Wilson) | position error median / max (mm) | orientation "
+        "error median (deg) | execution time median (s) | peak contact max (N) | compute per "
+        "decision median (ms) |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, cell in cells.items():
+        low, high = cell["success_ci95"]
+        success = f"{cell['successes']}/{cell['episodes']} ({100 * low:.0f}–{100 * high:.0f} %)"
+        figures = (
+            f"{cell['position_error_mm_median']:.1f} / {cell['position_error_mm_max']:.1f}",
+            f"{cell['orientation_error_deg_median']:.2f}",
+            f"{cell['duration_s_median']:.1f}",
+            f"{cell['peak_contact_force_n_max']:.1f}",
+            f"{cell['compute_per_decision_ms_median']:.0f}",
+        )
+        rows.append(f"| {name} | {success} | {' | '.join(figures)} |")
+    return "\n".join(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("checkpoint", help="a checkpoint .zip (with its .json sidecar)")
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0, help="the first episode's seed")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--robot", choices=("iiwa14", "iiwa7"))
+    parser.add_argument("--perception", choices=("exact", "position_only"))
+    parser.add_argument("--offset", type=float, help="± m of both layout offsets")
+    parser.add_argument(
+        "--bias",
+        type=lambda text: tuple(float(v) for v in text.split(",")),
+        help="perception bias x,y,z (m), position-only perception",
+    )
+    parser.add_argument("--baseline", action="append", default=[], choices=BASELINES)
+    parser.add_argument("--json", type=Path, help="write the figures and episodes here")
+    args = parser.parse_args(argv)
+    if args.episodes < 1 or args.workers < 1:
+        parser.error("--episodes and --workers must be >= 1")
+    try:
+        conditions = conditions_of(args.checkpoint, args)
+    except HybridEnvError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    tasks = [
+        {
+            "strategy": strategy,
+            "checkpoint": args.checkpoint,
+            "seed": seed,
+            "conditions": conditions,
+        }
+        for strategy in ("policy", *args.baseline)
+        for seed in range(args.seed, args.seed + args.episodes)
+    ]
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(args.workers, mp_context=context, max_tasks_per_child=1) as pool:
+        records = list(pool.map(run_one, tasks))
+    cells: dict[str, dict[str, Any]] = {}
+    for name in dict.fromkeys(record["strategy"] for record in records):
+        mine = [record for record in records if record["strategy"] == name]
+        cell = aggregate(mine, {"checkpoint": args.checkpoint})
+        cell["position_error_mm_max"] = max(1000.0 * r["position_error"] for r in mine)
+        cells[name] = cell
+    print(f"{args.checkpoint}: {args.episodes} episodes from seed {args.seed}, {conditions}")
+    print(table(cells))
+    if args.json is not None:
+        report = {"conditions": conditions, "cells": cells, "episodes": records}
+        atomic_write_text(args.json, json.dumps(report, indent=1, default=_plain) + "\n")
+    return 0
+
+
+def _plain(value: Any) -> Any:
+    """JSON for numpy numbers."""
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {value!r}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

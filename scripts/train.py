@@ -1,0 +1,77 @@
+"""Train a policy on the work cell's envs with Stable-Baselines3, driven by a YAML config.
+
+Usage::
+
+    python -m scripts.train --config configs/train/ppo_options.yaml
+    python -m scripts.train --config configs/train/ppo_options.yaml --resume latest
+    python -m scripts.train --config CONFIG.yaml --set budget.timesteps=2000 --set n_envs=1
+
+The config (schema in :mod:`hybrid_env.training.config`) names the algorithm (PPO, SAC, with
+HER on the goal-conditioned low-level env), the env and its arguments, the budget, the parallel
+envs, the evaluation and checkpoint periods and the seed. It is validated completely before
+anything runs; an invalid one exits with status 2 and a message naming the file and field.
+
+``--set KEY=VALUE`` overrides one entry (dotted keys for nested ones; VALUE is read as YAML).
+``--resume latest`` (or ``--resume PATH.zip``) continues from a checkpoint: the step count, the
+simulated and wall-clock time and the learning curve go on from it, up to the config's budget.
+
+Writes the run folder ``<output>/<name>/`` (see :mod:`hybrid_env.training.session`): checkpoints,
+TensorBoard logs (``tensorboard --logdir runs``), ``curve.json`` and ``curve.png``. Prints the
+last checkpoint and the last evaluation's success rate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+import yaml
+
+from hybrid_env.errors import HybridEnvError
+from hybrid_env.training.config import load_config
+from hybrid_env.training.session import train
+
+
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """``["a.b=1", "c=x"]`` as the nested mapping ``{"a": {"b": 1}, "c": "x"}``."""
+    overrides: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise argparse.ArgumentTypeError(f"--set expects KEY=VALUE, got {item!r}")
+        node = overrides
+        *parents, leaf = key.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = yaml.safe_load(text)
+    return overrides
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--config", required=True, help="a training config (YAML)")
+    parser.add_argument("--resume", help="'latest' or a checkpoint .zip to continue from")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    try:
+        config = load_config(args.config, parse_overrides(args.set))
+        result = train(config, resume=args.resume, progress=not args.no_progress)
+    except (HybridEnvError, argparse.ArgumentTypeError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    last = result.curve.points[-1] if result.curve.points else None
+    print(f"checkpoint: {result.checkpoint} ({result.num_timesteps} env steps)")
+    if last is not None:
+        print(
+            f"last evaluation: {last.successes}/{last.episodes} successes "
+            f"({last.success_rate:.0%}) at {last.env_steps} env steps, "
+            f"{last.sim_seconds / 3600:.2f} simulated h, {last.wall_seconds / 60:.1f} min"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
