@@ -242,7 +242,9 @@ def test_committed_demonstrations_and_the_setup_effort(robot: str) -> None:
         assert (len(demo) - 1) / demo.duration >= 100.0 - 1e-9, kind
         assert demo.joint_positions is not None and demo.gripper is not None, kind
         dmp = CartesianDMP.load(ROOT / "configs" / "dmps" / robot / f"{kind}.npz")
-        assert dmp.tau == pytest.approx(demo.duration, abs=2e-3), kind
+        # the whole-assembly DMP is fitted with 6 s at rest appended (scripts/train_dmp.py)
+        hold = 6.0 if kind == "assembly" else 0.0
+        assert dmp.tau == pytest.approx(demo.duration + hold, abs=2e-3), kind
         np.testing.assert_allclose(dmp.goal_position, demo.position[-1], atol=1e-3)
     grasp, whole = demos["grasp"], demos["assembly"]
     assert grasp.duration / whole.duration < 0.3
