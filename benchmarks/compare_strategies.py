@@ -1,4 +1,4 @@
-"""Planning-only vs DMP-only vs hybrid on the same seeded episodes, with confidence intervals.
+"""Planning-only vs DMP-only vs hybrid (vs a learned option policy) on the same seeded episodes.
 
 Every cell of the grid strategy × robot × perception (``exact``, ``position_only``) × goal-offset
 condition runs N seeded episodes (seeds START..START+N-1, the same for every strategy). The
@@ -11,8 +11,17 @@ conditions move the feeder and the assembly site:
 - ``uniform8``: each uniformly within ±8 cm (not in the default grid: for patches of several
   blocks, whose outer slots a ±16 cm offset can put beyond the arms' reach).
 
+``--checkpoint PATH.zip`` adds the fourth strategy, ``learned_options``: a policy trained over
+the options env by ``scripts.train`` (its sidecar ``PATH.json`` beside it), run with
+deterministic actions on the same seeded episodes; its setup effort is the hybrid's (the options
+it runs) plus its training (env steps, simulated and wall-clock time). ``--bias X,Y,Z`` (m,
+world) adds a systematic error, as a camera calibration error, to every position that
+position-only perception reports, for every strategy (exact perception has none); a policy
+trained under a bias has learnt to correct that bias.
+
 ``--blocks K`` builds K-block patches (one tree run per block; ``dmp_only`` places one block
-only and is left out), success meaning every block in its slot; errors are the worst block's.
+only and is left out, and so is ``learned_options``, trained on one), success meaning every block
+in its slot; errors are the worst block's.
 
 Per cell it reports the success rate with a 95 % Wilson score interval; the final block position
 error (mm, median and mean) and orientation error (deg); the execution time (simulated s); the
@@ -40,7 +49,7 @@ skips ``dmp_only`` (its long DMP runs into the tick limit: about 85 s of compute
 Usage: ``python -m benchmarks.compare_strategies [--quick] --json OUT.json [--episodes N]
 [--seeds START] [--workers N] [--robots iiwa14,iiwa7] [--strategies hybrid,...]
 [--perceptions exact,position_only] [--conditions none,x16,x40,uniform16,uniform8] [--blocks K]
-[--no-progress]``
+[--checkpoint PATH.zip] [--bias X,Y,Z] [--no-progress]``
 """
 
 from __future__ import annotations
@@ -65,10 +74,12 @@ import yaml
 from matplotlib.figure import Figure
 from tqdm import tqdm
 
+from hybrid_env.errors import HybridEnvError
 from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
 from hybrid_env.robot import ROBOT_NAMES
-from hybrid_env.strategies import STRATEGIES
+from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES, EpisodeResult
 from skills.demonstrations import Demonstration
+from skills.errors import FileFormatError
 from skills.fileio import atomic_write, atomic_write_text
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,6 +94,9 @@ CONDITIONS: dict[str, Offset] = {
     "uniform8": 0.08,
 }
 DEFAULT_CONDITIONS: tuple[str, ...] = ("none", "x16", "x40", "uniform16")
+BENCHMARK_STRATEGIES: tuple[str, ...] = (*STRATEGIES, LEARNED_OPTIONS)
+"""Every strategy this benchmark runs; ``learned_options`` needs a checkpoint."""
+NO_BIAS: tuple[float, float, float] = (0.0, 0.0, 0.0)
 COLLISION_FORCE = 150.0
 SAMPLE_PERIOD = 0.01
 WILSON_Z = 1.959963984540054
@@ -98,9 +112,15 @@ SETUP: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "planning_only": ((), ()),
     "dmp_only": ((), ("assembly",)),
     "hybrid": (("grasp", "assembly"), ("grasp", "place")),
+    LEARNED_OPTIONS: (("grasp", "assembly"), ("grasp", "place")),
 }
 KEY_FIELDS: tuple[str, ...] = ("strategy", "robot", "perception", "condition", "seed")
 Key = tuple[str, str, str, str, int]
+
+
+class GridError(ValueError):
+    """A grid that cannot run: an unknown name, a bad seed, block count, bias or checkpoint, or
+    a journal of other conditions. The message names what was wrong and what is accepted."""
 
 
 def episode_key(record: dict[str, Any]) -> Key:
@@ -144,7 +164,9 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
     """Run one episode in a worker process and return its record as plain data.
 
     Args:
-        task: the episode key fields plus ``keep_trajectory`` (return the TCP path).
+        task: the episode key fields plus ``keep_trajectory`` (return the TCP path),
+            ``blocks``, ``perception_bias`` ((3,) m, position-only perception) and
+            ``checkpoint`` (the policy of ``learned_options``, else None).
 
     Returns:
         The key fields, ``success``, ``position_error`` (m), ``orientation_error`` (rad),
@@ -158,40 +180,56 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
 
     seed_ompl(int(task["seed"]) + 1)  # OMPL turns a seed of 0 into 1
     offset = CONDITIONS[task["condition"]]
-    result = run_episode(
-        task["strategy"],
-        robot=task["robot"],
-        perception=task["perception"],
-        pick_offset=offset,
-        place_offset=offset,
-        seed=int(task["seed"]),
-        n_blocks=int(task["blocks"]),
-    )
-    positions = np.asarray(result.trajectory.positions, dtype=float).reshape(-1, 3)
+    bias = tuple(task["perception_bias"]) if task["perception"] == "position_only" else NO_BIAS
+    episode: dict[str, Any] = {
+        "robot": task["robot"],
+        "perception": task["perception"],
+        "pick_offset": offset,
+        "place_offset": offset,
+        "seed": int(task["seed"]),
+        "perception_bias": bias,
+    }
+    if task["strategy"] == LEARNED_OPTIONS:
+        from hybrid_env.training.strategy import run_learned_episode
+
+        result = run_learned_episode(task["checkpoint"], **episode)
+    else:
+        result = run_episode(task["strategy"], n_blocks=int(task["blocks"]), **episode)
     record: dict[str, Any] = {name: task[name] for name in KEY_FIELDS}
     record.update(
-        success=bool(result.success),
-        position_error=result.position_error,
-        orientation_error=result.orientation_error,
-        duration=result.duration,
-        compute_time=result.compute_time,
-        peak_contact_force=float(result.peak_contact_force),
-        path_length=path_length(positions),
-        mean_squared_jerk=mean_squared_jerk(positions),
-        decisions=len(result.run.log),
-        tree_status=result.run.status,
-        tree_reason=result.run.reason,
-        ticks=result.run.ticks,
+        episode_metrics(result),
         blocks=int(task["blocks"]),
-        blocks_placed=result.blocks_placed,
+        perception_bias=list(task["perception_bias"]),
+        checkpoint=task["checkpoint"],
     )
     if task["keep_trajectory"]:
         record["trajectory"] = {
-            "positions": positions.tolist(),
+            "positions": np.asarray(result.trajectory.positions).reshape(-1, 3).tolist(),
             "kinds": list(result.trajectory.kinds),
             "quaternions": np.asarray(result.trajectory.quaternions).tolist(),
         }
     return record
+
+
+def episode_metrics(result: EpisodeResult, period: float = SAMPLE_PERIOD) -> dict[str, Any]:
+    """The figures of one episode as plain data (see :func:`run_one`); ``period`` (s) is the
+    sampling period of its TCP path."""
+    positions = np.asarray(result.trajectory.positions, dtype=float).reshape(-1, 3)
+    return {
+        "success": bool(result.success),
+        "position_error": result.position_error,
+        "orientation_error": result.orientation_error,
+        "duration": result.duration,
+        "compute_time": result.compute_time,
+        "peak_contact_force": float(result.peak_contact_force),
+        "path_length": path_length(positions),
+        "mean_squared_jerk": mean_squared_jerk(positions, period),
+        "decisions": len(result.run.log),
+        "tree_status": result.run.status,
+        "tree_reason": result.run.reason,
+        "ticks": result.run.ticks,
+        "blocks_placed": result.blocks_placed,
+    }
 
 
 def failed_record(task: dict[str, Any], error: BaseException) -> dict[str, Any]:
@@ -213,6 +251,8 @@ def failed_record(task: dict[str, Any], error: BaseException) -> dict[str, Any]:
         ticks=0,
         blocks=int(task["blocks"]),
         blocks_placed=0,
+        perception_bias=list(task["perception_bias"]),
+        checkpoint=task["checkpoint"],
         error=f"{type(error).__name__}: {error}",
     )
     return record
@@ -243,12 +283,15 @@ def read_journal(path: Path) -> dict[Key, dict[str, Any]]:
     return records
 
 
-def setup_effort(strategy: str, robot: str) -> dict[str, Any]:
-    """What ``strategy`` was taught on ``robot``: stored configurations and demonstrations.
+def setup_effort(strategy: str, robot: str, checkpoint: str | None = None) -> dict[str, Any]:
+    """What ``strategy`` was taught on ``robot``: stored configurations and demonstrations, and
+    for ``learned_options`` the training of its ``checkpoint``.
 
     Returns:
         ``configurations`` (names), ``demonstrations`` (names), ``demonstration_count``,
-        ``demonstration_duration_s`` (total, s) and ``demonstration_path_length_m`` (total, m).
+        ``demonstration_duration_s`` (total, s) and ``demonstration_path_length_m`` (total, m);
+        for ``learned_options`` also ``checkpoint``, ``training_env_steps``,
+        ``training_sim_s`` (simulated s of every training env) and ``training_wall_s``.
     """
     configurations, demonstrations = SETUP[strategy]
     stored = yaml.safe_load((ROOT / "configs" / "configurations" / f"{robot}.yaml").read_text())
@@ -259,13 +302,37 @@ def setup_effort(strategy: str, robot: str) -> dict[str, Any]:
         Demonstration.load(ROOT / "configs" / "demonstrations" / robot / f"{name}.npz")
         for name in demonstrations
     ]
-    return {
+    effort: dict[str, Any] = {
         "configurations": list(configurations),
         "demonstrations": list(demonstrations),
         "demonstration_count": len(demos),
         "demonstration_duration_s": float(sum(demo.duration for demo in demos)),
         "demonstration_path_length_m": float(sum(demo.path_length for demo in demos)),
     }
+    if strategy == LEARNED_OPTIONS:
+        from hybrid_env.training.checkpoints import read_sidecar
+
+        if checkpoint is None:
+            raise ValueError(f"{LEARNED_OPTIONS} needs a checkpoint")
+        _, state = read_sidecar(checkpoint)
+        effort.update(
+            checkpoint=str(checkpoint),
+            training_env_steps=state.num_timesteps,
+            training_sim_s=state.sim_seconds,
+            training_wall_s=state.wall_seconds,
+        )
+    return effort
+
+
+def training_text(setup: dict[str, Any]) -> str:
+    """The training part of a setup effort as text (empty for the hand-written strategies)."""
+    if "training_env_steps" not in setup:
+        return ""
+    return (
+        f" + training: {setup['training_env_steps']} env steps, "
+        f"{setup['training_sim_s'] / 3600.0:.2f} simulated h, "
+        f"{setup['training_wall_s'] / 60.0:.0f} min"
+    )
 
 
 def _median_mean(values: Sequence[float]) -> tuple[float, float]:
@@ -321,6 +388,8 @@ def _tasks(
     conditions: Sequence[str],
     seeds: Sequence[int],
     blocks: int,
+    perception_bias: tuple[float, float, float],
+    checkpoint: str | None,
 ) -> list[dict[str, Any]]:
     """Every episode of the grid as a task for :func:`run_one`, in key order."""
     return [
@@ -332,6 +401,8 @@ def _tasks(
             "seed": seed,
             "keep_trajectory": seed == seeds[0],
             "blocks": blocks,
+            "perception_bias": list(perception_bias),
+            "checkpoint": checkpoint if strategy == LEARNED_OPTIONS else None,
         }
         for strategy in strategies
         for robot in robots
@@ -367,6 +438,62 @@ def _execute(
             yield record
 
 
+def _check_bias(bias: Sequence[float]) -> tuple[float, float, float]:
+    """``bias`` as three finite floats (m), else ValueError."""
+    values = np.asarray(bias, dtype=float)
+    if values.shape != (3,) or not np.all(np.isfinite(values)):
+        raise GridError(f"perception bias must be three finite numbers x, y, z (m), got {bias}")
+    x, y, z = (float(v) for v in values)
+    return (x, y, z)
+
+
+def _check_checkpoint(
+    checkpoint: str | os.PathLike[str] | None, strategies: Sequence[str]
+) -> str | None:
+    """The ``learned_options`` checkpoint as a string (None when the strategy is not run),
+    checked to be a policy of the options env."""
+    if LEARNED_OPTIONS not in strategies:
+        return None
+    if checkpoint is None:
+        raise GridError(
+            f"{LEARNED_OPTIONS} needs --checkpoint PATH.zip: a policy trained on the options env "
+            f"by scripts.train (e.g. configs/policies/ppo_options.zip)"
+        )
+    from hybrid_env.training.checkpoints import read_sidecar
+    from hybrid_env.training.config import OPTIONS_ENV
+
+    config, _ = read_sidecar(checkpoint)
+    if config.env != OPTIONS_ENV:
+        raise GridError(
+            f"{checkpoint}: a policy of {config.env}; {LEARNED_OPTIONS} runs one of {OPTIONS_ENV}"
+        )
+    return str(checkpoint)
+
+
+def _check_journal(
+    journal: Path,
+    records: Iterable[dict[str, Any]],
+    blocks: int,
+    bias: tuple[float, float, float],
+    checkpoint: str | None,
+) -> None:
+    """Refuse a journal whose episodes ran under other conditions than this run's."""
+    for record in records:
+        found = {
+            "blocks": record.get("blocks", 1),
+            "perception bias": tuple(record.get("perception_bias", NO_BIAS)),
+        }
+        wanted: dict[str, Any] = {"blocks": blocks, "perception bias": bias}
+        if record["strategy"] == LEARNED_OPTIONS:
+            found["checkpoint"], wanted["checkpoint"] = record.get("checkpoint"), checkpoint
+        differ = [name for name in wanted if found[name] != wanted[name]]
+        if differ:
+            detail = ", ".join(f"{n} {found[n]} (this run: {wanted[n]})" for n in differ)
+            raise GridError(
+                f"{journal} holds episodes of other conditions: {detail}; give another --json"
+            )
+
+
 def run_grid(
     output: str | os.PathLike[str],
     *,
@@ -376,6 +503,8 @@ def run_grid(
     conditions: Sequence[str] = DEFAULT_CONDITIONS,
     seeds: Sequence[int] = tuple(range(10)),
     blocks: int = 1,
+    perception_bias: Sequence[float] = NO_BIAS,
+    checkpoint: str | os.PathLike[str] | None = None,
     workers: int = 2,
     progress: bool = True,
     notes: Sequence[str] = (),
@@ -388,7 +517,11 @@ def run_grid(
         output: the JSON file; the journal, CSV, Markdown and figures go next to it.
         strategies, robots, perceptions, conditions: the grid (names from the module constants).
         seeds: the episode seeds, the same for every cell; the first keeps its trajectory.
-        blocks: blocks per patch (``dmp_only`` only with 1).
+        blocks: blocks per patch (``dmp_only`` and ``learned_options`` only with 1).
+        perception_bias: (3,) m, world, added to every position-only perception (all
+            strategies).
+        checkpoint: the policy of ``learned_options`` (a ``scripts.train`` checkpoint of the
+            options env); needed when it is among ``strategies``.
         workers: parallel worker processes.
         progress: show a tqdm progress bar.
         notes: extra lines for the report (e.g. what was skipped).
@@ -401,37 +534,35 @@ def run_grid(
         ``grid`` and ``outputs``.
     """
     for name, given, accepted in (
-        ("strategy", strategies, STRATEGIES),
+        ("strategy", strategies, BENCHMARK_STRATEGIES),
         ("robot", robots, ROBOTS),
         ("perception", perceptions, PERCEPTIONS),
         ("condition", conditions, tuple(CONDITIONS)),
     ):
         unknown = [value for value in given if value not in accepted]
         if unknown:
-            raise ValueError(f"unknown {name} {unknown}; accepted: {', '.join(accepted)}")
+            raise GridError(f"unknown {name} {unknown}; accepted: {', '.join(accepted)}")
     if not seeds:
-        raise ValueError("at least one seed is needed")
+        raise GridError("at least one seed is needed")
     if not 1 <= blocks <= 4:
-        raise ValueError(f"blocks must be from 1 to 4, got {blocks}")
-    if blocks > 1 and "dmp_only" in strategies:
-        raise ValueError("dmp_only places one block; leave it out of a run with blocks > 1")
+        raise GridError(f"blocks must be from 1 to 4, got {blocks}")
+    for single in ("dmp_only", LEARNED_OPTIONS):
+        if blocks > 1 and single in strategies:
+            raise GridError(f"{single} places one block; leave it out of a run with blocks > 1")
+    bias = _check_bias(perception_bias)
+    policy = _check_checkpoint(checkpoint, strategies)
     output = Path(output)
     journal = journal_path(output)
-    tasks = _tasks(strategies, robots, perceptions, conditions, seeds, blocks)
+    tasks = _tasks(strategies, robots, perceptions, conditions, seeds, blocks, bias, policy)
     done = read_journal(journal)
-    other = {record.get("blocks", 1) for record in done.values()} - {blocks}
-    if other:
-        raise ValueError(
-            f"{journal} holds episodes of {sorted(other)}-block patches, this run builds "
-            f"{blocks}-block patches: give another --json"
-        )
+    _check_journal(journal, done.values(), blocks, bias, policy)
     todo = [task for task in tasks if episode_key(task) not in done]
     start = time.perf_counter()
     for record in _execute(todo, journal, workers, progress):
         done.setdefault(episode_key(record), record)
     wall = time.perf_counter() - start
     records = sorted((done[episode_key(task)] for task in tasks), key=episode_key)
-    setups = {(s, r): setup_effort(s, r) for s in strategies for r in robots}
+    setups = {(s, r): setup_effort(s, r, policy) for s in strategies for r in robots}
     cells = []
     for strategy in strategies:
         for robot in robots:
@@ -452,6 +583,8 @@ def run_grid(
             "conditions": {name: CONDITIONS[name] for name in conditions},
             "seeds": list(seeds),
             "blocks": blocks,
+            "perception_bias": list(bias),
+            "checkpoint": policy,
         },
         "notes": [COLLISION_NOTE, *notes],
         "executed": len(todo),
@@ -541,7 +674,7 @@ def markdown_table(cells: Sequence[dict[str, Any]]) -> str:
             f"| {c['peak_contact_force_n_max']:.1f} | {c['collisions']} "
             f"| {len(setup['configurations'])} / {setup['demonstration_count']} "
             f"({setup['demonstration_duration_s']:.1f} s, "
-            f"{setup['demonstration_path_length_m']:.2f} m) "
+            f"{setup['demonstration_path_length_m']:.2f} m){training_text(setup)} "
             f"| {c['compute_per_decision_ms_median']:.1f} |"
         )
     return "\n".join(lines) + "\n"
@@ -626,6 +759,17 @@ def _bar_chart(output: Path, condition: str, cells: Sequence[dict[str, Any]]) ->
     return atomic_write(path, lambda handle: handle.write(buffer.getvalue()))
 
 
+def _bias(text: str) -> tuple[float, ...]:
+    """A comma-separated bias X,Y,Z (m)."""
+    try:
+        values = tuple(float(value) for value in text.split(","))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z in m, got {text!r}") from exc
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z in m, got {text!r}")
+    return values
+
+
 def _names(text: str) -> list[str]:
     """A comma-separated list of names."""
     return [name.strip() for name in text.split(",") if name.strip()]
@@ -644,6 +788,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--perceptions", type=_names, help="comma-separated (default both)")
     parser.add_argument("--conditions", type=_names, help="comma-separated (default all)")
     parser.add_argument("--blocks", type=int, default=1, help="blocks per patch (default 1)")
+    parser.add_argument(
+        "--checkpoint", help=f"the {LEARNED_OPTIONS} policy (a scripts.train checkpoint .zip)"
+    )
+    parser.add_argument(
+        "--bias",
+        type=_bias,
+        default=NO_BIAS,
+        help="perception bias X,Y,Z (m, world) of position-only perception (default 0,0,0)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
     notes: list[str] = []
@@ -660,23 +813,30 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         conditions = args.conditions or DEFAULT_CONDITIONS
         strategies = args.strategies or [s for s in STRATEGIES if not multi or s != "dmp_only"]
         episodes = args.episodes or 10
+    if args.checkpoint is not None and not args.strategies and not multi:
+        strategies = [*strategies, LEARNED_OPTIONS]
     if multi:
         notes.append(f"{args.blocks}-block patches; errors are the worst block's")
     command = [sys.executable, "-m", "benchmarks.compare_strategies"]
     command += sys.argv[1:] if argv is None else list(argv)
-    document = run_grid(
-        args.json,
-        strategies=strategies,
-        robots=robots,
-        perceptions=args.perceptions or PERCEPTIONS,
-        conditions=conditions,
-        seeds=range(args.seeds, args.seeds + episodes),
-        blocks=args.blocks,
-        workers=args.workers,
-        progress=not args.no_progress,
-        notes=notes,
-        command=command,
-    )
+    try:
+        document = run_grid(
+            args.json,
+            strategies=strategies,
+            robots=robots,
+            perceptions=args.perceptions or PERCEPTIONS,
+            conditions=conditions,
+            seeds=range(args.seeds, args.seeds + episodes),
+            blocks=args.blocks,
+            perception_bias=args.bias,
+            checkpoint=args.checkpoint,
+            workers=args.workers,
+            progress=not args.no_progress,
+            notes=notes,
+            command=command,
+        )
+    except (GridError, HybridEnvError, FileFormatError) as exc:
+        parser.error(str(exc))
     print(markdown_table(document["cells"]))
     for note in document["notes"]:
         print(f"- {note}")

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.compare_strategies import training_text
 from skills.fileio import atomic_write_text
 
 BEGIN = "<!-- results:begin -->"
@@ -76,7 +77,7 @@ def results_table(document: dict[str, Any]) -> str:
             f"{len(setup['configurations'])} configurations, "
             f"{setup['demonstration_count']} demonstrations "
             f"({setup['demonstration_duration_s']:.1f} s, "
-            f"{setup['demonstration_path_length_m']:.2f} m)"
+            f"{setup['demonstration_path_length_m']:.2f} m){training_text(setup)}"
         )
         lines.append(
             "| "

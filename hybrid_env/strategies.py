@@ -37,6 +37,10 @@ from hybrid_env.errors import HybridEnvError
 from skills.tree import TickRecord, TreeRun, load_tree, run_tree
 
 STRATEGIES: tuple[str, ...] = ("planning_only", "dmp_only", "hybrid")
+"""The hand-written strategies, each a behaviour tree of ``configs/trees/``."""
+LEARNED_OPTIONS = "learned_options"
+"""The strategy of a policy trained over the options env: it runs the hybrid's options, in the
+order and with the grasp-goal corrections it learnt (:mod:`hybrid_env.training.strategy`)."""
 TREE_DIR = Path(__file__).resolve().parents[1] / "configs" / "trees"
 
 
@@ -99,6 +103,7 @@ def run_episode(
     human_gripper: bool = False,
     n_blocks: int = 1,
     block_seed: int = 0,
+    perception_bias: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> EpisodeResult:
     """Run one seeded episode of ``strategy``.
 
@@ -116,6 +121,8 @@ def run_episode(
         n_blocks: blocks of the patch to place, one tree run each (``dmp_only`` places one:
             its demonstration is of one whole assembly motion).
         block_seed: seed of the Voronoi patch.
+        perception_bias: a systematic error (m, world) of every perceived position, as a
+            camera calibration error; position-only perception only.
 
     Raises:
         StrategyError: an unknown strategy, or ``dmp_only`` with more than one block.
@@ -135,6 +142,7 @@ def run_episode(
         place_offset=place_offset,
         n_blocks=n_blocks,
         block_seed=block_seed,
+        perception_bias=tuple(perception_bias),
     ).unwrapped
     env.reset(seed=seed)
     operator = Operator(np.random.default_rng([seed, 1])) if human_gripper else None

@@ -34,52 +34,41 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.compare_strategies import aggregate, mean_squared_jerk, path_length
+from benchmarks.compare_strategies import SAMPLE_PERIOD, aggregate, episode_metrics
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.training.checkpoints import read_sidecar
 from hybrid_env.training.config import LOW_LEVEL_ENV
+from skills.errors import FileFormatError
 from skills.fileio import atomic_write_text
 
 BASELINES: tuple[str, ...] = ("hybrid",)
-TREE_SAMPLE_PERIOD = 0.01
-"""Sampling period (s) of option-driven TCP paths."""
 
 
 def run_one(task: dict[str, Any]) -> dict[str, Any]:
     """One episode in a worker process, as a plain record (the fields of
     ``benchmarks.compare_strategies.run_one``)."""
-    from hybrid_env.training.strategy import run_learned_episode, run_tree_episode
+    from hybrid_env.strategies import run_episode
+    from hybrid_env.training.strategy import run_learned_episode
     from skills.planning import seed_ompl
 
     seed = int(task["seed"])
     seed_ompl(seed + 1)  # OMPL turns a seed of 0 into 1
     conditions = task["conditions"]
-    period = TREE_SAMPLE_PERIOD
+    period = SAMPLE_PERIOD
     if task["strategy"] == "policy":
         result = run_learned_episode(task["checkpoint"], seed=seed, **conditions)
         config, _ = read_sidecar(task["checkpoint"])
         if config.env == LOW_LEVEL_ENV:
             period = 1.0 / float(config.env_kwargs.get("control_freq", 20.0))
     else:
-        config, _ = read_sidecar(task["checkpoint"])
-        result = run_tree_episode(config, task["strategy"], seed=seed, **conditions)
-    positions = np.asarray(result.trajectory.positions, dtype=float).reshape(-1, 3)
+        bias = conditions["perception_bias"] or (0.0, 0.0, 0.0)
+        result = run_episode(task["strategy"], seed=seed, **{**conditions, "perception_bias": bias})
     return {
         "strategy": result.strategy,
         "robot": result.robot,
         "perception": result.perception,
         "seed": seed,
-        "success": bool(result.success),
-        "position_error": result.position_error,
-        "orientation_error": result.orientation_error,
-        "duration": result.duration,
-        "compute_time": result.compute_time,
-        "peak_contact_force": float(result.peak_contact_force),
-        "path_length": path_length(positions),
-        "mean_squared_jerk": mean_squared_jerk(positions, period),
-        "decisions": len(result.run.log),
-        "tree_status": result.run.status,
-        "tree_reason": result.run.reason,
+        **episode_metrics(result, period),
     }
 
 
@@ -143,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--episodes and --workers must be >= 1")
     try:
         conditions = conditions_of(args.checkpoint, args)
-    except HybridEnvError as exc:
+    except (HybridEnvError, FileFormatError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     tasks = [

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.training.curves import LearningCurve, plot_curves
+from skills.errors import FileFormatError
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         curves = [LearningCurve.load(path) for path in args.curves]
-    except HybridEnvError as exc:
+    except (HybridEnvError, FileFormatError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     for curve in curves:

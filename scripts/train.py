@@ -31,6 +31,7 @@ import yaml
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.training.config import load_config
 from hybrid_env.training.session import train
+from skills.errors import FileFormatError
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
@@ -59,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = load_config(args.config, parse_overrides(args.set))
         result = train(config, resume=args.resume, progress=not args.no_progress)
-    except (HybridEnvError, argparse.ArgumentTypeError) as exc:
+    except (HybridEnvError, FileFormatError, argparse.ArgumentTypeError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     last = result.curve.points[-1] if result.curve.points else None

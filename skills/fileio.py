@@ -84,6 +84,23 @@ def check_version(
         raise FileFormatError(f"{path}: field 'version' is {version!r}, expected {supported}")
 
 
+def read_json(path: str | os.PathLike[str], supported: int, kind: str) -> dict[str, Any]:
+    """A JSON file's object, checked to be of ``kind`` and version ``supported``.
+
+    Raises:
+        FileFormatError: the file cannot be read, is not a JSON object, or is of another kind
+            or version (the message names the file and the field).
+    """
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise FileFormatError(f"{path}: cannot read it as JSON ({exc})") from exc
+    if not isinstance(data, dict):
+        raise FileFormatError(f"{path}: expected a JSON object, got {type(data).__name__}")
+    check_version(data, path, supported, kind)
+    return data
+
+
 def write_npz(
     path: str | os.PathLike[str], header: Mapping[str, Any], arrays: Mapping[str, NDArray[Any]]
 ) -> Path:

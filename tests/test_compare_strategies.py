@@ -147,6 +147,7 @@ _QUICK_CELLS = [(p, c) for p in ("exact", "position_only") for c in ("none", "un
 def test_a_crashed_episode_is_a_failure_with_its_error() -> None:
     task = {"strategy": "hybrid", "robot": "iiwa14", "perception": "exact"}
     task |= {"condition": "none", "seed": 3, "blocks": 1}
+    task |= {"perception_bias": [0.0, 0.0, 0.0], "checkpoint": None}
     record = failed_record(task, RuntimeError("simulator exploded"))
     assert record["success"] is False and "simulator exploded" in record["error"]
     good = dict(record, success=True, position_error=0.001, orientation_error=0.01)

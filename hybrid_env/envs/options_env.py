@@ -82,8 +82,8 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
     :mod:`hybrid_env.envs.options`: ``fine(place)`` without the block held, ``fine(grasp)``
     with the gripper closed or farther than its demonstration generalises, ``reach(assembly)``
     with an empty hand, ``gripper(close)`` when closed or with the perceived block out of the
-    hand's reach, ``move(up)`` away from the perceived block and slot, a reach to where the arm
-    already is) fails at once, taking no simulated time.
+    hand's reach, ``move(up)`` away from the perceived block and slot) fails at once, taking no
+    simulated time; a reach to where the arm already is succeeds at once.
 
     ## Action space
     ``Discrete(n_options)`` over ``options`` (default: reach(home), reach(grasp),

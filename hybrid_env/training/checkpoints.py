@@ -25,7 +25,7 @@ from typing import Any
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.training.config import TrainConfig, algorithm_class, parse_config
 from hybrid_env.training.curves import CurvePoint
-from skills.fileio import atomic_write, atomic_write_text
+from skills.fileio import atomic_write, atomic_write_text, read_json
 
 CHECKPOINT_KIND = "training_checkpoint"
 CHECKPOINT_VERSION = 1
@@ -91,21 +91,14 @@ def read_sidecar(path: str | os.PathLike[str]) -> tuple[TrainConfig, RunState]:
     """The config and run state stored with the checkpoint ``path`` (the ``.zip``).
 
     Raises:
-        CheckpointError: the zip or its sidecar is missing, unreadable or of another kind.
+        CheckpointError: the zip or its sidecar is missing.
+        FileFormatError: the sidecar is unreadable or of another kind or version.
     """
     path = Path(path)
     sidecar = path.with_suffix(".json")
     if not path.is_file() or not sidecar.is_file():
         raise CheckpointError(f"{path}: a checkpoint needs the .zip and its .json sidecar")
-    try:
-        data = json.loads(sidecar.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise CheckpointError(f"{sidecar}: cannot read the checkpoint sidecar ({exc})") from exc
-    if data.get("kind") != CHECKPOINT_KIND or data.get("version") != CHECKPOINT_VERSION:
-        raise CheckpointError(
-            f"{sidecar}: expected kind {CHECKPOINT_KIND!r} version {CHECKPOINT_VERSION}, got "
-            f"{data.get('kind')!r} version {data.get('version')!r}"
-        )
+    data = read_json(sidecar, CHECKPOINT_VERSION, CHECKPOINT_KIND)
     config = parse_config(data["config"], source=sidecar)
     state = RunState(
         num_timesteps=int(data["num_timesteps"]),

@@ -21,15 +21,10 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from hybrid_env.errors import HybridEnvError
-from skills.fileio import atomic_write, atomic_write_text
+from skills.fileio import atomic_write, atomic_write_text, read_json
 
 CURVE_KIND = "learning_curve"
 CURVE_VERSION = 1
-
-
-class CurveFileError(HybridEnvError, ValueError):
-    """A learning-curve file that cannot be read or is of another kind."""
 
 
 @dataclass(frozen=True)
@@ -84,18 +79,9 @@ class LearningCurve:
         """Read a curve file.
 
         Raises:
-            CurveFileError: unreadable, or of another kind or version.
+            FileFormatError: unreadable, or of another kind or version.
         """
-        path = Path(path)
-        try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise CurveFileError(f"{path}: cannot read the learning curve ({exc})") from exc
-        if data.get("kind") != CURVE_KIND or data.get("version") != CURVE_VERSION:
-            raise CurveFileError(
-                f"{path}: expected kind {CURVE_KIND!r} version {CURVE_VERSION}, got "
-                f"{data.get('kind')!r} version {data.get('version')!r}"
-            )
+        data = read_json(path, CURVE_VERSION, CURVE_KIND)
         points = tuple(CurvePoint(**point) for point in data["points"])
         return cls(data["name"], data["algorithm"], data["env"], points)
 

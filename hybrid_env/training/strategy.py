@@ -5,10 +5,6 @@ episode of its env, built from the checkpoint's config with the episode's robot,
 layout offsets, and reports it as a :class:`hybrid_env.strategies.EpisodeResult`, so that it
 compares with ``planning_only``, ``dmp_only`` and ``hybrid`` on the same seeds. Each decision
 (an option of the options env, an action of the low-level env) is one entry of ``run.log``.
-
-:func:`run_tree_episode` runs a behaviour tree of ``configs/trees/`` (e.g. the hand-written
-``hybrid``) on the low-level env of a checkpoint's config, perception bias included, for the
-same comparison under the conditions the policy was trained in.
 """
 
 from __future__ import annotations
@@ -18,26 +14,18 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-import gymnasium as gym
-import numpy as np
-
-from hybrid_env.envs.options import OptionLibrary, SimulatedRobot, TrajectoryLog
-from hybrid_env.envs.options import default_library_path as library_path
-from hybrid_env.envs.rewards import pose_errors
-from hybrid_env.strategies import TREE_DIR, EpisodeResult
+from hybrid_env.envs.options import TrajectoryLog
+from hybrid_env.strategies import LEARNED_OPTIONS, EpisodeResult
 from hybrid_env.training.checkpoints import read_sidecar
 from hybrid_env.training.config import (
     LOW_LEVEL_ENV,
     OPTIONS_ENV,
     TrainConfig,
     algorithm_class,
-    env_arguments,
 )
 from hybrid_env.training.envs import make_env
-from skills.tree import TickRecord, TreeRun, load_tree, run_tree
+from skills.tree import TickRecord, TreeRun
 
-LEARNED_OPTIONS = "learned_options"
-"""The strategy name of a policy over the options env."""
 LEARNED_LOW_LEVEL = "learned_low_level"
 """The strategy name of a policy over the low-level env."""
 Offset = float | tuple[tuple[float, float], tuple[float, float]]
@@ -164,70 +152,6 @@ def run_learned_episode(
         peak_contact_force=peak,
         run=TreeRun(status, len(log), reason, tuple(log)),
         trajectory=trajectory,
-        n_blocks=1,
-        blocks_placed=int(success),
-    )
-    env.close()
-    return result
-
-
-def run_tree_episode(
-    config: TrainConfig,
-    strategy: str = "hybrid",
-    *,
-    robot: str = "iiwa14",
-    perception: str = "position_only",
-    pick_offset: Offset = 0.0,
-    place_offset: Offset = 0.0,
-    seed: int = 0,
-    perception_bias: tuple[float, float, float] | None = None,
-    max_ticks: int = 20_000,
-) -> EpisodeResult:
-    """Run the behaviour tree ``configs/trees/<strategy>.yaml`` for one seeded episode of the
-    low-level env with ``config``'s low-level arguments, replaced as in
-    :func:`run_learned_episode`, the way :func:`hybrid_env.strategies.run_episode` runs it."""
-    replaced = episode_arguments(
-        config,
-        robot=robot,
-        perception=perception,
-        pick_offset=pick_offset,
-        place_offset=place_offset,
-        perception_bias=perception_bias,
-    )
-    allowed = env_arguments(LOW_LEVEL_ENV) - {"reward_type"}
-    arguments = {
-        key: value
-        for key, value in {**config.env_kwargs, **replaced}.items()
-        if key in allowed and value is not None
-    }
-    env = gym.make(LOW_LEVEL_ENV, **arguments).unwrapped
-    env.reset(seed=seed)
-    sim = SimulatedRobot(env, OptionLibrary.load(library_path(robot)))
-    start = time.perf_counter()
-    try:
-        run = run_tree(load_tree(TREE_DIR / f"{strategy}.yaml", sim), max_ticks=max_ticks)
-    finally:
-        sim.close()
-    compute_time = time.perf_counter() - start
-    body = env.scene.block_bodies[0]
-    achieved = np.concatenate([env.data.xpos[body], env.data.xquat[body]])
-    position_error, orientation_error = pose_errors(
-        achieved, np.concatenate(env.scene.target_pose(0))
-    )
-    success = sim.block_in_slot()
-    result = EpisodeResult(
-        strategy=strategy,
-        robot=robot,
-        perception=env.perception.mode,
-        seed=seed,
-        success=success,
-        position_error=float(position_error),
-        orientation_error=float(orientation_error),
-        duration=float(env.data.time),
-        compute_time=compute_time,
-        peak_contact_force=env.peak_contact_force,
-        run=run,
-        trajectory=sim.log,
         n_blocks=1,
         blocks_placed=int(success),
     )
