@@ -1,5 +1,7 @@
 # ppo_options without the perception bias: the learned_options policy for the strategy
-# comparison, whose episodes have none (a policy corrects the bias it was trained with).
+# comparison, whose episodes have none (a policy corrects the bias it was trained with). With
+# nothing to correct it learns the order of the options only: a learned grasp correction is
+# only about 1 cm precise after 30 minutes, and 1 cm off where none is needed costs placements.
 # python -m scripts.train --config configs/train/ppo_options_unbiased.yaml
 version: 1
 kind: training
@@ -16,7 +18,7 @@ env_kwargs:
   options: [reach(grasp), reach(assembly), fine(grasp), fine(place), gripper(open),
             gripper(close), move(up)]
   correction_scale: [0.05, 0.05, 0.0, 0.0]   # dx, dy (m); no dz, no dyaw
-  corrected_options: [fine(grasp)]           # the place corrects itself (in-hand correction)
+  corrected_options: []                      # no calibration error: nothing to correct
   mask_unavailable: true                     # choose among the options that may start
   max_option_time: 10.0                      # s simulated; a successful option takes < 8 s
   reward_type: stage
