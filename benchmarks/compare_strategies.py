@@ -439,7 +439,7 @@ def _execute(
 
 
 def _check_bias(bias: Sequence[float]) -> tuple[float, float, float]:
-    """``bias`` as three finite floats (m), else ValueError."""
+    """``bias`` as three finite floats (m), else :class:`GridError`."""
     values = np.asarray(bias, dtype=float)
     if values.shape != (3,) or not np.all(np.isfinite(values)):
         raise GridError(f"perception bias must be three finite numbers x, y, z (m), got {bias}")
