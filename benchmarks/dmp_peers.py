@@ -33,8 +33,8 @@ import numpy as np
 import torch
 from matplotlib.figure import Figure
 
+from skills import spatial as quat
 from skills.dmp import CartesianDMP
-from skills.dmp import quaternion as quat
 from skills.dmp.batch import batch_rollout
 from skills.fileio import atomic_write, atomic_write_text
 

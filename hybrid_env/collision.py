@@ -70,10 +70,10 @@ import numpy as np
 
 from hybrid_env.blocks import GRASP_CLEARANCE, Block
 from hybrid_env.errors import HybridEnvError
-from hybrid_env.quaternions import Pose, pose_inverse, pose_multiply
 from hybrid_env.robot import GRIPPER_PREFIX
 from hybrid_env.scene import ROBOT_PREFIX, TABLE_TOP, TABLE_X, TABLE_Y, Scene
 from skills.planning import densify
+from skills.spatial import Pose, pose_inverse, pose_multiply
 
 _ENVIRONMENT_BIT, _ARM_BIT, _HELD_BIT = 1, 2, 4
 HOLDING_GEOMS: tuple[str, ...] = tuple(

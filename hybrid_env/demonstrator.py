@@ -70,9 +70,10 @@ from hybrid_env.control import ControlLoop, GravityCompensation
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.fine import tcp_pose
 from hybrid_env.reach import ArmSimulation
+from skills import spatial as quat
 from skills.demonstrations import Demonstration, RecordingBuffer
 from skills.dmp import orientation
-from skills.dmp import quaternion as quat
+from skills.spatial import minimum_jerk, slerp
 
 FloatArray = NDArray[np.float64]
 
@@ -362,18 +363,6 @@ class _Piece:
     end_quaternion: FloatArray
     gripper: float
     style: HumanStyle
-
-
-def minimum_jerk(s: ArrayLike) -> FloatArray:
-    """Minimum-jerk profile ``10 s³ − 15 s⁴ + 6 s⁵`` of the normalised time ``s`` in [0, 1]."""
-    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-    return s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
-
-
-def slerp(start: FloatArray, end: FloatArray, s: FloatArray) -> FloatArray:
-    """Quaternions (len(s), 4) on the short arc from ``start`` to ``end`` at fractions ``s``."""
-    half_angle = quat.log(quat.multiply(end, quat.conjugate(start)))
-    return quat.multiply(quat.exp(np.asarray(s)[:, None] * half_angle), start)
 
 
 def _band_noise(

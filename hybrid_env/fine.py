@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from hybrid_env.reach import ArmSimulation
+from skills import spatial
 from skills.dmp import CartesianDMP
 
 
@@ -53,10 +54,6 @@ def tcp_pose(sim: ArmSimulation) -> tuple[np.ndarray, np.ndarray]:
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, sim.data.site_xmat[site])
     return sim.data.site_xpos[site].copy(), quat
-
-
-def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    return float(2.0 * np.arccos(min(1.0, abs(float(np.dot(a, b))))))
 
 
 class DMPFollower:
@@ -155,7 +152,7 @@ class DMPFollower:
 
     def _errors(self) -> tuple[float, float]:
         p_err = float(np.linalg.norm(self.state.goal_position - self._position))
-        return p_err, _angle(self.state.goal_quaternion, self._quat)
+        return p_err, float(spatial.angle_between(self.state.goal_quaternion, self._quat))
 
     def _finish(self, success: bool, reason: str) -> None:
         self.done = True

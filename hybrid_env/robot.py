@@ -21,8 +21,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from hybrid_env import quaternions
 from hybrid_env.errors import ModelFileError, UnknownRobotError
+from skills import spatial
 
 ROBOT_NAMES: tuple[str, ...] = ("iiwa7", "iiwa14")
 ARM_JOINTS: tuple[str, ...] = tuple(f"joint{i}" for i in range(1, 8))
@@ -83,7 +83,7 @@ def inline_frames(xml: str) -> str:
                 rotated = np.empty(3)
                 mujoco.mju_rotVecQuat(rotated, c_pos, f_quat)
                 grandchild.set("pos", " ".join(repr(float(v)) for v in f_pos + rotated))
-                quat = quaternions.multiply(f_quat, c_quat / np.linalg.norm(c_quat))
+                quat = spatial.multiply(f_quat, c_quat / np.linalg.norm(c_quat))
                 grandchild.set("quat", " ".join(repr(float(v)) for v in quat))
                 parent.insert(index + offset, grandchild)
             fold(parent)

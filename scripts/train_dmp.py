@@ -41,9 +41,9 @@ import numpy as np
 
 from hybrid_env.demonstrator import KINDS
 from hybrid_env.robot import ROBOT_NAMES
+from skills import spatial as quat
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP, DMPError
-from skills.dmp import quaternion as quat
 from skills.errors import FileFormatError
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from skills.dmp import quaternion as quat
+from skills import spatial as quat
 from skills.errors import FileFormatError, SkillsError
 from skills.fileio import check_version, read_header, read_npz, require_field, write_npz
 

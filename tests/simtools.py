@@ -12,6 +12,7 @@ import pinocchio as pin
 from scipy.optimize import least_squares
 
 from hybrid_env.scene import Scene
+from skills import spatial
 
 
 def rotation_of(quat: np.ndarray) -> np.ndarray:
@@ -39,8 +40,7 @@ def solve_ik(
 
 def min_jerk(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
     """Minimum-jerk interpolation between ``q0`` and ``q1`` at normalised time ``s`` in [0, 1]."""
-    s = min(max(s, 0.0), 1.0)
-    return q0 + (q1 - q0) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+    return q0 + (q1 - q0) * spatial.minimum_jerk(s)
 
 
 def joint_pd_step(

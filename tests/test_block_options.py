@@ -9,16 +9,11 @@ import pinocchio as pin
 import pytest
 
 import hybrid_env  # noqa: F401  (registers the env ids)
-from hybrid_env import quaternions as quat
 from hybrid_env.collision import grasp_tcp_in_block
 from hybrid_env.envs.options import OptionLibrary, SimulatedRobot, default_library_path
-from hybrid_env.quaternions import pose_inverse, pose_multiply
+from skills import spatial as quat
 from skills.errors import FileFormatError
-
-
-def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle (rad) between two unit quaternions."""
-    return float(2.0 * np.arccos(min(1.0, abs(float(np.dot(a, b))))))
+from skills.spatial import pose_inverse, pose_multiply
 
 
 @pytest.fixture(scope="module", params=["iiwa14", "iiwa7"])
@@ -59,7 +54,9 @@ def test_block_configurations_turn_the_hand_to_each_blocks_grasp(robot, name):
         assert np.linalg.norm(position - stored_position) < 1e-6
         # ... and is turned about the vertical by the block's grasp yaw minus the reference's
         yaw = patch.blocks[patch.targets[k]].grasp_yaw - reference_yaw
-        assert _angle(turned, quat.multiply(quat.about_z(yaw), stored_quat)) < np.radians(0.01)
+        assert quat.angle_between(
+            turned, quat.multiply(quat.about_z(yaw), stored_quat)
+        ) < np.radians(0.01)
     robot.env._current = 0
 
 
@@ -74,11 +71,11 @@ def test_fine_goals_keep_the_demonstrated_pose_relative_to_each_blocks_grasp(rob
         if k == 0:
             # the demonstrated block at the default layout: the DMP's own goal
             np.testing.assert_allclose(goal[0], skill.dmp.goal_position, atol=1e-9)
-            assert _angle(goal[1], skill.dmp.goal_quaternion) < 1e-6
+            assert quat.angle_between(goal[1], skill.dmp.goal_quaternion) < 1e-6
     robot.env._current = 0
     for position, orientation in relative[1:]:
         np.testing.assert_allclose(position, relative[0][0], atol=1e-9)
-        assert _angle(orientation, relative[0][1]) < 1e-6
+        assert quat.angle_between(orientation, relative[0][1]) < 1e-6
     # the demonstration grasped within a few millimetres of the planned grasp
     assert np.linalg.norm(relative[0][0]) < 0.01
 

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from skills import spatial as quat
 from skills.demonstrations import Demonstration, DemonstrationError, RecordingBuffer
 from skills.dmp import CartesianDMP
-from skills.dmp import quaternion as quat
 from skills.errors import FileFormatError
 
 

@@ -21,9 +21,9 @@ from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.robot import ROBOT_NAMES
 from scripts import record_demonstration
+from skills import spatial as quat
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
-from skills.dmp import quaternion as quat
 
 ROOT = Path(__file__).resolve().parents[1]
 DOWN = np.array([0.0, 1.0, 0.0, 0.0])
@@ -65,11 +65,11 @@ def grasp14(
 
 def test_minimum_jerk_and_slerp_end_points() -> None:
     s = np.linspace(0.0, 1.0, 11)
-    profile = dm.minimum_jerk(s)
+    profile = quat.minimum_jerk(s)
     assert profile[0] == 0.0 and profile[-1] == 1.0 and profile[5] == pytest.approx(0.5)
     assert np.all(np.diff(profile) > 0.0)
     turned = quat.from_rotation_vector(np.array([0.0, 0.0, 1.2]))
-    path = dm.slerp(DOWN, quat.multiply(turned, DOWN), s)
+    path = quat.slerp(DOWN, quat.multiply(turned, DOWN), s)
     np.testing.assert_allclose(path[0], DOWN, atol=1e-15)
     np.testing.assert_allclose(quat.angle_between(path, DOWN), 1.2 * s, atol=1e-12)
 

@@ -9,19 +9,14 @@ import numpy as np
 import pytest
 import torch
 
+from skills import spatial as quat
 from skills.dmp import CartesianDMP, DMPError, Formulation, PhaseBasis
-from skills.dmp import quaternion as quat
 from skills.dmp.batch import batch_rollout
 from skills.errors import FileFormatError
 
 DT = 0.01
 TILT = quat.multiply(quat.from_rotation_vector([0.0, 0.35, 0.0]), [0.0, 1.0, 0.0, 0.0])
 """A gripper pointing down (π about x) tilted by 20° about y: the grasp attitude."""
-
-
-def minimum_jerk(s: np.ndarray) -> np.ndarray:
-    """Minimum-jerk profile 10 s³ - 15 s⁴ + 6 s⁵ on s in [0, 1]."""
-    return 10 * s**3 - 15 * s**4 + 6 * s**5
 
 
 def minimum_jerk_demo(
@@ -34,7 +29,7 @@ def minimum_jerk_demo(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Straight minimum-jerk path and a minimum-jerk rotation by ``rotation`` (world frame)."""
     t = dt * np.arange(round(duration / dt) + 1)
-    s = minimum_jerk(t / duration)[:, None]
+    s = quat.minimum_jerk(t / duration)[:, None]
     position = start + s * (goal - start)
     quaternion = quat.multiply(quat.from_rotation_vector(s * rotation), start_q)
     return t, position, quaternion
@@ -116,7 +111,7 @@ def test_fit_handles_irregular_sampling_noise_and_sign_flips() -> None:
 def test_reproduction_improves_with_more_basis_functions() -> None:
     t = DT * np.arange(201)
     s = t / t[-1]
-    position = np.stack((0.1 * np.sin(3 * s), 0.05 * s**2, 0.2 * minimum_jerk(s)), axis=1)
+    position = np.stack((0.1 * np.sin(3 * s), 0.05 * s**2, 0.2 * quat.minimum_jerk(s)), axis=1)
     quaternion = quat.from_rotation_vector(np.outer(np.sin(2 * s), [0.2, 0.1, 0.4]))
     errors = []
     for n_basis in (3, 8, 20):
@@ -133,7 +128,7 @@ def test_a_long_demonstration_ending_in_motion_drifts_unless_held_at_rest() -> N
     # 50 s to 0.5 m away, ending at 2 cm/s (an operator's hand that has not yet stopped)
     duration = 50.0
     t = DT * np.arange(round(duration / DT) + 1)
-    s = minimum_jerk(t / duration)[:, None]
+    s = quat.minimum_jerk(t / duration)[:, None]
     position = np.array([0.5, 0.0, 0.0]) * s
     position[:, 1] = 0.02 * np.clip(t - (duration - 2.0), 0.0, None)
     quaternion = np.repeat(np.array([[0.0, 1.0, 0.0, 0.0]]), len(t), axis=0)
@@ -208,8 +203,8 @@ def test_default_formulation_keeps_the_shape_where_classic_scaling_distorts_it()
     t = DT * np.arange(101)
     s = t / t[-1]
     position = np.stack(
-        (0.5 + 0.02 * minimum_jerk(s), 0.03 * np.sin(np.pi * s) ** 2 * (1 - s) * 4 + 0.005 * s,
-         0.35 - 0.15 * minimum_jerk(s)),
+        (0.5 + 0.02 * quat.minimum_jerk(s), 0.03 * np.sin(np.pi * s) ** 2 * (1 - s) * 4 + 0.005 * s,
+         0.35 - 0.15 * quat.minimum_jerk(s)),
         axis=1,
     )  # fmt: skip
     quaternion = quat.multiply(quat.from_rotation_vector(np.outer(s, [0.01, 0.02, 0.03])), TILT)

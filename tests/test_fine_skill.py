@@ -15,9 +15,9 @@ from hybrid_env import demonstrator as dm
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.fine import run_dmp
 from scripts import record_demonstration, train_dmp
+from skills import spatial as quat
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
-from skills.dmp import quaternion as quat
 from skills.planning import IKSolver
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hybrid_env.robot import Robot
+from skills import spatial
 from skills.planning import IKError, IKSettings, IKSolver, JointVectorError, SettingsError
 
 REST = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
@@ -21,12 +22,6 @@ def solver(robot: Robot) -> IKSolver:
     return IKSolver(robot.model, robot.tcp_frame, rest=REST)
 
 
-def rotation_angle(a: np.ndarray, b: np.ndarray) -> float:
-    """Rotation angle (rad) between two unit quaternions (w, x, y, z), accurate near 0."""
-    sign = 1.0 if np.dot(a, b) >= 0.0 else -1.0
-    return float(4.0 * np.arcsin(min(1.0, np.linalg.norm(a - sign * b) / 2.0)))
-
-
 def test_full_pose_from_random_reachable_targets(robot: Robot, solver: IKSolver) -> None:
     rng = np.random.default_rng(3)
     limits = robot.limits
@@ -36,11 +31,11 @@ def test_full_pose_from_random_reachable_targets(robot: Robot, solver: IKSolver)
         assert result.success, result.reason
         reached_position, reached_quaternion = robot.tcp_pose(result.q)
         assert np.linalg.norm(reached_position - position) < 1e-4
-        assert rotation_angle(reached_quaternion, quaternion) < 1e-3
+        assert spatial.angle_between(reached_quaternion, quaternion) < 1e-3
         assert result.position_error < 1e-4 and result.orientation_error < 1e-3
         assert np.all(result.q >= limits.lower) and np.all(result.q <= limits.upper)
         np.testing.assert_allclose(result.position, reached_position, atol=1e-12)
-        assert rotation_angle(result.quaternion, reached_quaternion) < 1e-9
+        assert spatial.angle_between(result.quaternion, reached_quaternion) < 1e-9
         assert result.iterations >= 1 and "converged" in result.reason
 
 
@@ -53,8 +48,8 @@ def test_position_only_keeps_orientation_free(robot: Robot, solver: IKSolver) ->
         reached_position, reached_quaternion = robot.tcp_pose(result.q)
         assert np.linalg.norm(reached_position - target) < 1e-3
         assert result.orientation_error is None
-        assert rotation_angle(result.quaternion, reached_quaternion) < 1e-9
-        assert rotation_angle(reached_quaternion, seed_quaternion) < 0.6
+        assert spatial.angle_between(result.quaternion, reached_quaternion) < 1e-9
+        assert spatial.angle_between(reached_quaternion, seed_quaternion) < 0.6
 
 
 def test_unreachable_target_fails_with_a_reason(robot: Robot, solver: IKSolver) -> None:

@@ -25,6 +25,7 @@ from hybrid_env.control import (
     position_controller,
 )
 from hybrid_env.scene import HOME_Q, Scene, build_scene
+from skills import spatial
 
 ROBOTS = ("iiwa14", "iiwa7")
 
@@ -115,9 +116,9 @@ def test_joint_impedance_step_is_well_damped(scene: Scene) -> None:
 
 
 def minimum_jerk(q0: np.ndarray, q1: np.ndarray, duration: float, t: float) -> tuple:
-    s = min(max(t / duration, 0.0), 1.0)
-    shape = 10 * s**3 - 15 * s**4 + 6 * s**5
-    rate = (30 * s**2 - 60 * s**3 + 30 * s**4) / duration
+    s = t / duration
+    shape = spatial.minimum_jerk(s)
+    rate = spatial.minimum_jerk_rate(s) / duration
     return q0 + shape * (q1 - q0), rate * (q1 - q0)
 
 

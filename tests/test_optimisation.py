@@ -50,6 +50,7 @@ from optimisation.updaters import (
     Updater,
     pibb_weights,
 )
+from skills import spatial
 from skills.dmp import CartesianDMP
 
 F64 = torch.float64
@@ -231,14 +232,15 @@ def test_power_keeps_the_best_samples_of_all_updates() -> None:
     assert second.weights.tolist() == pytest.approx([rewards[0], 0.0], rel=1e-15)
 
 
-def minimum_jerk(t: np.ndarray, duration: float, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
-    s = np.clip(t / duration, 0.0, 1.0)[:, None]
-    return start + (goal - start) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+def minimum_jerk_path(
+    t: np.ndarray, duration: float, start: np.ndarray, goal: np.ndarray
+) -> np.ndarray:
+    return start + (goal - start) * spatial.minimum_jerk(t / duration)[:, None]
 
 
 def cartesian_dmp(n_basis: int = 8) -> CartesianDMP:
     t = np.linspace(0.0, 1.0, 101)
-    positions = minimum_jerk(t, 1.0, np.array([0.5, 0.0, 0.3]), np.array([0.6, 0.1, 0.2]))
+    positions = minimum_jerk_path(t, 1.0, np.array([0.5, 0.0, 0.3]), np.array([0.6, 0.1, 0.2]))
     positions[:, 1] += 0.03 * np.sin(np.pi * t)
     angles = 0.4 * t
     quats = np.stack([np.cos(angles / 2), np.sin(angles / 2), 0 * t, 0 * t], axis=1)
@@ -257,7 +259,7 @@ def test_position_rollout_is_the_cartesian_dmp_rollout() -> None:
     ours = rollout(torch.as_tensor(weights[:2].ravel())[None]).positions[0].numpy()
     np.testing.assert_allclose(ours, positions[:, :2], atol=1e-12)
     t = np.arange(51) * 0.01
-    demonstration = minimum_jerk(t, 0.5, np.zeros(1), np.ones(1))
+    demonstration = minimum_jerk_path(t, 0.5, np.zeros(1), np.ones(1))
     fitted, theta = PositionRollout.fit(t, demonstration, 10, 0.01)
     reproduced = fitted(theta[None]).positions[0].numpy()
     assert theta.shape == (10,)

@@ -26,6 +26,7 @@ from hybrid_env.reach import ReachOutcome, follow_trajectory
 from hybrid_env.robot import ARM_JOINTS
 from hybrid_env.scene import HOME_Q, TABLE_TOP
 from scripts import move_to
+from skills import spatial
 from skills.configurations import ConfigurationStore
 from skills.planning import IKSolver, JointSpacePlanner, PlannerSettings, PlanStatus
 
@@ -141,11 +142,6 @@ def test_fifty_random_starts_reach_the_stored_goals_in_the_simulator(trials: lis
     assert all(t.outcome.joint_space for t in singular)
 
 
-def rotation_angle(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle (rad) of the rotation between unit quaternions ``a`` and ``b`` (w, x, y, z)."""
-    return 2.0 * math.acos(min(1.0, abs(float(np.dot(a, b)))))
-
-
 def test_position_only_goal_ends_in_the_default_orientation(cell: Cell) -> None:
     """The published finding: a goal given as a position only (16 cm along +x from the stored
     grasp pose's TCP) is reached, but in the orientation the IK's descent from ``HOME_Q`` ends
@@ -162,7 +158,7 @@ def test_position_only_goal_ends_in_the_default_orientation(cell: Cell) -> None:
     reached_quat = np.empty(4)
     mujoco.mju_mat2Quat(reached_quat, data.site_xmat[site])
     distance = float(np.linalg.norm(reached - target))
-    angle = math.degrees(rotation_angle(reached_quat, grasp_quat))
+    angle = math.degrees(float(spatial.angle_between(reached_quat, grasp_quat)))
     print(f"\nposition-only goal: TCP within {1e3 * distance:.2f} mm, {angle:.1f} deg from grasp")
     assert distance < 0.005
     assert angle > 10.0

@@ -11,12 +11,12 @@ import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
 
-from hybrid_env import quaternions as quat
 from hybrid_env.control import CartesianImpedanceController, ControlLoop, FilterFactors
 from hybrid_env.envs.rewards import REWARD_TYPES, compute_reward, is_success, pose_errors
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.perception import PerceivedPose, Perception
 from hybrid_env.scene import HOME_Q, TABLE_TOP, Scene, SceneConfig, build_scene
+from skills import spatial as quat
 
 MAX_POSITION_STEP = 0.02
 """Largest change (m) of the reference position per env step (action component 1.0)."""

@@ -64,7 +64,6 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from hybrid_env import quaternions as quat
 from hybrid_env.blocks import Block, make_patch
 from hybrid_env.collision import (
     WorkCellChecker,
@@ -77,9 +76,9 @@ from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.envs.rewards import is_success
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.fine import DMPFollower, tcp_pose
-from hybrid_env.quaternions import Pose, pose_inverse, pose_multiply
 from hybrid_env.reach import TrajectoryFollower
 from hybrid_env.scene import HOME_Q, TABLE_TOP, slot_pose, yaw_quat
+from skills import spatial as quat
 from skills.configurations import ConfigurationStore
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
@@ -87,6 +86,7 @@ from skills.errors import FileFormatError
 from skills.fileio import check_version, require_field
 from skills.options import Option, OptionResult, OptionStatus
 from skills.planning import IKSolver, JointSpacePlanner, PlannerSettings
+from skills.spatial import Pose, pose_inverse, pose_multiply
 
 LIBRARY_KIND = "option_library"
 LIBRARY_VERSION = 1
@@ -678,7 +678,7 @@ class MoveOption(_Base):
         total = round((self._duration + 1.0) / robot.dt)
         for _ in range(self.steps_per_tick):
             s = min(1.0, self._elapsed * robot.dt / self._duration)
-            blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+            blend = float(quat.minimum_jerk(s))
             robot.controller.set_reference(
                 self._start + blend * (self.target - self._start), self._quat
             )

@@ -16,24 +16,15 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from hybrid_env import quaternions as quat
 from hybrid_env.envs.assembly import (
     MAX_POSITION_STEP,
     MAX_ROTATION_STEP,
     IiwaBlockAssemblyEnv,
 )
 from hybrid_env.scene import TABLE_TOP
+from skills import spatial as quat
 
 _RX_PI = np.array([0.0, 1.0, 0.0, 0.0])
-
-
-def _rotation_vector(q: np.ndarray) -> np.ndarray:
-    """Axis-angle (rad) of a unit quaternion, the short way round."""
-    if q[0] < 0.0:
-        q = -q
-    out = np.empty(3)
-    mujoco.mju_quat2Vel(out, q, 1.0)
-    return out
 
 
 @dataclass
@@ -150,7 +141,7 @@ class ScriptedOracle:
         goal = waypoint.position + (ref_pos - tcp)
         move = np.clip((goal - ref_pos) / MAX_POSITION_STEP, -1.0, 1.0)
         turn = (
-            _rotation_vector(quat.multiply(waypoint.quat, quat.conjugate(ref_quat)))
+            quat.rotation_vector(quat.multiply(waypoint.quat, quat.conjugate(ref_quat)))
             / MAX_ROTATION_STEP
         )
         norm = float(np.linalg.norm(turn))

@@ -32,9 +32,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from skills import spatial as quat
 from skills.dmp import orientation
 from skills.dmp import position as transformation
-from skills.dmp import quaternion as quat
 from skills.dmp.canonical import (
     DEFAULT_ALPHA_X,
     DEFAULT_OVERLAP,

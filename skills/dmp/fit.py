@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import LinAlgError, solve
 from scipy.signal import butter, filtfilt
 
-from skills.dmp import quaternion as quat
+from skills import spatial as quat
 from skills.dmp.canonical import (
     CanonicalSystem,
     DMPError,

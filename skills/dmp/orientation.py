@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from skills.dmp import quaternion as quat
+from skills import spatial as quat
 from skills.dmp.position import Gains
 
 FloatArray = NDArray[np.float64]

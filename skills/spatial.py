@@ -1,4 +1,4 @@
-"""Unit-quaternion maths in w-x-y-z order (numpy arrays and single tuples of floats).
+"""Spatial maths, the one home: unit quaternions (w-x-y-z), rigid poses, slerp, minimum jerk.
 
 A unit quaternion ``q = (w, x, y, z)`` represents the rotation by the angle ``θ`` (radians)
 about the unit axis ``n`` as ``q = (cos(θ/2), sin(θ/2) n)``. The DMPs use the maps::
@@ -13,6 +13,11 @@ first, then ``a``; with the world-frame angular velocity ``ω`` (rad/s) an attit
 
 The array functions are vectorised over leading axes; the ``*_tuple`` variants handle one
 quaternion as Python floats, for per-step loops where numpy's call overhead would dominate.
+Poses are ``(position (3,) in m, unit quaternion (4,))`` pairs; ``pose_multiply(a, b)`` is
+``b`` expressed in frame ``a`` taken to the frame ``a`` is expressed in. The minimum-jerk profile
+``10 s³ − 15 s⁴ + 6 s⁵`` maps normalised time ``s`` in [0, 1] to the fraction of a rest-to-rest
+motion. Matrix conversions go through :mod:`scipy.spatial.transform`.
+
 No function validates its input: callers check shapes, finiteness and unit norm.
 """
 
@@ -22,6 +27,7 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
 FloatArray = NDArray[np.float64]
 
@@ -110,6 +116,68 @@ def make_continuous(q: ArrayLike) -> FloatArray:
 def angle_between(a: ArrayLike, b: ArrayLike) -> FloatArray:
     """Angle (radians, in [0, π]) of the rotation between unit quaternions ``a`` and ``b``."""
     return np.linalg.norm(rotation_vector(multiply(a, conjugate(b))), axis=-1)
+
+
+def rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
+    """Vectors ``v`` (..., 3) rotated by unit quaternions ``q`` (..., 4), broadcasting."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    w = q[..., :1]
+    u = q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def from_matrix(rotation: ArrayLike) -> FloatArray:
+    """Unit quaternions (..., 4) with ``w >= 0`` of rotation matrices (..., 3, 3)."""
+    quaternion = Rotation.from_matrix(np.asarray(rotation, dtype=float)).as_quat(
+        canonical=True, scalar_first=True
+    )
+    return np.asarray(quaternion, dtype=float)
+
+
+def to_matrix(q: ArrayLike) -> FloatArray:
+    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
+    return Rotation.from_quat(np.asarray(q, dtype=float), scalar_first=True).as_matrix()
+
+
+def about_z(angle: float) -> FloatArray:
+    """The unit quaternion of the rotation by ``angle`` (rad) about the z axis."""
+    return np.array([math.cos(angle / 2.0), 0.0, 0.0, math.sin(angle / 2.0)])
+
+
+Pose = tuple[FloatArray, FloatArray]
+"""A position (3,) in m and a unit quaternion (4,) (w, x, y, z)."""
+
+
+def pose_inverse(pose: Pose) -> Pose:
+    """The inverse of a rigid pose."""
+    inverse = conjugate(pose[1])
+    return rotate(inverse, -np.asarray(pose[0], dtype=float)), inverse
+
+
+def pose_multiply(a: Pose, b: Pose) -> Pose:
+    """The pose ``a ∘ b`` (``b`` expressed in frame ``a``)."""
+    position = np.asarray(a[0], dtype=float) + rotate(a[1], b[0])
+    return position, normalise(multiply(a[1], b[1]))
+
+
+def slerp(start: ArrayLike, end: ArrayLike, s: ArrayLike) -> FloatArray:
+    """Quaternions (len(s), 4) on the short arc from ``start`` to ``end`` at fractions ``s``."""
+    half_angle = log(multiply(end, conjugate(start)))
+    return multiply(exp(np.asarray(s, dtype=float)[:, None] * half_angle), start)
+
+
+def minimum_jerk(s: ArrayLike) -> FloatArray:
+    """Minimum-jerk profile ``10 s³ − 15 s⁴ + 6 s⁵`` of the normalised time ``s`` in [0, 1]."""
+    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+
+
+def minimum_jerk_rate(s: ArrayLike) -> FloatArray:
+    """Derivative ``30 s² (1 − s)²`` of :func:`minimum_jerk` by ``s`` (zero outside [0, 1])."""
+    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
+    return 30.0 * s**2 * (1.0 - s) ** 2
 
 
 QuaternionTuple = tuple[float, float, float, float]
