@@ -68,12 +68,12 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from hybrid_env.blocks import GRASP_CLEARANCE, Block
 from hybrid_env.errors import HybridEnvError
+from hybrid_env.grasping import block_index, nominal_block_pose_in_tcp
 from hybrid_env.robot import GRIPPER_PREFIX
 from hybrid_env.scene import ROBOT_PREFIX, TABLE_TOP, TABLE_X, TABLE_Y, Scene
 from skills.planning import densify
-from skills.spatial import Pose, pose_inverse, pose_multiply
+from skills.spatial import Pose, pose_multiply
 
 _ENVIRONMENT_BIT, _ARM_BIT, _HELD_BIT = 1, 2, 4
 HOLDING_GEOMS: tuple[str, ...] = tuple(
@@ -92,10 +92,6 @@ HOLDING_GEOMS: tuple[str, ...] = tuple(
 
 class CollisionCheckError(HybridEnvError, ValueError):
     """Invalid input to :class:`WorkCellChecker`."""
-
-
-class UnknownBlockError(CollisionCheckError):
-    """A block index that is not one of the scene's placed blocks."""
 
 
 class JointInputError(CollisionCheckError):
@@ -162,85 +158,6 @@ class PathCheck:
             return f"collision free ({self.samples} configurations checked)"
         pairs = "; ".join(str(contact) for contact in self.contacts)
         return f"collision after waypoint {self.waypoint}: {pairs}; q = {self.q.tolist()}"
-
-
-def _block_index(scene: Scene, block: object) -> int:
-    if (
-        isinstance(block, bool)
-        or not isinstance(block, int | np.integer)
-        or not 0 <= block < scene.n_blocks
-    ):
-        raise UnknownBlockError(
-            f"block {block!r} is not a placed block: expected an integer from 0 to "
-            f"{scene.n_blocks - 1}"
-        )
-    return int(block)
-
-
-def grasp_tcp_in_block(scene: Scene, block: int) -> Pose:
-    """Pose of the TCP in the frame of placed block ``block`` at its grasp, before closing.
-
-    The TCP is at the block's :attr:`~hybrid_env.blocks.Block.grasp_point` (just below its top
-    face), oriented ``Rz(grasp_yaw) · Rx(π)`` in the block frame: approach
-    from above, static pads :data:`~hybrid_env.blocks.GRASP_CLEARANCE` outside the block. The
-    TCP's world pose for a block at world pose ``P`` is ``P ∘ grasp_tcp_in_block``.
-
-    Args:
-        scene: the work cell.
-        block: index of the placed block (0 to ``scene.n_blocks - 1``).
-
-    Returns:
-        Position (m) and quaternion (w, x, y, z) of the TCP frame in the block frame.
-
-    Raises:
-        UnknownBlockError: ``block`` is not a placed block's index.
-    """
-    return grasp_pose(scene.patch.blocks[scene.patch.targets[_block_index(scene, block)]])
-
-
-def grasp_pose(spec: Block) -> Pose:
-    """Pose of the TCP in the frame of block ``spec`` at its grasp (see
-    :func:`grasp_tcp_in_block`): position (m) and quaternion (w, x, y, z)."""
-    c, s = math.cos(spec.grasp_yaw / 2.0), math.sin(spec.grasp_yaw / 2.0)
-    # Rz(yaw) · Rx(π) as a quaternion: (c, 0, 0, s) ⊗ (0, 1, 0, 0) = (0, c, s, 0)
-    return spec.grasp_point.copy(), np.array([0.0, c, s, 0.0])
-
-
-def nominal_block_pose_in_tcp(scene: Scene, block: int) -> Pose:
-    """Pose of placed block ``block`` in the TCP frame when it is held as planned.
-
-    The inverse of :func:`grasp_tcp_in_block`, with the block then pushed
-    :data:`~hybrid_env.blocks.GRASP_CLEARANCE` against the static pads (along the TCP's -y
-    axis) by the closing finger.
-
-    Returns:
-        Position (m) and quaternion (w, x, y, z) of the block frame in the TCP frame.
-
-    Raises:
-        UnknownBlockError: ``block`` is not a placed block's index.
-    """
-    position, quat = pose_inverse(grasp_tcp_in_block(scene, block))
-    position[1] -= GRASP_CLEARANCE
-    return position, quat
-
-
-def block_pose_in_tcp(scene: Scene, data: mujoco.MjData, block: int) -> Pose:
-    """Pose of placed block ``block`` in the TCP frame as it is in an env's ``data``.
-
-    ``data`` must hold current kinematics (after ``mj_forward`` or ``mj_step``). Use it to hold
-    a block where the simulation actually has it after a grasp.
-
-    Returns:
-        Position (m) and quaternion (w, x, y, z) of the block frame in the TCP frame.
-
-    Raises:
-        UnknownBlockError: ``block`` is not a placed block's index.
-    """
-    body = scene.block_bodies[_block_index(scene, block)]
-    tcp_quat = np.empty(4)
-    mujoco.mju_mat2Quat(tcp_quat, data.site_xmat[scene.tcp_site])
-    world_in_tcp = pose_inverse((data.site_xpos[scene.tcp_site].copy(), tcp_quat))
-    return pose_multiply(world_in_tcp, (data.xpos[body].copy(), data.xquat[body].copy()))
 
 
 def _geom_name(model: mujoco.MjModel, geom: int) -> str:
@@ -359,7 +276,7 @@ class WorkCellChecker:
             UnknownBlockError: ``block`` is not a placed block's index.
             PoseError: a non-finite position or a quaternion of norm 0.
         """
-        index = _block_index(self._scene, block)
+        index = block_index(self._scene, block)
         if block_pose_in_tcp is None:
             block_pose_in_tcp = nominal_block_pose_in_tcp(self._scene, index)
         position = np.array(block_pose_in_tcp[0], dtype=float)

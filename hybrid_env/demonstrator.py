@@ -65,10 +65,15 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import butter, sosfiltfilt
 
-from hybrid_env.collision import grasp_tcp_in_block, nominal_block_pose_in_tcp
 from hybrid_env.control import ControlLoop, GravityCompensation
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.fine import tcp_pose
+from hybrid_env.grasping import (
+    APPROACH_HEIGHT,
+    PLACE_CLEARANCE,
+    grasp_tcp_in_block,
+    nominal_block_pose_in_tcp,
+)
 from hybrid_env.reach import ArmSimulation
 from skills import spatial as quat
 from skills.demonstrations import Demonstration, RecordingBuffer
@@ -95,13 +100,6 @@ MIN_SAMPLE_RATE = 100.0
 
 DEFAULT_JOINT_DAMPING = 2.0
 """Joint damping ``d`` (N·m·s/rad) of the gravity-compensation mode, added to the model's own."""
-
-PLACE_CLEARANCE = 0.003
-"""Height (m) of the held block above its slot at the placing pose."""
-
-APPROACH_HEIGHT = 0.10
-"""Height (m) above a grasp at which the stored ``grasp`` and ``assembly`` configurations hold
-the TCP (see ``scripts.store_configuration``)."""
 
 CARRY_HEIGHT = 0.15
 """Height (m) above the grasp and placing poses at which the whole-assembly operator carries

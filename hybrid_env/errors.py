@@ -23,3 +23,7 @@ class SceneSpecError(HybridEnvError, ValueError):
 
 class ModelFileError(HybridEnvError, ValueError):
     """A robot model file lacks an element the project relies on."""
+
+
+class UnknownBlockError(HybridEnvError, ValueError):
+    """A block index that is not one of the scene's placed blocks."""

@@ -61,8 +61,8 @@ import pinocchio as pin
 import torch
 
 import hybrid_env  # noqa: F401  (registers the env ids)
-from hybrid_env.collision import grasp_tcp_in_block
 from hybrid_env.fine import run_dmp, tcp_pose
+from hybrid_env.grasping import grasp_tcp_in_block
 from hybrid_env.robot import ARM_JOINTS, Robot
 from hybrid_env.scene import build_scene
 from optimisation.costs import Acceleration, CompositeCost, CostBreakdown, Deviation, Trajectory

@@ -53,7 +53,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from hybrid_env.collision import JointInputError, WorkCellChecker, grasp_tcp_in_block
+from hybrid_env.collision import JointInputError, WorkCellChecker
+from hybrid_env.grasping import grasp_tcp_in_block
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q, Scene, build_scene
 from skills.configurations import ConfigurationError, ConfigurationStore

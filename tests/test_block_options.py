@@ -9,8 +9,8 @@ import pinocchio as pin
 import pytest
 
 import hybrid_env  # noqa: F401  (registers the env ids)
-from hybrid_env.collision import grasp_tcp_in_block
 from hybrid_env.envs.options import OptionLibrary, SimulatedRobot, default_library_path
+from hybrid_env.grasping import grasp_tcp_in_block
 from skills import spatial as quat
 from skills.errors import FileFormatError
 from skills.spatial import pose_inverse, pose_multiply

@@ -13,14 +13,11 @@ from hybrid_env.collision import (
     JointInputError,
     MarginError,
     PoseError,
-    UnknownBlockError,
     WorkCellChecker,
-    block_pose_in_tcp,
-    grasp_tcp_in_block,
-    nominal_block_pose_in_tcp,
     sample_free_configurations,
 )
-from hybrid_env.errors import HybridEnvError
+from hybrid_env.errors import HybridEnvError, UnknownBlockError
+from hybrid_env.grasping import block_pose_in_tcp, grasp_tcp_in_block, nominal_block_pose_in_tcp
 from hybrid_env.scene import HOME_Q, TABLE_TOP, TABLE_X, TABLE_Y, Scene, build_scene
 from skills.planning import IKSolver
 

@@ -16,9 +16,9 @@ import pytest
 from scipy.signal import butter, sosfiltfilt
 
 from hybrid_env import demonstrator as dm
-from hybrid_env.collision import nominal_block_pose_in_tcp
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.errors import HybridEnvError
+from hybrid_env.grasping import PLACE_CLEARANCE, nominal_block_pose_in_tcp
 from hybrid_env.robot import ROBOT_NAMES
 from scripts import record_demonstration
 from skills import spatial as quat
@@ -154,7 +154,7 @@ def test_place_pose_holds_the_block_3_mm_above_its_slot(env14: IiwaBlockAssembly
     block_position, block_quaternion = np.empty(3), np.empty(4)
     mujoco.mju_mulPose(block_position, block_quaternion, position, attitude, *in_hand)
     target_position, target_quaternion = env14.scene.target_pose(0)
-    lifted = target_position + np.array([0.0, 0.0, dm.PLACE_CLEARANCE])
+    lifted = target_position + np.array([0.0, 0.0, PLACE_CLEARANCE])
     np.testing.assert_allclose(block_position, lifted, atol=1e-12)
     assert float(quat.angle_between(block_quaternion, target_quaternion)) < 1e-9
 

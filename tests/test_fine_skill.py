@@ -14,6 +14,7 @@ import pytest
 from hybrid_env import demonstrator as dm
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.fine import run_dmp
+from hybrid_env.grasping import APPROACH_HEIGHT
 from scripts import record_demonstration, train_dmp
 from skills import spatial as quat
 from skills.demonstrations import Demonstration
@@ -75,7 +76,7 @@ def test_moved_goals_are_within_reach(env: IiwaBlockAssemblyEnv, grasp_q: np.nda
     robot = env.scene.robot
     solver = IKSolver(robot.model, robot.tcp_frame, rest=grasp_q)
     goal, attitude = robot.tcp_pose(grasp_q)
-    goal = goal - np.array([0.0, 0.0, dm.APPROACH_HEIGHT])
+    goal = goal - np.array([0.0, 0.0, APPROACH_HEIGHT])
     for shift in SHIFTS:
         result = solver.solve_pose(goal + np.array([shift, 0.0, 0.0]), attitude, grasp_q)
         assert result.success, (shift, result.reason)

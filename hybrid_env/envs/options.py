@@ -65,17 +65,19 @@ import pinocchio as pin
 import yaml
 
 from hybrid_env.blocks import Block, make_patch
-from hybrid_env.collision import (
-    WorkCellChecker,
+from hybrid_env.collision import WorkCellChecker
+from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
+from hybrid_env.envs.rewards import is_success
+from hybrid_env.errors import HybridEnvError
+from hybrid_env.fine import DMPFollower, tcp_pose
+from hybrid_env.grasping import (
+    APPROACH_HEIGHT,
+    PLACE_CLEARANCE,
     block_pose_in_tcp,
     grasp_pose,
     grasp_tcp_in_block,
     nominal_block_pose_in_tcp,
 )
-from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
-from hybrid_env.envs.rewards import is_success
-from hybrid_env.errors import HybridEnvError
-from hybrid_env.fine import DMPFollower, tcp_pose
 from hybrid_env.reach import TrajectoryFollower
 from hybrid_env.scene import HOME_Q, TABLE_TOP, slot_pose, yaw_quat
 from skills import spatial as quat
@@ -91,10 +93,6 @@ from skills.spatial import Pose, pose_inverse, pose_multiply
 LIBRARY_KIND = "option_library"
 LIBRARY_VERSION = 1
 TARGETS = ("block", "slot")
-APPROACH_HEIGHT = 0.1
-"""Height (m) above the perceived target at which ``reach_pose`` ends."""
-PLACE_CLEARANCE = 0.003
-"""Height (m) of the held block above its slot when placing ends."""
 GRASP_CHECK_DELAY = 5.0
 """Time (s of the demonstration) after its gripper closes by which a skill that grasps the block
 itself must hold it lifted; a run without the block by then is stopped (the grasp missed)."""

@@ -8,7 +8,6 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hybrid_env.collision import grasp_tcp_in_block
 from hybrid_env.envs.assembly import EnvSpecError, IiwaBlockAssemblyEnv
 from hybrid_env.envs.options import (
     Operator,
@@ -26,6 +25,7 @@ from hybrid_env.envs.rewards import (
     pose_errors,
 )
 from hybrid_env.fine import tcp_pose
+from hybrid_env.grasping import grasp_tcp_in_block
 from skills import spatial as quat
 from skills.options import OptionStatus
 
