@@ -129,10 +129,14 @@ def rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
 
 
 def from_matrix(rotation: ArrayLike) -> FloatArray:
-    """Unit quaternions (..., 4) with ``w >= 0`` of rotation matrices (..., 3, 3)."""
-    quaternion = Rotation.from_matrix(np.asarray(rotation, dtype=float)).as_quat(
-        canonical=True, scalar_first=True
-    )
+    """Unit quaternions (..., 4) with ``w >= 0`` of rotation matrices (..., 3, 3).
+
+    Row-major flattened matrices (..., 9), as MuJoCo stores ``xmat``, are accepted too.
+    """
+    matrix = np.asarray(rotation, dtype=float)
+    if matrix.shape[-1] == 9:
+        matrix = matrix.reshape(*matrix.shape[:-1], 3, 3)
+    quaternion = Rotation.from_matrix(matrix).as_quat(canonical=True, scalar_first=True)
     return np.asarray(quaternion, dtype=float)
 
 
