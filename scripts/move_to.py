@@ -46,12 +46,12 @@ import mujoco
 import numpy as np
 
 from hybrid_env.collision import WorkCellChecker
-from hybrid_env.demonstrator import start_at
+from hybrid_env.display import NoDisplayError, require_display
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.reach import ReachOutcome, TrajectoryFollower
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q
-from scripts.store_configuration import has_display
+from hybrid_env.teaching import start_at
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.errors import FileFormatError
 from skills.planning import JointSpacePlanner, PlannerSettings, PlanResult, TimedPath, seed_ompl
@@ -304,9 +304,10 @@ def run(args: argparse.Namespace, stdin: TextIO) -> None:
 
     Raises:
         CommandError: a rejected name, file or option, a failed plan or a failed execution.
+        NoDisplayError: ``--viewer`` where no window can be opened.
     """
-    if args.viewer and not has_display():
-        raise CommandError("--viewer needs a display (DISPLAY is not set); use --video PATH.mp4")
+    if args.viewer:
+        require_display("--viewer", "use --video PATH.mp4")
     if args.video is not None and args.video.suffix.lower() != ".mp4":
         raise CommandError(f"--video must name an .mp4 file, got {args.video}")
     if args.seed is not None:
@@ -352,7 +353,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         run(args, sys.stdin)
-    except CommandError as exc:
+    except (CommandError, NoDisplayError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     return 0

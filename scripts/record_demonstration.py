@@ -2,7 +2,7 @@
 
 Headless (the default): a simulated operator's hand guides the arm, in gravity-compensation
 mode, along a human-like path (minimum-jerk segments, hesitations, overshoot, tremor) drawn
-from ``--seed`` (:mod:`hybrid_env.demonstrator`)::
+from ``--seed`` (:mod:`hybrid_env.teaching`)::
 
     python -m scripts.record_demonstration --robot iiwa14 --kind grasp --seed 0
 
@@ -36,19 +36,19 @@ from pathlib import Path
 
 import numpy as np
 
-from hybrid_env.demonstrator import (
+from hybrid_env.display import NoDisplayError
+from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
+from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
+from hybrid_env.scene import Scene
+from hybrid_env.teaching import (
     DEFAULT_SAMPLE_RATE,
     KINDS,
     START_CONFIGURATIONS,
     DemonstratorError,
-    NoDisplayError,
     TeachingError,
     demonstrate,
     teach_interactive,
 )
-from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
-from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
-from hybrid_env.scene import Scene
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.demonstrations import Demonstration
 from skills.errors import FileFormatError

@@ -43,7 +43,6 @@ Exit status: 0 on success, 1 when a value or file is rejected (the file is then 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import threading
 import time
@@ -54,6 +53,7 @@ import numpy as np
 import pinocchio as pin
 
 from hybrid_env.collision import JointInputError, WorkCellChecker
+from hybrid_env.display import display_available
 from hybrid_env.grasping import grasp_tcp_in_block
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q, Scene, build_scene
@@ -203,13 +203,6 @@ class GravityCompensation:
         return bias - self._damping * qd
 
 
-def has_display() -> bool:
-    """Whether a window can be opened (an X11 or Wayland display; always on macOS, Windows)."""
-    if sys.platform in ("darwin", "win32"):
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
 def interactive(
     scene: Scene,
     configurations: ConfigurationStore,
@@ -317,7 +310,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
         q = solve_tcp_pose(scene, np.array(args.tcp_pose[:3]), np.array(args.tcp_pose[3:]))
     elif args.preset is not None:
         q = preset_configuration(scene, args.preset)
-    elif has_display():
+    elif display_available():
         if not (np.isfinite(args.damping) and args.damping >= 0.0):
             parser.error(f"--damping must be a finite value >= 0, got {args.damping}")
         interactive(scene, configurations, name, force=args.allow_collision, damping=args.damping)

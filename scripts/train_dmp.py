@@ -39,8 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hybrid_env.demonstrator import KINDS
 from hybrid_env.robot import ROBOT_NAMES
+from hybrid_env.teaching import KINDS
 from skills import spatial as quat
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP, DMPError

@@ -1,10 +1,11 @@
-"""Tests of hybrid_env.demonstrator and scripts.record_demonstration: simulated kinesthetic
+"""Tests of hybrid_env.teaching and scripts.record_demonstration: simulated kinesthetic
 teaching, the committed demonstrations and the setup-effort comparison (published Fig. 13)."""
 
 from __future__ import annotations
 
 import contextlib
 import math
+import sys
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -15,11 +16,33 @@ import numpy as np
 import pytest
 from scipy.signal import butter, sosfiltfilt
 
-from hybrid_env import demonstrator as dm
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.grasping import PLACE_CLEARANCE, nominal_block_pose_in_tcp
 from hybrid_env.robot import ROBOT_NAMES
+from hybrid_env.teaching.errors import (
+    HumanModelError,
+    TeachingSpecError,
+    UnknownDemonstrationError,
+)
+from hybrid_env.teaching.hand import SimulatedHand
+from hybrid_env.teaching.hand_path import (
+    GRIPPER_CLOSED,
+    GRIPPER_OPEN,
+    HandPath,
+    Waypoint,
+    plan_hand_path,
+)
+from hybrid_env.teaching.human import FOCUSED, HumanStyle
+from hybrid_env.teaching.interactive import GRIPPER_KEY, RECORD_KEY, teach_interactive
+from hybrid_env.teaching.poses import MAX_CARRY_ARC, carry_waypoints, grasp_pose, place_pose
+from hybrid_env.teaching.recording import TeachingResult, start_at
+from hybrid_env.teaching.scripted import (
+    KINDS,
+    START_CONFIGURATIONS,
+    demonstrate,
+    grasp_demonstration,
+)
 from scripts import record_demonstration
 from skills import spatial as quat
 from skills.demonstrations import Demonstration
@@ -54,10 +77,8 @@ def configurations14(env14: IiwaBlockAssemblyEnv) -> dict[str, np.ndarray]:
 
 
 @pytest.fixture(scope="module")
-def grasp14(
-    env14: IiwaBlockAssemblyEnv, configurations14: dict[str, np.ndarray]
-) -> dm.TeachingResult:
-    return dm.demonstrate("grasp", env14, configurations14, seed=0)
+def grasp14(env14: IiwaBlockAssemblyEnv, configurations14: dict[str, np.ndarray]) -> TeachingResult:
+    return demonstrate("grasp", env14, configurations14, seed=0)
 
 
 # ---------------------------------------------------------------- the human-like hand path
@@ -77,11 +98,11 @@ def test_minimum_jerk_and_slerp_end_points() -> None:
 def test_hand_path_is_seeded_and_ends_on_the_last_waypoint() -> None:
     start = np.array([0.5, 0.0, 1.0])
     below = start - np.array([0.0, 0.0, 0.1])
-    goal = dm.Waypoint(below, DOWN, gripper=dm.GRIPPER_CLOSED, dwell=0.5)
+    goal = Waypoint(below, DOWN, gripper=GRIPPER_CLOSED, dwell=0.5)
 
-    def plan(seed: int) -> dm.HandPath:
-        return dm.plan_hand_path(
-            start, DOWN, [goal], dm.FOCUSED, np.random.default_rng(seed), gripper=1.0
+    def plan(seed: int) -> HandPath:
+        return plan_hand_path(
+            start, DOWN, [goal], FOCUSED, np.random.default_rng(seed), gripper=1.0
         )
 
     first, again, other = plan(3), plan(3), plan(4)
@@ -98,9 +119,9 @@ def test_hand_path_is_seeded_and_ends_on_the_last_waypoint() -> None:
 
 def test_hand_path_has_tremor_hesitation_and_overshoot() -> None:
     start = np.array([0.5, 0.0, 1.0])
-    goal = dm.Waypoint(start + np.array([0.2, 0.0, 0.0]), DOWN)
-    hesitant = replace(dm.FOCUSED, hesitation_probability=1.0, overshoot=0.05, wander=0.0)
-    path = dm.plan_hand_path(start, DOWN, [goal], hesitant, np.random.default_rng(0))
+    goal = Waypoint(start + np.array([0.2, 0.0, 0.0]), DOWN)
+    hesitant = replace(FOCUSED, hesitation_probability=1.0, overshoot=0.05, wander=0.0)
+    path = plan_hand_path(start, DOWN, [goal], hesitant, np.random.default_rng(0))
     tremor = path.position - path.clean_position
     rate = 1.0 / path.dt
     assert tremor_band_rms(tremor, rate) == pytest.approx(
@@ -115,30 +136,30 @@ def test_hand_path_has_tremor_hesitation_and_overshoot() -> None:
 
 
 def test_invalid_operator_parameters_are_rejected() -> None:
-    with pytest.raises(dm.HumanModelError, match="peak_speed must be a finite number > 0"):
-        dm.HumanStyle(peak_speed=0.0)
-    with pytest.raises(dm.HumanModelError, match="hesitation_probability must be in"):
-        dm.HumanStyle(hesitation_probability=1.5)
-    with pytest.raises(dm.HumanModelError, match="hesitation_duration"):
-        dm.HumanStyle(hesitation_duration=(1.0, 0.5))
-    with pytest.raises(dm.HumanModelError, match="unit quaternion"):
-        dm.Waypoint(np.zeros(3), np.array([1.0, 1.0, 0.0, 0.0]))
-    with pytest.raises(dm.HumanModelError, match="gripper must be in"):
-        dm.Waypoint(np.zeros(3), DOWN, gripper=2.0)
-    with pytest.raises(dm.HumanModelError, match="stiffness"):
-        dm.SimulatedHand(stiffness=-300.0)
-    error = dm.HumanModelError("x")
+    with pytest.raises(HumanModelError, match="peak_speed must be a finite number > 0"):
+        HumanStyle(peak_speed=0.0)
+    with pytest.raises(HumanModelError, match="hesitation_probability must be in"):
+        HumanStyle(hesitation_probability=1.5)
+    with pytest.raises(HumanModelError, match="hesitation_duration"):
+        HumanStyle(hesitation_duration=(1.0, 0.5))
+    with pytest.raises(HumanModelError, match="unit quaternion"):
+        Waypoint(np.zeros(3), np.array([1.0, 1.0, 0.0, 0.0]))
+    with pytest.raises(HumanModelError, match="gripper must be in"):
+        Waypoint(np.zeros(3), DOWN, gripper=2.0)
+    with pytest.raises(HumanModelError, match="stiffness"):
+        SimulatedHand(stiffness=-300.0)
+    error = HumanModelError("x")
     assert isinstance(error, HybridEnvError) and isinstance(error, ValueError)
 
 
 def test_carry_goes_around_the_base_in_front() -> None:
     right = (np.array([0.0, -0.6, 0.9]), DOWN)
     left = (np.array([0.0, 0.6, 0.95]), quat.multiply(quat.from_rotation_vector([0, 0, 0.3]), DOWN))
-    vias = dm.carry_waypoints(np.zeros(3), right, left)
+    vias = carry_waypoints(np.zeros(3), right, left)
     points = np.array([right[0], *(via.position for via in vias), left[0]])
     bearings = np.arctan2(points[:, 1], points[:, 0])
     assert len(vias) == 2
-    assert np.all(np.diff(bearings) > 0.0) and np.all(np.diff(bearings) <= dm.MAX_CARRY_ARC + 1e-9)
+    assert np.all(np.diff(bearings) > 0.0) and np.all(np.diff(bearings) <= MAX_CARRY_ARC + 1e-9)
     np.testing.assert_allclose(np.hypot(points[:, 0], points[:, 1]), 0.6)
     assert np.all(points[1:-1, 0] > 0.25), "in front of the robot, not through its base"
     for via in vias:
@@ -149,7 +170,7 @@ def test_carry_goes_around_the_base_in_front() -> None:
 
 
 def test_place_pose_holds_the_block_3_mm_above_its_slot(env14: IiwaBlockAssemblyEnv) -> None:
-    position, attitude = dm.place_pose(env14)
+    position, attitude = place_pose(env14)
     in_hand = nominal_block_pose_in_tcp(env14.scene, 0)
     block_position, block_quaternion = np.empty(3), np.empty(4)
     mujoco.mju_mulPose(block_position, block_quaternion, position, attitude, *in_hand)
@@ -162,14 +183,14 @@ def test_place_pose_holds_the_block_3_mm_above_its_slot(env14: IiwaBlockAssembly
 def test_bad_demonstration_arguments(
     env14: IiwaBlockAssemblyEnv, configurations14: dict[str, np.ndarray]
 ) -> None:
-    with pytest.raises(dm.UnknownDemonstrationError, match="accepted: grasp, place, assembly"):
-        dm.demonstrate("wave", env14, configurations14, seed=0)
-    with pytest.raises(dm.TeachingSpecError, match="needs the configuration 'grasp'"):
-        dm.demonstrate("grasp", env14, {}, seed=0)
-    with pytest.raises(dm.TeachingSpecError, match="at least 100 Hz"):
-        dm.demonstrate("grasp", env14, configurations14, seed=0, sample_rate=50.0)
-    with pytest.raises(dm.TeachingSpecError, match="whole number"):
-        dm.demonstrate("grasp", env14, configurations14, seed=0, sample_rate=300.0)
+    with pytest.raises(UnknownDemonstrationError, match="accepted: grasp, place, assembly"):
+        demonstrate("wave", env14, configurations14, seed=0)
+    with pytest.raises(TeachingSpecError, match="needs the configuration 'grasp'"):
+        demonstrate("grasp", env14, {}, seed=0)
+    with pytest.raises(TeachingSpecError, match="at least 100 Hz"):
+        demonstrate("grasp", env14, configurations14, seed=0, sample_rate=50.0)
+    with pytest.raises(TeachingSpecError, match="whole number"):
+        demonstrate("grasp", env14, configurations14, seed=0, sample_rate=300.0)
     assert env14.loop.controller is env14.controller
 
 
@@ -180,7 +201,7 @@ def test_bad_demonstration_arguments(
 def test_grasp_demonstration_comes_from_the_physics(
     env14: IiwaBlockAssemblyEnv,
     configurations14: dict[str, np.ndarray],
-    grasp14: dm.TeachingResult,
+    grasp14: TeachingResult,
 ) -> None:
     demo = grasp14.demonstration
     rate = (len(demo) - 1) / demo.duration
@@ -192,13 +213,13 @@ def test_grasp_demonstration_comes_from_the_physics(
     assert float(lag.max()) < 0.02, "the arm follows the hand within 2 cm"
     assert float(lag.mean()) > 0.5e-3, "but it is not the hand's path"
     assert 3.0 < demo.duration < 8.0 and 0.10 < demo.path_length < 0.20
-    assert demo.gripper[0] == dm.GRIPPER_OPEN and demo.gripper[-1] == dm.GRIPPER_CLOSED
+    assert demo.gripper[0] == GRIPPER_OPEN and demo.gripper[-1] == GRIPPER_CLOSED
     assert 3.0 < grasp14.peak_force < 30.0
-    calm = dm.grasp_demonstration(
+    calm = grasp_demonstration(
         env14,
         configurations14,
         np.random.default_rng(0),
-        style=replace(dm.FOCUSED, tremor=0.0, rotational_tremor=0.0),
+        style=replace(FOCUSED, tremor=0.0, rotational_tremor=0.0),
     ).demonstration
     shaky = tremor_band_rms(demo.position, rate)
     assert shaky > 50e-6, "the hand's tremor reaches the TCP"
@@ -209,7 +230,7 @@ def test_grasp_demonstration_comes_from_the_physics(
 
 
 @pytest.mark.slow
-def test_the_committed_grasp_demonstration_is_reproduced(grasp14: dm.TeachingResult) -> None:
+def test_the_committed_grasp_demonstration_is_reproduced(grasp14: TeachingResult) -> None:
     recorded = committed("iiwa14", "grasp")
     fresh = grasp14.demonstration
     assert len(fresh) == len(recorded)
@@ -221,13 +242,13 @@ def test_the_committed_grasp_demonstration_is_reproduced(grasp14: dm.TeachingRes
 def test_whole_assembly_demonstration_is_long_and_places_the_block(
     env14: IiwaBlockAssemblyEnv,
     configurations14: dict[str, np.ndarray],
-    grasp14: dm.TeachingResult,
+    grasp14: TeachingResult,
 ) -> None:
-    whole = dm.demonstrate("assembly", env14, configurations14, seed=0)
+    whole = demonstrate("assembly", env14, configurations14, seed=0)
     demo = whole.demonstration
     assert demo.gripper is not None
     state = demo.gripper > 0.5
-    assert state[0] == bool(dm.GRIPPER_CLOSED) and int(np.sum(state[1:] != state[:-1])) == 3
+    assert state[0] == bool(GRIPPER_CLOSED) and int(np.sum(state[1:] != state[:-1])) == 3
     block = env14.data.xpos[env14.scene.block_bodies[0]]
     assert float(np.linalg.norm(block - env14.scene.target_pose(0)[0])) < 0.005
     focused = grasp14.demonstration
@@ -237,7 +258,7 @@ def test_whole_assembly_demonstration_is_long_and_places_the_block(
 
 @pytest.mark.parametrize("robot", ROBOT_NAMES)
 def test_committed_demonstrations_and_the_setup_effort(robot: str) -> None:
-    demos = {kind: committed(robot, kind) for kind in dm.KINDS}
+    demos = {kind: committed(robot, kind) for kind in KINDS}
     for kind, demo in demos.items():
         assert (len(demo) - 1) / demo.duration >= 100.0 - 1e-9, kind
         assert demo.joint_positions is not None and demo.gripper is not None, kind
@@ -256,12 +277,12 @@ def test_committed_demonstrations_fit_the_work_cell(robot: str) -> None:
     env = IiwaBlockAssemblyEnv(robot=robot)
     env.reset(seed=0)
     configurations = record_demonstration.load_configurations(env.scene)
-    for kind in dm.KINDS:
+    for kind in KINDS:
         demo = committed(robot, kind)
-        start, _ = env.scene.robot.tcp_pose(configurations[dm.START_CONFIGURATIONS[kind]])
+        start, _ = env.scene.robot.tcp_pose(configurations[START_CONFIGURATIONS[kind]])
         np.testing.assert_allclose(demo.position[0], start, atol=2e-3, err_msg=kind)
-    dm.start_at(env, configurations["grasp"])
-    for kind, pose in (("grasp", dm.grasp_pose(env)), ("place", dm.place_pose(env))):
+    start_at(env, configurations["grasp"])
+    for kind, pose in (("grasp", grasp_pose(env)), ("place", place_pose(env))):
         end = committed(robot, kind).position[-1]
         assert float(np.linalg.norm(end - pose[0])) < 0.005, kind
 
@@ -298,7 +319,7 @@ def test_record_script_rejects_bad_input(
     assert f"configuration file {missing} does not exist" in capsys.readouterr().err
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    monkeypatch.setattr(dm.sys, "platform", "linux")
+    monkeypatch.setattr(sys, "platform", "linux")
     argv = ["--kind", "grasp", "--interactive", "--out", str(tmp_path / "d.npz")]
     assert record_demonstration.main(argv) == 1
     assert "interactive teaching needs a display" in capsys.readouterr().err
@@ -338,8 +359,8 @@ def test_interactive_keys_record_and_toggle_the_gripper(
     tmp_path: Path,
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    keys = {1: dm.GRIPPER_KEY, 2: dm.RECORD_KEY, 40: dm.RECORD_KEY, 41: 65}
-    monkeypatch.setattr(dm, "display_available", lambda: True)
+    keys = {1: GRIPPER_KEY, 2: RECORD_KEY, 40: RECORD_KEY, 41: 65}
+    monkeypatch.setenv("DISPLAY", ":0")
     monkeypatch.setattr(
         mujoco.viewer,
         "launch_passive",
@@ -347,9 +368,9 @@ def test_interactive_keys_record_and_toggle_the_gripper(
     )
     out = tmp_path / "taught.npz"
     messages: list[str] = []
-    demo = dm.teach_interactive(env14, configurations14["grasp"], out, report=messages.append)
+    demo = teach_interactive(env14, configurations14["grasp"], out, report=messages.append)
     assert demo is not None and out.is_file()
     assert len(Demonstration.load(out)) == len(demo) == 38 * 16 // 10
-    assert demo.gripper is not None and np.all(demo.gripper == dm.GRIPPER_OPEN)
+    assert demo.gripper is not None and np.all(demo.gripper == GRIPPER_OPEN)
     assert any(message.startswith(f"wrote {out}") for message in messages)
     assert env14.loop.controller is env14.controller

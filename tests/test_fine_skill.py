@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybrid_env import demonstrator as dm
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.fine import run_dmp
 from hybrid_env.grasping import APPROACH_HEIGHT
+from hybrid_env.teaching.hand_path import GRIPPER_OPEN
+from hybrid_env.teaching.recording import start_at
 from scripts import record_demonstration, train_dmp
 from skills import spatial as quat
 from skills.demonstrations import Demonstration
@@ -97,8 +98,8 @@ def run_from_grasp(
     offset = np.array([shift if block else 0.0, 0.0])
     scene.move_layout(home + offset, scene.assembly_xy)
     try:
-        dm.start_at(env, grasp_q)
-        env.data.ctrl[scene.gripper_actuator] = dm.GRIPPER_OPEN
+        start_at(env, grasp_q)
+        env.data.ctrl[scene.gripper_actuator] = GRIPPER_OPEN
         for _ in range(500):
             env.physics_step()
         before = env.data.xpos[scene.block_bodies[0]].copy()

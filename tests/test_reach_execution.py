@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 
 from hybrid_env.collision import PathCheck, WorkCellChecker, sample_free_configurations
-from hybrid_env.demonstrator import start_at
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.reach import ReachOutcome, follow_trajectory
 from hybrid_env.robot import ARM_JOINTS
 from hybrid_env.scene import HOME_Q, TABLE_TOP
+from hybrid_env.teaching.recording import start_at
 from scripts import move_to
 from skills import spatial
 from skills.configurations import ConfigurationStore

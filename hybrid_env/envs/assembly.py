@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -12,6 +11,7 @@ import pinocchio as pin
 from gymnasium import spaces
 
 from hybrid_env.control import CartesianImpedanceController, ControlLoop, FilterFactors
+from hybrid_env.display import NoDisplayError, require_display
 from hybrid_env.envs.rewards import REWARD_TYPES, compute_reward, is_success, pose_errors
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.perception import PerceivedPose, Perception
@@ -56,6 +56,11 @@ _UNSTABLE_WARNINGS = np.array(
 
 class EnvSpecError(HybridEnvError, ValueError):
     """An invalid constructor argument of an env."""
+
+
+class NoDisplayEnvError(EnvSpecError, NoDisplayError):
+    """``render_mode='human'`` where no window can be opened (an :class:`EnvSpecError` as it
+    always was, and a :class:`~hybrid_env.display.NoDisplayError`)."""
 
 
 def _offset_range(
@@ -479,11 +484,11 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     # ------------------------------------------------------------------ internals
     def _render_human(self) -> None:
         if self._viewer is None:
-            if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-                raise EnvSpecError(
-                    "render_mode='human' needs a display (DISPLAY is not set); "
-                    "use render_mode='rgb_array' headless"
-                )
+            require_display(
+                "render_mode='human'",
+                "use render_mode='rgb_array' headless",
+                error=NoDisplayEnvError,
+            )
             import mujoco.viewer
 
             self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
