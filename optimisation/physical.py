@@ -230,20 +230,7 @@ def run_episode(
         goal = _grasp_goal(scene, observation["observation"])
         start_position, start_quat = tcp_pose(sim)
         data.ctrl[scene.gripper_actuator] = 1.0
-        episode_dmp = CartesianDMP(
-            weights,
-            dmp.start_position,
-            dmp.start_quaternion,
-            dmp.goal_position,
-            dmp.goal_quaternion,
-            dmp.tau,
-            alpha=dmp.alpha,
-            beta=dmp.beta,
-            alpha_x=dmp.alpha_x,
-            formulation=dmp.formulation,
-            basis_overlap=dmp.basis_overlap,
-        )
-        outcome = run_dmp(sim, episode_dmp, goal)
+        outcome = run_dmp(sim, dmp.with_weights(weights), goal)
         stride = round(task.dt / scene.model.opt.timestep)
         positions = np.vstack((start_position, outcome.tcp_positions))[::stride]
         quaternions = np.vstack((start_quat, outcome.tcp_quaternions))[::stride]

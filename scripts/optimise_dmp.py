@@ -337,19 +337,7 @@ def run(config: OptimisationConfig, updates: int) -> dict[str, Any]:
             records = session.run(updates, progress)
         records = records[: updates + 1]
         final = records[-1].distribution.mean
-        optimised = CartesianDMP(
-            layout.weights(final),
-            dmp.start_position,
-            dmp.start_quaternion,
-            dmp.goal_position,
-            dmp.goal_quaternion,
-            dmp.tau,
-            alpha=dmp.alpha,
-            beta=dmp.beta,
-            alpha_x=dmp.alpha_x,
-            formulation=dmp.formulation,
-            basis_overlap=dmp.basis_overlap,
-        )
+        optimised = dmp.with_weights(layout.weights(final))
         optimised.save(config.output / "optimised_dmp.npz")
         figures(config, dmp, layout, records, reference, evaluator)
         summary: dict[str, Any] = {

@@ -401,6 +401,42 @@ def test_weights_setter_accepts_the_flat_layout() -> None:
     np.testing.assert_array_equal(dmp.weights.ravel(), flat)
 
 
+@pytest.mark.parametrize("formulation", list(Formulation))
+def test_with_weights_is_the_field_by_field_copy(formulation: Formulation) -> None:
+    dmp = random_dmp(12, formulation)
+    weights = np.random.default_rng(13).normal(scale=0.01, size=(6, dmp.n_basis))
+    copy = CartesianDMP(
+        weights,
+        dmp.start_position,
+        dmp.start_quaternion,
+        dmp.goal_position,
+        dmp.goal_quaternion,
+        dmp.tau,
+        alpha=dmp.alpha,
+        beta=dmp.beta,
+        alpha_x=dmp.alpha_x,
+        formulation=dmp.formulation,
+        basis_overlap=dmp.basis_overlap,
+    )
+    for new in (dmp.with_weights(weights), dmp.with_weights(weights.ravel())):
+        assert new.header() == copy.header()
+        for name in (
+            "weights",
+            "start_position",
+            "start_quaternion",
+            "goal_position",
+            "goal_quaternion",
+        ):
+            assert getattr(new, name).tobytes() == getattr(copy, name).tobytes()
+        for got, expected in zip(new.rollout(DT), copy.rollout(DT), strict=True):
+            assert got.tobytes() == expected.tobytes()
+    np.testing.assert_array_equal(dmp.weights, random_dmp(12, formulation).weights)
+    with pytest.raises(DMPError, match=r"weights must have shape \(6, 12\) or \(72,\)"):
+        dmp.with_weights(np.zeros((6, 11)))
+    with pytest.raises(DMPError, match="weights must be finite"):
+        dmp.with_weights(np.full((6, 12), np.nan))
+
+
 # --- files ------------------------------------------------------------------------------------
 
 

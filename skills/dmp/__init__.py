@@ -7,7 +7,8 @@ imported here).
 """
 
 from skills.dmp.canonical import CanonicalSystem, DMPError, PhaseBasis
-from skills.dmp.cartesian import CartesianDMP, CartesianDMPState
+from skills.dmp.cartesian import CartesianDMP
+from skills.dmp.online import CartesianDMPState
 from skills.dmp.position import Formulation, Gains
 
 __all__ = [

@@ -20,8 +20,9 @@ import numpy as np
 import torch
 from numpy.typing import ArrayLike
 
+from skills.dmp.arguments import N_DIMS
 from skills.dmp.canonical import DMPError, check_positive
-from skills.dmp.cartesian import N_DIMS, CartesianDMP
+from skills.dmp.cartesian import CartesianDMP
 from skills.dmp.position import forcing_offset, forcing_scale
 
 TensorLike = torch.Tensor | ArrayLike
