@@ -5,19 +5,14 @@ checker (:class:`ValidityChecker` or, to plan with a clearance margin,
 :class:`MarginValidityChecker`); inverse kinematics works on a Pinocchio model.
 """
 
-from skills.planning.ik import IKError, IKResult, IKSettings, IKSolver
-from skills.planning.ompl_planner import (
-    PLANNER_NAMES,
+from skills.planning.checkers import (
     CheckerProtocolError,
-    JointSpacePlanner,
     MarginValidityChecker,
-    PlannerSettings,
-    UnknownPlannerError,
     ValidityChecker,
-    densify,
-    planner_name,
-    seed_ompl,
 )
+from skills.planning.dense_check import densify
+from skills.planning.ik import IKError, IKResult, IKSettings, IKSolver
+from skills.planning.ompl_planner import JointSpacePlanner, seed_ompl
 from skills.planning.result import (
     JointVectorError,
     PlanningError,
@@ -25,6 +20,12 @@ from skills.planning.result import (
     PlanStatus,
     PlanTimings,
     SettingsError,
+)
+from skills.planning.settings import (
+    PLANNER_NAMES,
+    PlannerSettings,
+    UnknownPlannerError,
+    planner_name,
 )
 from skills.planning.timing import TimedPath, TimingResult, TimingSettings, time_parameterise
 

@@ -15,9 +15,11 @@ A query runs these stages:
    (:func:`~skills.planning.timing.time_parameterise`);
 5. dense re-check: both the interpolated waypoint path and the timed trajectory's spline are
    sampled at ``dense_check_step`` (largest joint change between samples, rad) and every sample
-   is checked with the real, uninflated checker (``margin=0``). Discrete edge checks miss thin
-   obstacles; the inflated margin keeps the search away from them and this re-check makes the
-   result safe.
+   is checked with the real, uninflated checker (``margin=0``,
+   :mod:`skills.planning.dense_check`).
+
+The settings of a query are :class:`~skills.planning.settings.PlannerSettings`, the checker
+protocols :mod:`skills.planning.checkers`.
 
 Inflated margins may make a start or goal that sits close to an obstacle (a pre-grasp pose) look
 invalid. Such a query is planned with margin 0 instead, and the result says so.
@@ -33,19 +35,22 @@ OMPL objects alive at interpreter exit print leak warnings, so every OMPL object
 
 from __future__ import annotations
 
-import inspect
-import itertools
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+from skills.planning.checkers import (
+    CheckerProtocolError,
+    MarginValidityChecker,
+    ValidityChecker,
+    accepts_margin,
+)
+from skills.planning.dense_check import densify, first_collision
 from skills.planning.result import (
     JointVectorError,
     PlanningError,
@@ -55,65 +60,12 @@ from skills.planning.result import (
     SettingsError,
     as_joint_vector,
 )
-from skills.planning.timing import TimedPath, TimingSettings, time_parameterise
-
-
-class UnknownPlannerError(PlanningError, ValueError):
-    """A planner name that is not one of :data:`PLANNER_NAMES`."""
-
-
-class CheckerProtocolError(PlanningError, TypeError):
-    """A validity checker that lacks the ``margin`` keyword although a margin was requested."""
-
-
-class ValidityChecker(Protocol):
-    """Tells whether a joint configuration is collision free.
-
-    ``q`` holds the joint positions (rad) in the planner's joint order; the result must not
-    depend on anything but ``q`` during a query.
-    """
-
-    def __call__(self, q: np.ndarray) -> bool:
-        """Whether ``q`` (rad) is valid."""
-        ...
-
-
-class MarginValidityChecker(Protocol):
-    """A validity checker that can demand clearance.
-
-    ``margin`` is a distance in metres: ``q`` is valid when the robot keeps at least ``margin``
-    from the environment (a contact with signed distance < ``margin`` makes ``q`` invalid).
-    ``margin=0`` is the plain collision check. Whether self-collision pairs are inflated too is
-    the checker's choice; neighbouring links of an arm usually sit closer than a useful margin,
-    so applying it to robot-environment pairs only is recommended.
-    """
-
-    def __call__(self, q: np.ndarray, *, margin: float = 0.0) -> bool:
-        """Whether ``q`` (rad) is valid with clearance ``margin`` (m)."""
-        ...
-
+from skills.planning.settings import PLANNER_NAMES, PlannerSettings
+from skills.planning.timing import TimedPath, time_parameterise
 
 _PLANNER_CLASSES: dict[str, Callable[[ob.SpaceInformation], ob.Planner]] = {
-    "RRTConnect": og.RRTConnect,
-    "BITstar": og.BITstar,
-    "PRMstar": og.PRMstar,
+    name: getattr(og, name) for name in PLANNER_NAMES
 }
-PLANNER_NAMES: tuple[str, ...] = tuple(_PLANNER_CLASSES)
-
-
-def planner_name(name: str) -> str:
-    """The canonical planner name for ``name``, which may use any case and ``*`` for ``star``.
-
-    Raises:
-        UnknownPlannerError: ``name`` is none of :data:`PLANNER_NAMES`; the message lists them.
-    """
-    key = name.replace("*", "star").lower()
-    for canonical in PLANNER_NAMES:
-        if canonical.lower() == key:
-            return canonical
-    raise UnknownPlannerError(
-        f"unknown planner {name!r}; accepted values: {', '.join(PLANNER_NAMES)}"
-    )
 
 
 def seed_ompl(seed: int) -> None:
@@ -123,78 +75,6 @@ def seed_ompl(seed: int) -> None:
     print an error and do not guarantee deterministic sampling.
     """
     ou.RNG.setSeed(int(seed))
-
-
-@dataclass(frozen=True)
-class PlannerSettings:
-    """Settings of a planning query. Units: seconds, metres, radians.
-
-    Attributes:
-        planner: ``"RRTConnect"``, ``"BITstar"`` or ``"PRMstar"`` (any case, ``*`` = ``star``).
-            BIT* and PRM* stop at their first solution, like RRTConnect.
-        time_limit: the search time-out (s); simplification has its own budget.
-        planning_margin: clearance (m) asked of the checker while searching and simplifying; a
-            value > 0 needs a :class:`MarginValidityChecker`.
-        simplify_time: the simplifier's time budget (s).
-        edge_resolution: the Euclidean joint-space step (rad) at which OMPL checks edges.
-        interpolation_step: the largest joint change (rad) between waypoints of the returned path.
-        dense_check_step: the largest joint change (rad) between samples of the dense re-check.
-        timing: limits of the time parameterisation.
-    """
-
-    planner: str = "RRTConnect"
-    time_limit: float = 2.0
-    planning_margin: float = 0.0
-    simplify_time: float = 0.5
-    edge_resolution: float = 0.05
-    interpolation_step: float = 0.05
-    dense_check_step: float = 0.005
-    timing: TimingSettings = field(default_factory=TimingSettings)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "planner", planner_name(self.planner))
-        positive = ("time_limit", "edge_resolution", "interpolation_step", "dense_check_step")
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise SettingsError(f"{name} is {value}, expected a finite value > 0")
-        for name in ("planning_margin", "simplify_time"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise SettingsError(f"{name} is {value}, expected a finite value >= 0")
-
-
-def densify(waypoints: np.ndarray, max_step: float) -> np.ndarray:
-    """Insert evenly spaced points on each straight segment of a joint path.
-
-    Args:
-        waypoints: ``(N, dof)`` joint positions (rad).
-        max_step: the largest change of any joint between consecutive rows (rad).
-
-    Returns:
-        ``(M, dof)`` positions with the original waypoints among them, first and last unchanged.
-    """
-    points = np.asarray(waypoints, dtype=float)
-    rows = [points[:1]]
-    for a, b in itertools.pairwise(points):
-        count = max(1, math.ceil(float(np.max(np.abs(b - a))) / max_step))
-        fractions = np.arange(1, count + 1)[:, None] / count
-        segment = a + (b - a) * fractions
-        segment[-1] = b
-        rows.append(segment)
-    return np.concatenate(rows)
-
-
-def _accepts_margin(checker: Callable[..., bool]) -> bool:
-    try:
-        parameters = inspect.signature(checker).parameters.values()
-    except (TypeError, ValueError):
-        return False
-    return any(
-        p.kind is inspect.Parameter.VAR_KEYWORD
-        or (p.name == "margin" and p.kind is not inspect.Parameter.POSITIONAL_ONLY)
-        for p in parameters
-    )
 
 
 class JointSpacePlanner:
@@ -232,7 +112,7 @@ class JointSpacePlanner:
             raise JointVectorError("lower joint limits exceed upper ones")
         self._velocity = as_joint_vector(velocity_limits, self.dof, "velocity_limits")
         self._is_valid = is_valid
-        self._margin_aware = _accepts_margin(is_valid)
+        self._margin_aware = accepts_margin(is_valid)
         self.settings = settings or PlannerSettings()
         if ou.getLogLevel().value < ou.LOG_WARN.value:
             ou.setLogLevel(ou.LOG_WARN)
@@ -364,30 +244,13 @@ class JointSpacePlanner:
         if timing.trajectory is None:
             return finish(PlanStatus.TIMING_FAILED, timing.reason, path)
         checked_at = time.perf_counter()
-        collision = self._dense_check(path, timing.trajectory, settings.dense_check_step)
+        collision = first_collision(
+            lambda q: self._check(q, 0.0), path, timing.trajectory, settings.dense_check_step
+        )
         durations["dense_check"] = time.perf_counter() - checked_at
         if collision is not None:
             return finish(PlanStatus.DENSE_CHECK_FAILED, collision, path)
         return finish(PlanStatus.SUCCESS, found, path, timing.trajectory)
-
-    def _dense_check(self, path: np.ndarray, trajectory: TimedPath, step: float) -> str | None:
-        """Check the waypoint path and the trajectory's spline densely with ``margin=0``.
-
-        Returns:
-            ``None`` if both are collision free, else the failure in words.
-        """
-        for what, samples in (
-            ("waypoint path", densify(path, step)),
-            ("timed trajectory", trajectory.dense_positions(step)),
-        ):
-            for index, q in enumerate(samples):
-                if not self._check(q, 0.0):
-                    fraction = index / max(1, samples.shape[0] - 1)
-                    return (
-                        f"path fails the dense re-check ({step} rad): the {what} collides at "
-                        f"{fraction:.0%} of its length, q = {q.tolist()}"
-                    )
-        return None
 
     def _search(
         self,

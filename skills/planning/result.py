@@ -111,7 +111,7 @@ class PlanResult:
         planner: the OMPL planner used.
         planning_margin: the clearance (m) the validity checker was asked for while planning;
             ``0`` when the start or goal lacked the requested margin (see
-            :class:`~skills.planning.ompl_planner.PlannerSettings`).
+            :class:`~skills.planning.settings.PlannerSettings`).
     """
 
     status: PlanStatus
