@@ -26,7 +26,7 @@ import torch
 
 from optimisation.distributions import DTYPE, GaussianDistribution
 from optimisation.errors import UpdaterError, WeightShapeError, check_positive
-from optimisation.updaters import State, UpdateResult, check_batch
+from optimisation.updaters.base import State, UpdateResult, check_batch
 
 
 @dataclass(frozen=True)

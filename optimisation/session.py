@@ -43,7 +43,7 @@ from optimisation.costs import CostBreakdown
 from optimisation.distributions import DTYPE, GaussianDistribution
 from optimisation.errors import SessionError, WeightShapeError, check_count
 from optimisation.evaluation import Evaluation, Evaluator
-from optimisation.updaters import State, Updater
+from optimisation.updaters.base import State, Updater
 from skills.errors import FileFormatError
 from skills.fileio import (
     atomic_write_text,
