@@ -25,7 +25,7 @@ the published system's DMP library), exactly as run here:
   ``σ``, population 10, on the same cost; for it and for our CMA-ES, the number of cost
   evaluations (10 per update) until the mean's cost first falls to 10 % of the initial cost,
   median over the seeds (null when not reached within 40 updates).
-- Wall-clock: ``optimisation.session.optimise`` for 40 updates (sampling, rollouts, costs,
+- Wall-clock: ``optimisation.loop.optimise`` for 40 updates (sampling, rollouts, costs,
   update and the mean's evaluation at every update; nothing written to disk), one torch thread,
   the median over the seeds.
 
@@ -78,7 +78,7 @@ from optimisation.costs import Acceleration, CompositeCost, ViaPoint
 from optimisation.distributions import GaussianDistribution
 from optimisation.evaluation import KinematicEvaluator, PositionRollout
 from optimisation.gradient import Adam
-from optimisation.session import optimise
+from optimisation.loop import optimise
 from optimisation.updaters import CMAES, PIBB, CovarianceRule, PoWER, Updater
 from skills.fileio import atomic_write_text
 

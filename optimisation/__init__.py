@@ -9,7 +9,10 @@ neither that module nor :mod:`optimisation.plots` (matplotlib) is imported here.
 - :mod:`~optimisation.gradient`: Adam on the weights through the differentiable DMP.
 - :mod:`~optimisation.costs`: composable, weighted cost terms of rollouts.
 - :mod:`~optimisation.evaluation`: the kinematic mode (batched DMP rollouts -> costs).
-- :mod:`~optimisation.session`: the update loop, in memory or resumable from a folder.
+- :mod:`~optimisation.loop`: the update loop in memory.
+- :mod:`~optimisation.records`: the record of one update and the learning curve.
+- :mod:`~optimisation.session`: the update loop resumable from a folder, whose format is
+  :mod:`~optimisation.session_files`.
 - :mod:`~optimisation.config`: the YAML config of a run, validated before anything runs.
 - :mod:`~optimisation.errors`: :class:`OptimisationError` and its precise subclasses.
 """
@@ -37,7 +40,9 @@ from optimisation.evaluation import (
     forcing_sigma_scale,
 )
 from optimisation.gradient import Adam
-from optimisation.session import LearningSession, UpdateRecord, learning_curve, optimise
+from optimisation.loop import optimise
+from optimisation.records import UpdateRecord, learning_curve
+from optimisation.session import LearningSession
 from optimisation.updaters import CEM, CMAES, PIBB, CovarianceRule, PoWER, Updater, pibb_weights
 
 __all__ = [

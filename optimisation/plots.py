@@ -22,7 +22,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
-from optimisation.session import UpdateRecord, learning_curve
+from optimisation.records import UpdateRecord, learning_curve
 from skills.fileio import atomic_write
 
 FloatArray = NDArray[np.float64]

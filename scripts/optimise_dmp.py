@@ -64,7 +64,8 @@ from optimisation.evaluation import (
     forcing_sigma_scale,
 )
 from optimisation.plots import plot_learning_curve, plot_rollouts, plot_trajectories
-from optimisation.session import LearningSession, UpdateRecord
+from optimisation.records import UpdateRecord
+from optimisation.session import LearningSession
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
 from skills.errors import SkillsError

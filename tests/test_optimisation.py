@@ -39,7 +39,7 @@ from optimisation.evaluation import (
     forcing_sigma_scale,
 )
 from optimisation.gradient import Adam
-from optimisation.session import optimise
+from optimisation.loop import optimise
 from optimisation.updaters import (
     CEM,
     CMAES,

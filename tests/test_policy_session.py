@@ -30,7 +30,10 @@ from optimisation.evaluation import (
     WeightLayout,
 )
 from optimisation.gradient import Adam
-from optimisation.session import LearningSession, UpdateRecord, load_records, optimise
+from optimisation.loop import optimise
+from optimisation.records import UpdateRecord
+from optimisation.session import LearningSession
+from optimisation.session_files import load_records
 from optimisation.updaters import CMAES, PIBB, CovarianceRule, PoWER, Updater
 from scripts import optimise_dmp
 from skills.demonstrations import Demonstration
