@@ -2,7 +2,7 @@
 
 Layers: this package imports :mod:`skills` (the DMPs) and, only in :mod:`optimisation.physical`
 (the adapter that scores rollouts as episodes in the simulated work cell), :mod:`hybrid_env`;
-neither that module nor :mod:`optimisation.plots` (matplotlib) is imported here.
+neither that package nor :mod:`optimisation.plots` (matplotlib) is imported here.
 
 - :mod:`~optimisation.distributions`: Gaussian search distributions (isotropic or full).
 - :mod:`~optimisation.updaters`: PI-BB, CEM, CMA-ES, PoWER; covariance decay and adaptation.
