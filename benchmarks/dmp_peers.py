@@ -51,7 +51,7 @@ def demonstration(seed: int = SEED) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     rng = np.random.default_rng(seed)
     t = np.linspace(0.0, DURATION, N_SAMPLES)
     s = t / DURATION
-    profile = 10 * s**3 - 15 * s**4 + 6 * s**5
+    profile = quat.minimum_jerk(s)
     start, goal = np.array([0.5, 0.0, 0.4]), np.array([0.6, 0.15, 0.25])
     bumps = np.zeros((N_SAMPLES, 3))
     for _ in range(4):

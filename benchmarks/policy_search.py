@@ -80,6 +80,7 @@ from optimisation.evaluation import KinematicEvaluator, PositionRollout
 from optimisation.gradient import Adam
 from optimisation.loop import optimise
 from optimisation.updaters import CMAES, PIBB, CovarianceRule, PoWER, Updater
+from skills import spatial
 from skills.fileio import atomic_write_text
 
 DURATION = 0.5
@@ -124,7 +125,7 @@ def via_point_task(name: str) -> ViaPointTask:
     point = VIA_POINTS[name]
     t = np.arange(round(DURATION / DT) + 1) * DT
     s = t / DURATION
-    profile = 10 * s**3 - 15 * s**4 + 6 * s**5
+    profile = spatial.minimum_jerk(s)
     demonstration = np.outer(profile, np.ones(len(point)))
     rollout, initial = PositionRollout.fit(t, demonstration, N_BASIS, DT)
     cost = CompositeCost(

@@ -22,6 +22,7 @@ from optimisation.physical import (
 )
 from optimisation.session import LearningSession
 from optimisation.updaters import PIBB, CovarianceRule
+from skills import spatial
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
 
@@ -36,7 +37,7 @@ def approach() -> tuple[CartesianDMP, np.ndarray]:
     robot = work_cell_robot("iiwa14")
     position, quat = robot.tcp_pose(start_configuration(GraspTask(), robot))
     t = np.linspace(0.0, 1.0, 101)
-    profile = 10 * t**3 - 15 * t**4 + 6 * t**5
+    profile = spatial.minimum_jerk(t)
     positions = position - 0.1 * profile[:, None] * np.array([0.0, 0.0, 1.0])
     quats = np.tile(quat, (len(t), 1))
     helper = synthetic_grasp_demonstration(GraspTask(), duration=1.0, depth=0.1)

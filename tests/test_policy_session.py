@@ -36,6 +36,7 @@ from optimisation.session import LearningSession
 from optimisation.session_files import load_records
 from optimisation.updaters import CMAES, PIBB, CovarianceRule, PoWER, Updater
 from scripts import optimise_dmp
+from skills import spatial
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
 from skills.errors import FileFormatError
@@ -47,7 +48,7 @@ REPO = Path(__file__).resolve().parents[1]
 def via_point_evaluator() -> tuple[KinematicEvaluator, torch.Tensor]:
     t = np.arange(51) * 0.01
     s = t / 0.5
-    demonstration = np.outer(10 * s**3 - 15 * s**4 + 6 * s**5, [1.0, 1.0])
+    demonstration = np.outer(spatial.minimum_jerk(s), [1.0, 1.0])
     rollout, theta = PositionRollout.fit(t, demonstration, 10, 0.01)
     cost = CompositeCost(
         {
@@ -60,8 +61,7 @@ def via_point_evaluator() -> tuple[KinematicEvaluator, torch.Tensor]:
 
 def grasp_like_dmp() -> tuple[CartesianDMP, np.ndarray]:
     t = np.linspace(0.0, 1.0, 51)
-    s = t
-    profile = 10 * s**3 - 15 * s**4 + 6 * s**5
+    profile = spatial.minimum_jerk(t)
     positions = np.array([0.0, -0.6, 0.885]) - 0.1 * profile[:, None] * [0.0, 0.0, 1.0]
     quats = np.tile([0.0, 0.0, 1.0, 0.0], (len(t), 1))
     return CartesianDMP.fit(t, positions, quats, 6), positions

@@ -35,6 +35,7 @@ import hybrid_env  # noqa: F401  (registers the env ids)
 from hybrid_env.fine import run_dmp, tcp_pose
 from hybrid_env.grasping import grasp_tcp_in_block
 from optimisation.physical.task import GraspTask
+from skills import spatial
 from skills.dmp import CartesianDMP
 
 ENV_ID = "hybrid_env/IiwaBlockAssembly-v0"
@@ -76,12 +77,6 @@ def _grasp_goal(scene: Any, observation: np.ndarray) -> np.ndarray:
     goal, goal_quat = np.empty(3), np.empty(4)
     mujoco.mju_mulPose(goal, goal_quat, perceived, feeder_quat, grasp_position, grasp_quat)
     return goal
-
-
-def _minimum_jerk(s: float) -> tuple[float, float]:
-    """Minimum-jerk profile and its derivative at ``s`` in [0, 1]."""
-    s = min(max(s, 0.0), 1.0)
-    return 10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4
 
 
 def run_episode(
@@ -128,7 +123,8 @@ def run_episode(
         lift_steps = round(task.lift_time / dt)
         twist = np.zeros(6)
         for i in range(lift_steps + round(HOLD_TIME / dt)):
-            profile, rate = _minimum_jerk((i + 1) / lift_steps)
+            s = (i + 1) / lift_steps
+            profile, rate = float(spatial.minimum_jerk(s)), float(spatial.minimum_jerk_rate(s))
             twist[2] = task.lift * rate / task.lift_time if i < lift_steps else 0.0
             reference = held_position + np.array([0.0, 0.0, task.lift * profile])
             sim.controller.set_reference(reference, held_quat, twist)

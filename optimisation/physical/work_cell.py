@@ -10,6 +10,7 @@ import numpy as np
 from hybrid_env.robot import ARM_JOINTS, Robot
 from hybrid_env.scene import build_scene
 from optimisation.physical.task import GraspTask
+from skills import spatial
 from skills.configurations import ConfigurationStore
 from skills.demonstrations import Demonstration
 
@@ -46,6 +47,6 @@ def synthetic_grasp_demonstration(
     position, quaternion = robot.tcp_pose(start_configuration(task, robot))
     t = np.linspace(0.0, duration, round(duration * rate) + 1)
     s = t / duration
-    profile = 10 * s**3 - 15 * s**4 + 6 * s**5
+    profile = spatial.minimum_jerk(s)
     positions = position - depth * profile[:, None] * np.array([0.0, 0.0, 1.0])
     return Demonstration(t, positions, np.tile(quaternion, (len(t), 1)))
