@@ -1,45 +1,10 @@
-r"""Collision checking of arm configurations in the work cell, with a clearance margin.
+"""Collision checking of arm configurations in the work cell, with a clearance margin.
 
 :class:`WorkCellChecker` answers "is joint configuration ``q`` collision free?" for the reach
 planner (it implements :class:`skills.planning.MarginValidityChecker`). It places the arm at
 ``q`` on its own :class:`mujoco.MjData`, runs ``mj_kinematics`` and ``mj_collision`` (no
 ``mj_forward``: no dynamics are needed) and finds ``q`` valid when MuJoCo reports no contact.
-What may touch what:
-
-======================================  =====================================================
-pair                                    invalid when its signed distance :math:`d` (m) is
-======================================  =====================================================
-moving geom vs environment geom         :math:`d < \text{margin}`
-moving geom vs moving geom (self)       :math:`d < 0`: must merely not penetrate
-environment vs environment              never (blocks resting on the table, in their slots)
-held block vs gripper fingers and pads  never (they hold it)
-======================================  =====================================================
-
-The *moving* geoms are the arm's links, the gripper and, while one is held, the held block.
-The *environment* is every other geom that collides in the scene: the table, the pedestal,
-the floor, the fixed Voronoi cells of the assembly site and the blocks that are not held. The
-feeder tray and the assembly base plate are visual plates flush with the table top (0.5 mm
-above it) without collision geometry, so the table stands for them. Adjacent links never
-collide: MuJoCo filters parent-child bodies and the MJCF excludes link0–link1.
-
-How the table above is realised, so that a check is one ``mj_collision`` call and a count:
-
-- Collision bitmasks (``contype``/``conaffinity``) in the checker's model copy: environment
-  geoms ``1/0`` (so environment pairs are never even tested), arm and gripper ``2/7``, the
-  gripper's fingers and pads ``2/3``, a held block ``4/1``. A pair is tested when one geom's
-  contype meets the other's conaffinity, which gives exactly the pairs of the table.
-- The margin as MuJoCo geom margins on the **environment** geoms. MuJoCo reports a pair closer
-  than the larger margin of its two geoms, so moving/environment pairs are reported below
-  ``margin`` and self pairs (both margins 0) only when they penetrate; broad and mid phase still
-  discard far pairs. The margins are written only when a call asks for a different margin than
-  the previous one (a planning query asks for the same one thousands of times). The alternative,
-  ``mj_geomDistance`` for each of the about 200 moving/environment pairs, costs about 0.6 µs per
-  pair: over 100 µs per check instead of about 6 µs.
-- After every change of those geom values the per-body aggregates that MuJoCo's broad and mid
-  phase filter with (``body_contype``, ``body_conaffinity``: the OR of the body's geoms;
-  ``body_margin``: their largest ``margin + gap``) are recomputed. The compiler derives them
-  once; left stale, a run-time geom margin is silently ignored wherever the mid phase prunes a
-  multi-geom body (the world, the gripper) first.
+Which pairs count and how the margin is applied: :mod:`hybrid_env.collision.model`.
 
 Model and data: the checker works on its **own copy** of the scene's :class:`mujoco.MjModel`
 (its collision bits and margins differ from the simulation's, which they must not disturb)
@@ -61,108 +26,25 @@ gripper's ``tcp`` site (z the approach direction, y the closing direction).
 
 from __future__ import annotations
 
-import copy
 import math
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from hybrid_env.errors import HybridEnvError
+from hybrid_env.collision.errors import (
+    CollisionCheckError,
+    FingerOpeningError,
+    JointInputError,
+    MarginError,
+    PoseError,
+    checked_margin,
+)
+from hybrid_env.collision.model import CheckerModel
+from hybrid_env.collision.results import Contact, PathCheck
 from hybrid_env.grasping import block_index, nominal_block_pose_in_tcp
-from hybrid_env.robot import GRIPPER_PREFIX
-from hybrid_env.scene import ROBOT_PREFIX, TABLE_TOP, TABLE_X, TABLE_Y, Scene
+from hybrid_env.scene import Scene
 from skills.planning import densify
 from skills.spatial import Pose, pose_multiply
-
-_ENVIRONMENT_BIT, _ARM_BIT, _HELD_BIT = 1, 2, 4
-HOLDING_GEOMS: tuple[str, ...] = tuple(
-    ROBOT_PREFIX + GRIPPER_PREFIX + name
-    for name in (
-        "static_finger_a",
-        "static_finger_b",
-        "static_pad_a",
-        "static_pad_b",
-        "movable_finger",
-        "movable_pad",
-    )
-)
-"""The gripper geoms that touch a held block by design; exempt from checks against it."""
-
-
-class CollisionCheckError(HybridEnvError, ValueError):
-    """Invalid input to :class:`WorkCellChecker`."""
-
-
-class JointInputError(CollisionCheckError):
-    """A joint configuration or path of the wrong shape or with a non-finite value."""
-
-
-class MarginError(CollisionCheckError):
-    """A negative or non-finite clearance margin or step."""
-
-
-class PoseError(CollisionCheckError):
-    """A held-block pose that is not a finite position and a non-zero quaternion."""
-
-
-class FingerOpeningError(CollisionCheckError):
-    """A finger opening outside the finger joint's range."""
-
-
-@dataclass(frozen=True)
-class Contact:
-    """One offending pair of geoms.
-
-    Attributes:
-        first: name of the moving geom (for an environment pair), else of the first geom.
-        second: name of the other geom.
-        distance: signed distance (m); negative is penetration.
-        self_collision: whether both geoms move with the arm (the pair must not penetrate);
-            otherwise it is a moving/environment pair that must keep the margin.
-    """
-
-    first: str
-    second: str
-    distance: float
-    self_collision: bool
-
-    def __str__(self) -> str:
-        kind = "self-collision" if self.self_collision else "collision"
-        return f"{kind} {self.first} / {self.second} at {1000.0 * self.distance:+.1f} mm"
-
-
-@dataclass(frozen=True)
-class PathCheck:
-    """Result of :meth:`WorkCellChecker.check_path`.
-
-    Attributes:
-        collision_free: whether every checked configuration is valid.
-        samples: how many configurations were checked.
-        waypoint: index of the path row at or before the first invalid configuration, or
-            ``None`` when the path is free.
-        q: the first invalid configuration (rad), or ``None``.
-        contacts: the offending pairs at ``q``, closest first.
-    """
-
-    collision_free: bool
-    samples: int
-    waypoint: int | None
-    q: np.ndarray | None
-    contacts: tuple[Contact, ...]
-
-    @property
-    def reason(self) -> str:
-        """The outcome in words."""
-        if self.q is None:
-            return f"collision free ({self.samples} configurations checked)"
-        pairs = "; ".join(str(contact) for contact in self.contacts)
-        return f"collision after waypoint {self.waypoint}: {pairs}; q = {self.q.tolist()}"
-
-
-def _geom_name(model: mujoco.MjModel, geom: int) -> str:
-    name = model.geom(geom).name
-    return name or f"{model.body(model.geom_bodyid[geom]).name or 'world'}/geom{geom}"
 
 
 class WorkCellChecker:
@@ -186,27 +68,12 @@ class WorkCellChecker:
 
     def __init__(self, scene: Scene, *, held_block: int | None = None) -> None:
         self._scene = scene
-        self._model = copy.copy(scene.model)
-        self._data = mujoco.MjData(self._model)
-        model = self._model
         self._arm = slice(int(scene.arm_qpos[0]), int(scene.arm_qpos[0]) + 7)
         if not np.array_equal(scene.arm_qpos, np.arange(self._arm.start, self._arm.stop)):
             raise CollisionCheckError("the arm's joints are not contiguous in qpos")
-        collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
-        robot = np.zeros(model.ngeom, dtype=bool)
-        robot[scene.robot_geoms] = True
-        holding = [model.geom(name).id for name in HOLDING_GEOMS]
-        self._environment = collides & ~robot
-        """Mask of the geoms that get the margin: colliding, neither arm nor held block."""
-        self._moving = robot
-        model.geom_contype[self._environment] = _ENVIRONMENT_BIT
-        model.geom_conaffinity[self._environment] = 0
-        model.geom_contype[robot] = _ARM_BIT
-        model.geom_conaffinity[robot] = _ENVIRONMENT_BIT | _ARM_BIT | _HELD_BIT
-        model.geom_conaffinity[holding] = _ENVIRONMENT_BIT | _ARM_BIT
-        model.geom_margin[:] = 0.0
-        self._margin_now = 0.0
-        self._refresh_bodies()
+        self._cell = CheckerModel(scene.model, scene.robot_geoms)
+        self._model = model = self._cell.model
+        self._data = mujoco.MjData(model)
         self._tcp_body = int(model.site_bodyid[scene.tcp_site])
         self._tcp_in_body = (
             model.site_pos[scene.tcp_site].copy(),
@@ -291,12 +158,12 @@ class WorkCellChecker:
         self.release()
         self._held = index
         self._held_in_body = pose_multiply(self._tcp_in_body, (position, quat / norm))
-        self._set_held_flags(index, held=True)
+        self._cell.set_held(self._scene.block_geoms[index], held=True)
 
     def release(self) -> None:
         """Detach the held block; it stays where the last check put it, as an obstacle."""
         if self._held is not None:
-            self._set_held_flags(self._held, held=False)
+            self._cell.set_held(self._scene.block_geoms[self._held], held=False)
             self._held = None
 
     def set_finger_opening(self, opening: float) -> None:
@@ -332,8 +199,8 @@ class WorkCellChecker:
         vector = np.array(q, dtype=float)
         if vector.shape != (7,) or not np.all(np.isfinite(vector)):
             raise JointInputError(f"q must be 7 finite joint positions (rad), got {q!r}")
-        count = self._collide(vector, _checked_margin(margin))
-        moving, model = self._moving, self._model
+        count = self._collide(vector, checked_margin(margin))
+        moving, cell = self._cell.moving, self._cell
         closest: dict[tuple[int, int], float] = {}
         for index in range(count):
             contact = self._data.contact[index]
@@ -342,7 +209,7 @@ class WorkCellChecker:
                 a, b = b, a
             closest[a, b] = min(float(contact.dist), closest.get((a, b), math.inf))
         found = [
-            Contact(_geom_name(model, a), _geom_name(model, b), distance, bool(moving[b]))
+            Contact(cell.geom_name(a), cell.geom_name(b), distance, bool(moving[b]))
             for (a, b), distance in closest.items()
         ]
         return sorted(found, key=lambda contact: contact.distance)
@@ -370,7 +237,7 @@ class WorkCellChecker:
             raise JointInputError(f"path has shape {points.shape}, expected (N >= 1, 7)")
         if not np.all(np.isfinite(points)):
             raise JointInputError("path has a NaN or infinite entry")
-        margin = _checked_margin(margin)
+        margin = checked_margin(margin)
         if not (math.isfinite(max_step) and max_step > 0.0):
             raise MarginError(f"max_step is {max_step!r} rad, expected a finite value > 0")
         samples = densify(points, max_step)
@@ -390,10 +257,8 @@ class WorkCellChecker:
             scene.assembly_xy is not self._layout_seen[1]
         ):
             self._follow_layout()
-        if margin != self._margin_now:
-            model.geom_margin[self._environment] = margin
-            self._margin_now = margin
-            self._refresh_bodies()
+        if margin != self._cell.margin:
+            self._cell.set_margin(margin)
         data.qpos[self._arm] = q
         mujoco.mj_kinematics(model, data)
         if self._held is not None:
@@ -409,33 +274,6 @@ class WorkCellChecker:
         mujoco.mj_collision(model, data)
         return int(data.ncon)
 
-    def _set_held_flags(self, block: int, *, held: bool) -> None:
-        """Make block ``block``'s geom moving (held) or part of the environment."""
-        geom = self._scene.block_geoms[block]
-        model = self._model
-        model.geom_contype[geom] = _HELD_BIT if held else _ENVIRONMENT_BIT
-        model.geom_conaffinity[geom] = _ENVIRONMENT_BIT if held else 0
-        model.geom_margin[geom] = 0.0 if held else self._margin_now
-        self._environment[geom] = not held
-        self._moving[geom] = held
-        self._refresh_bodies()
-
-    def _refresh_bodies(self) -> None:
-        """Recompute the per-body aggregates that MuJoCo's broad and mid phase filter with.
-
-        The compiler stores, per body, the OR of its geoms' ``contype`` and ``conaffinity`` and
-        the largest ``margin + gap``; changing geom values at run time leaves them stale (a
-        geom margin would then be ignored wherever the mid phase prunes first).
-        """
-        model = self._model
-        bodies = model.geom_bodyid
-        model.body_contype[:] = 0
-        model.body_conaffinity[:] = 0
-        model.body_margin[:] = 0.0
-        np.bitwise_or.at(model.body_contype, bodies, model.geom_contype)
-        np.bitwise_or.at(model.body_conaffinity, bodies, model.geom_conaffinity)
-        np.maximum.at(model.body_margin, bodies, model.geom_margin + model.geom_gap)
-
     def _follow_layout(self) -> None:
         """Take over a layout moved by ``scene.move_layout`` since the last check."""
         self._copy_layout()
@@ -443,9 +281,7 @@ class WorkCellChecker:
             self._place_blocks_at_start()
 
     def _copy_layout(self) -> None:
-        source, target = self._scene.model, self._model
-        for name in ("body_pos", "body_quat", "geom_pos", "geom_quat"):
-            getattr(target, name)[:] = getattr(source, name)
+        self._cell.copy_poses(self._scene.model)
         self._layout_seen = (self._scene.feeder_xy, self._scene.assembly_xy)
 
     def _place_blocks_at_start(self) -> None:
@@ -454,67 +290,3 @@ class WorkCellChecker:
             position, quat = self._scene.feeder_pose(k)
             qpos[adr : adr + 3] = position
             qpos[adr + 3 : adr + 7] = quat
-
-
-def _checked_margin(margin: object) -> float:
-    if (
-        isinstance(margin, bool)
-        or not isinstance(margin, int | float | np.floating)
-        or not math.isfinite(margin)
-        or margin < 0.0
-    ):
-        raise MarginError(f"margin is {margin!r} m, expected a finite value >= 0")
-    return float(margin)
-
-
-def sample_free_configurations(
-    checker: WorkCellChecker,
-    count: int,
-    rng: np.random.Generator,
-    *,
-    margin: float = 0.0,
-    min_tcp_height: float = 0.05,
-    max_draws: int = 100_000,
-) -> np.ndarray:
-    """Draw random arm configurations that are valid and hold the TCP above the table.
-
-    Joint positions are drawn uniformly within the limits and kept when the checker finds them
-    valid at ``margin`` and the TCP lies over the table top (inside its x-y extent) at least
-    ``min_tcp_height`` above it: configurations "near the workspace", for planning queries and
-    episode starts.
-
-    Args:
-        checker: the work cell's checker, in the state (blocks, held block) to sample for.
-        count: how many configurations to return.
-        rng: the random generator; the same seed gives the same configurations.
-        margin: clearance (m) each configuration keeps from the environment.
-        min_tcp_height: least height (m) of the TCP above the table top.
-        max_draws: give up after this many draws.
-
-    Returns:
-        ``(count, 7)`` joint positions (rad).
-
-    Raises:
-        MarginError: ``margin`` or ``min_tcp_height`` negative or not finite.
-        CollisionCheckError: fewer than ``count`` found in ``max_draws`` draws.
-    """
-    margin = _checked_margin(margin)
-    _checked_margin(min_tcp_height)
-    robot = checker.scene.robot
-    found: list[np.ndarray] = []
-    for _ in range(max_draws):
-        if len(found) == count:
-            break
-        q = rng.uniform(robot.limits.lower, robot.limits.upper)
-        if not checker(q, margin=margin):
-            continue
-        x, y, z = robot.tcp_pose(q)[0]
-        over_table = TABLE_X[0] < x < TABLE_X[1] and TABLE_Y[0] < y < TABLE_Y[1]
-        if over_table and z >= TABLE_TOP + min_tcp_height:
-            found.append(q)
-    if len(found) < count:
-        raise CollisionCheckError(
-            f"found {len(found)} of {count} valid configurations above the table in "
-            f"{max_draws} draws (margin {margin} m)"
-        )
-    return np.array(found).reshape(count, 7)
