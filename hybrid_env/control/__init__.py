@@ -17,12 +17,12 @@ from hybrid_env.control.filters import (
     filter_factor,
     slerp_step,
 )
-from hybrid_env.control.impedance import (
-    DEFAULT_STIFFNESS,
+from hybrid_env.control.gains import (
+    CONTROLLER_DEFAULT_STIFFNESS,
     MAX_ROTATIONAL_STIFFNESS,
     MAX_TRANSLATIONAL_STIFFNESS,
-    CartesianImpedanceController,
 )
+from hybrid_env.control.impedance import CartesianImpedanceController
 from hybrid_env.control.joint import (
     GravityCompensation,
     JointImpedanceController,
@@ -32,7 +32,7 @@ from hybrid_env.control.loop import ArmBinding, ControlLoop, TorqueController
 from hybrid_env.control.payload import add_mujoco_payload, with_payload
 
 __all__ = [
-    "DEFAULT_STIFFNESS",
+    "CONTROLLER_DEFAULT_STIFFNESS",
     "MAX_ROTATIONAL_STIFFNESS",
     "MAX_TRANSLATIONAL_STIFFNESS",
     "ArmBinding",

@@ -25,16 +25,15 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from hybrid_env.control.base import LimitedTorqueController
-from hybrid_env.control.errors import check_choice, check_finite, check_scalar, check_vector
-from hybrid_env.control.filters import FilterFactors, FirstOrderFilter, TorqueLimiter
-from hybrid_env.control.impedance import (
-    DAMPING_DESIGNS,
-    DampingDesign,
+from hybrid_env.control.base import (
+    LimitedTorqueController,
     check_controlled_model,
     check_joint_state,
     default_torque_limit,
 )
+from hybrid_env.control.damping import DAMPING_DESIGNS, DampingDesign
+from hybrid_env.control.errors import check_choice, check_finite, check_scalar, check_vector
+from hybrid_env.control.filters import FilterFactors, FirstOrderFilter, TorqueLimiter
 
 
 class JointImpedanceController(LimitedTorqueController):
