@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import hybrid_env  # noqa: F401  (registers the env ids)
-from hybrid_env.envs.assembly import EnvSpecError
+from hybrid_env.envs.arguments import EnvSpecError
 from hybrid_env.envs.oracle import ScriptedOracle
 
 ENV_ID = "hybrid_env/IiwaBlockAssembly-v0"

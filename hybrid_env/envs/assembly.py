@@ -2,78 +2,37 @@
 
 from __future__ import annotations
 
-import os
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 import pinocchio as pin
-from gymnasium import spaces
 
 from hybrid_env.control import CartesianImpedanceController, ControlLoop, FilterFactors
-from hybrid_env.envs.rewards import REWARD_TYPES, compute_reward, is_success, pose_errors
-from hybrid_env.errors import HybridEnvError
-from hybrid_env.perception import PerceivedPose, Perception
-from hybrid_env.scene import HOME_Q, TABLE_TOP, Scene, SceneConfig, build_scene
-from skills import spatial as quat
-
-MAX_POSITION_STEP = 0.02
-"""Largest change (m) of the reference position per env step (action component 1.0)."""
-
-MAX_ROTATION_STEP = 0.1
-"""Largest change (rad) of the reference orientation per env step (axis-angle norm 1.0)."""
-
-MAX_REFERENCE_LEAD = 0.05
-"""Farthest (m) the reference position may run ahead of the TCP (anti-windup)."""
-
-WORKSPACE_LOW = np.array([-0.6, -0.9, TABLE_TOP + 0.015])
-WORKSPACE_HIGH = np.array([0.7, 0.9, TABLE_TOP + 0.6])
-"""Box (m, world) that bounds the reference position."""
-
-DEFAULT_STIFFNESS = np.array([800.0, 800.0, 800.0, 60.0, 60.0, 60.0])
-"""Cartesian stiffness of the fixed impedance mode: N/m (x, y, z), N·m/rad (rx, ry, rz)."""
-
-STIFFNESS_LOW = np.array([100.0, 100.0, 100.0, 10.0, 10.0, 10.0])
-STIFFNESS_HIGH = np.array([2000.0, 2000.0, 2000.0, 200.0, 200.0, 200.0])
-DAMPING_RATIO_LOW, DAMPING_RATIO_HIGH = 0.5, 2.0
-"""Bounds of the variable impedance mode (stiffness mapped log-uniformly, damping linearly)."""
-
-REST_SPEED = 0.005
-REST_SPIN = 0.05
-"""A block is at rest below this speed (m/s) and angular speed (rad/s)."""
-
-IMPEDANCE_MODES = ("fixed", "variable")
-RENDER_MODES = ("human", "rgb_array", "depth_array")
-_UNSTABLE_WARNINGS = np.array(
-    [
-        int(mujoco.mjtWarning.mjWARN_BADQACC),
-        int(mujoco.mjtWarning.mjWARN_BADQPOS),
-        int(mujoco.mjtWarning.mjWARN_BADQVEL),
-    ]
+from hybrid_env.envs.actions import (
+    ENV_START_STIFFNESS,
+    action_space,
+    checked_action,
+    commanded_impedance,
+    gripper_command,
+    moved_reference,
 )
+from hybrid_env.envs.arguments import (
+    RENDER_MODES,
+    check_choices,
+    control_substeps,
+    offset_range,
+)
+from hybrid_env.envs.monitor import SimulationMonitor
+from hybrid_env.envs.observation import Observer, observation_space
+from hybrid_env.envs.rendering import EnvRenderer
+from hybrid_env.envs.rewards import compute_reward, is_success, pose_errors, reward_terms
+from hybrid_env.perception import PerceivedPose, Perception
+from hybrid_env.scene import HOME_Q, Scene, SceneConfig, build_scene
 
-
-class EnvSpecError(HybridEnvError, ValueError):
-    """An invalid constructor argument of an env."""
-
-
-def _offset_range(
-    name: str, value: float | tuple[tuple[float, float], tuple[float, float]]
-) -> np.ndarray:
-    """A (2, 2) array [[x_low, x_high], [y_low, y_high]] (m) from a number r (= ±r) or pairs."""
-    arr = np.asarray(value, dtype=float)
-    if arr.shape == ():
-        if not np.isfinite(arr) or arr < 0:
-            raise EnvSpecError(
-                f"{name} must be a range >= 0 m or [[x_lo, x_hi], [y_lo, y_hi]], got {value!r}"
-            )
-        return np.array([[-arr, arr], [-arr, arr]], dtype=float)
-    if arr.shape != (2, 2) or not np.all(np.isfinite(arr)) or np.any(arr[:, 0] > arr[:, 1]):
-        raise EnvSpecError(
-            f"{name} must be a range >= 0 m or [[x_lo, x_hi], [y_lo, y_hi]], got {value!r}"
-        )
-    return arr
+START_Q_NOISE = 0.02
+"""Half-width (rad) of the uniform noise added to each joint of :data:`HOME_Q` at a reset."""
 
 
 class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
@@ -168,58 +127,24 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         reward_type: str = "sparse",
         control_freq: float = 20.0,
         impedance_mode: str = "fixed",
-        stiffness: tuple[float, ...] | np.ndarray = tuple(DEFAULT_STIFFNESS),
+        stiffness: tuple[float, ...] | np.ndarray = tuple(ENV_START_STIFFNESS),
         render_mode: str | None = None,
         width: int = 480,
         height: int = 480,
         camera: str = "front",
     ) -> None:
-        if reward_type not in REWARD_TYPES:
-            raise EnvSpecError(
-                f"unknown reward_type {reward_type!r}; accepted: {', '.join(REWARD_TYPES)}"
-            )
-        if impedance_mode not in IMPEDANCE_MODES:
-            raise EnvSpecError(
-                f"unknown impedance_mode {impedance_mode!r}; accepted: {', '.join(IMPEDANCE_MODES)}"
-            )
-        if render_mode is not None and render_mode not in RENDER_MODES:
-            raise EnvSpecError(
-                f"unknown render_mode {render_mode!r}; accepted: None, {', '.join(RENDER_MODES)}"
-            )
-        if camera not in ("front", "top"):
-            raise EnvSpecError(f"unknown camera {camera!r}; accepted: front, top")
-        if not (
-            isinstance(width, int)
-            and isinstance(height, int)
-            and 16 <= width <= 4096
-            and 16 <= height <= 4096
-        ):
-            raise EnvSpecError(
-                f"width and height must be integers in [16, 4096], got {width!r}, {height!r}"
-            )
+        check_choices(reward_type, impedance_mode, render_mode, camera, width, height)
         self.scene: Scene = build_scene(
             SceneConfig(robot=robot, n_blocks=n_blocks, block_seed=block_seed)
         )
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
-        self._warnings = self.data.warning.number
-        timestep = self.model.opt.timestep
-        if not np.isfinite(control_freq) or control_freq <= 0:
-            raise EnvSpecError(
-                f"control_freq must be a positive number of Hz, got {control_freq!r}"
-            )
-        substeps = 1.0 / (control_freq * timestep)
-        if abs(substeps - round(substeps)) > 1e-9 or round(substeps) < 1:
-            raise EnvSpecError(
-                f"the control period 1/{control_freq} s must be a whole number of {timestep} s "
-                f"physics steps (e.g. control_freq 10, 20, 25, 50, 100)"
-            )
-        self.n_substeps = round(substeps)
+        self.n_substeps = control_substeps(control_freq, self.model.opt.timestep)
         self.control_freq = float(control_freq)
         self.metadata = {**self.metadata, "render_fps": round(control_freq)}
         self.perception = Perception(perception, perception_noise, tuple(perception_bias))
-        self.pick_offset = _offset_range("pick_offset", pick_offset)
-        self.place_offset = _offset_range("place_offset", place_offset)
+        self.pick_offset = offset_range("pick_offset", pick_offset)
+        self.place_offset = offset_range("place_offset", place_offset)
         self.reward_type = reward_type
         self.impedance_mode = impedance_mode
         self.stiffness = np.asarray(stiffness, dtype=float)
@@ -232,36 +157,19 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             filters=FilterFactors(nullspace=0.1),
         )
         self.loop = ControlLoop(self.scene, self.controller)
-        self._torque_limit = self.controller.torque_limit * (1.0 - 1e-9)
+        self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
+        self._observer = Observer(self.scene, self.data, self.perception)
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
-        self._renderer: mujoco.Renderer | None = None
-        self._viewer: Any = None
-        n_action = 7 if impedance_mode == "fixed" else 19
-        self.action_space = spaces.Box(-1.0, 1.0, (n_action,), np.float32)
-        self.observation_space = spaces.Dict(
-            {
-                "observation": spaces.Box(-np.inf, np.inf, (49,), np.float64),
-                "achieved_goal": spaces.Box(-np.inf, np.inf, (7,), np.float64),
-                "desired_goal": spaces.Box(-np.inf, np.inf, (7,), np.float64),
-            }
-        )
+        self._rendering = EnvRenderer(self.model, self.data)
+        self.action_space = action_space(impedance_mode)
+        self.observation_space = observation_space()
         self._home_feeder = self.scene.feeder_xy.copy()
         self._home_assembly = self.scene.assembly_xy.copy()
-        self._robot_geom = np.zeros(self.model.ngeom, dtype=bool)
-        self._robot_geom[self.scene.robot_geoms] = True
-        self._block_dof = np.array(
-            [self.model.jnt_dofadr[self.model.body_jntadr[b]] for b in self.scene.block_bodies]
-        )
         self._ref_pos = np.zeros(3)
         self._ref_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._current = 0
-        self._peak_force = 0.0
-        self._saturated = False
-        self._unstable = False
         self._last_obs: dict[str, np.ndarray] | None = None
-        self._block_error = np.zeros(3)
-        self._slot_error = np.zeros(3)
 
     @property
     def reference_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -274,13 +182,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         Raises:
             EnvSpecError: another target name.
         """
-        if target == "block":
-            position, quat = self._block_pose(self._current)
-            return self.perception.observe(position, quat, self._block_error)
-        if target == "slot":
-            position, quat = self.scene.target_pose(self._current)
-            return self.perception.observe(position, quat, self._slot_error)
-        raise EnvSpecError(f"unknown perception target {target!r}; accepted: block, slot")
+        return self._observer.perceive(target, self._current)
 
     def observation(self) -> dict[str, np.ndarray]:
         """The observation of the current state (see the class documentation)."""
@@ -297,12 +199,13 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def block_placed(self, k: int) -> bool:
         """Whether block ``k`` is in its slot now: within 5 mm and 5° of its target pose,
-        released (not touching the gripper) and at rest (see :meth:`_at_rest`)."""
-        body = self.scene.block_bodies[k]
-        achieved = np.concatenate([self.data.xpos[body], self.data.xquat[body]])
-        desired = np.concatenate(self.scene.target_pose(k))
-        facts = {"released": not self.touching_gripper(k), "block_at_rest": self._at_rest(k)}
-        return bool(is_success(achieved, desired, facts))
+        released (not touching the gripper) and at rest (see
+        :class:`~hybrid_env.envs.monitor.SimulationMonitor`)."""
+        return self._monitor.placed(k)
+
+    def touching_gripper(self, k: int) -> bool:
+        """Whether block ``k`` touches any robot or gripper geom."""
+        return self._monitor.touching_gripper(k)
 
     def advance_block(self) -> bool:
         """Move on to the next block when the current one is placed (see :meth:`block_placed`)
@@ -322,10 +225,9 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             self.place_offset[:, 0], self.place_offset[:, 1]
         )
         self.scene.move_layout(feeder, assembly)
-        q0 = HOME_Q + rng.uniform(-0.02, 0.02, 7)
+        q0 = HOME_Q + rng.uniform(-START_Q_NOISE, START_Q_NOISE, 7)
         self.scene.reset(self.data, q0)
-        self._block_error = self.perception.draw_error(rng)
-        self._slot_error = self.perception.draw_error(rng)
+        self._observer.draw_errors(rng)
         self.controller.set_stiffness(self.stiffness)
         self.controller.set_damping_ratio(1.0)
         q, qd = self.loop.state(self.data)
@@ -335,32 +237,19 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._ref_pos = self.data.site_xpos[self.scene.tcp_site].copy()
         mujoco.mju_mat2Quat(self._ref_quat, self.data.site_xmat[self.scene.tcp_site])
         self._current = 0
-        self._unstable = False
-        self._peak_force = 0.0
+        self._monitor.start_episode()
 
     def before_substep(self) -> None:
         """Compute the impedance controller's torques for this 1 ms step."""
-        tau = self.loop.apply(self.data)
-        if not self._saturated and np.any(np.abs(tau) >= self._torque_limit):
-            self._saturated = True
+        self._monitor.check_torque(self.loop.apply(self.data))
 
     def after_substep(self) -> None:
         """Track the peak robot contact force and detect simulator instability."""
-        data = self.data
-        if self._warnings[_UNSTABLE_WARNINGS].any():
-            self._unstable = True
-        ncon = data.ncon
-        if ncon:
-            geoms = data.contact.geom[:ncon]
-            robot = self._robot_geom[geoms[:, 0]] | self._robot_geom[geoms[:, 1]]
-            if robot.any():
-                normal = data.efc_force[data.contact.efc_address[:ncon][robot]]
-                self._peak_force = max(self._peak_force, float(np.max(np.abs(normal))))
+        self._monitor.after_substep()
 
     def after_step(self) -> None:
         """Check the simulation state for non-finite values."""
-        if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
-            self._unstable = True
+        self._monitor.after_step()
 
     def physics_step(self) -> None:
         """One 1 ms physics step with its hooks: controller torques, ``mj_step``, bookkeeping.
@@ -376,12 +265,12 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     def peak_contact_force(self) -> float:
         """Largest robot contact normal force (N) since the last :meth:`step` (or, for skills
         that only call :meth:`physics_step`, since the episode started)."""
-        return self._peak_force
+        return self._monitor.peak_force
 
     @property
     def sim_unstable(self) -> bool:
         """Whether the simulation became unstable since the episode started."""
-        return self._unstable
+        return self._monitor.unstable
 
     # ------------------------------------------------------------------ gym API
     def reset(
@@ -392,7 +281,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.initialize_episode()
         obs = self._observation()
         self._last_obs = obs
-        info = self._info(obs, reward_terms=(0.0, 0.0, 0.0))
+        info = self._info(obs, terms=(0.0, 0.0, 0.0))
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -402,16 +291,15 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """Apply one action for ``1 / control_freq`` s of simulated time."""
         self._apply_action(action)
-        self._peak_force = 0.0
-        self._saturated = False
+        self._monitor.start_step()
         for _ in range(self.n_substeps):
             self.physics_step()
-            if self._unstable:
+            if self._monitor.unstable:
                 break
         self.after_step()
-        if self._unstable:
+        if self._monitor.unstable:
             assert self._last_obs is not None
-            info = self._info(self._last_obs, reward_terms=(0.0, 0.0, 0.0))
+            info = self._info(self._last_obs, terms=(0.0, 0.0, 0.0))
             info["sim_unstable"] = True
             reward = float(
                 self.compute_reward(
@@ -458,166 +346,46 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode to make().")
             return None
-        if self.render_mode == "human":
-            return self._render_human()
-        if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, height=self.height, width=self.width)
-        if self.render_mode == "depth_array":
-            self._renderer.enable_depth_rendering()
-        self._renderer.update_scene(self.data, camera=self.camera)
-        return self._renderer.render()
+        return self._rendering.render(self.render_mode, self.width, self.height, self.camera)
 
     def close(self) -> None:
         """Release the renderer and the viewer."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        self._rendering.close()
 
     # ------------------------------------------------------------------ internals
-    def _render_human(self) -> None:
-        if self._viewer is None:
-            if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-                raise EnvSpecError(
-                    "render_mode='human' needs a display (DISPLAY is not set); "
-                    "use render_mode='rgb_array' headless"
-                )
-            import mujoco.viewer
-
-            self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
-        self._viewer.sync()
-        return None
-
     def _apply_action(self, action: np.ndarray) -> None:
-        action = np.asarray(action, dtype=float)
-        if action.shape != self.action_space.shape:
-            raise ValueError(
-                f"action must have shape {self.action_space.shape}, got {action.shape}"
-            )
-        if not np.all(np.isfinite(action)):
-            raise ValueError(
-                f"action contains NaN or infinite values: {action}; actions must be finite"
-            )
-        action = np.clip(action, -1.0, 1.0)
+        action = checked_action(action, self.action_space.shape)
         tcp = self.data.site_xpos[self.scene.tcp_site]
-        target = np.clip(
-            self._ref_pos + MAX_POSITION_STEP * action[:3], WORKSPACE_LOW, WORKSPACE_HIGH
-        )
-        lead = target - tcp
-        distance = float(np.linalg.norm(lead))
-        if distance > MAX_REFERENCE_LEAD:
-            target = tcp + lead * (MAX_REFERENCE_LEAD / distance)
-        self._ref_pos = target
-        rotation = MAX_ROTATION_STEP * action[3:6]
-        angle = float(np.linalg.norm(rotation))
-        if angle > 1e-12:
-            delta = np.empty(4)
-            mujoco.mju_axisAngle2Quat(delta, rotation / angle, angle)
-            self._ref_quat = quat.multiply(delta, self._ref_quat)
-            self._ref_quat /= np.linalg.norm(self._ref_quat)
+        self._ref_pos, self._ref_quat = moved_reference(self._ref_pos, self._ref_quat, tcp, action)
         self.controller.set_reference(self._ref_pos, self._ref_quat)
-        self.data.ctrl[self.scene.gripper_actuator] = float(np.clip(action[6], 0.0, 1.0))
+        self.data.ctrl[self.scene.gripper_actuator] = gripper_command(action)
         if self.impedance_mode == "variable":
-            unit = (action[7:13] + 1.0) / 2.0
-            stiffness = STIFFNESS_LOW * (STIFFNESS_HIGH / STIFFNESS_LOW) ** unit
-            damping = (
-                DAMPING_RATIO_LOW
-                + (DAMPING_RATIO_HIGH - DAMPING_RATIO_LOW) * (action[13:19] + 1.0) / 2.0
-            )
+            stiffness, damping = commanded_impedance(action)
             self.controller.set_stiffness(stiffness)
             self.controller.set_damping_ratio(damping)
 
-    def _block_pose(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        body = self.scene.block_bodies[k]
-        return self.data.xpos[body].copy(), self.data.xquat[body].copy()
-
     def _observation(self) -> dict[str, np.ndarray]:
-        scene, data = self.scene, self.data
-        tcp_pos = data.site_xpos[scene.tcp_site].copy()
-        tcp_quat = np.empty(4)
-        mujoco.mju_mat2Quat(tcp_quat, data.site_xmat[scene.tcp_site])
-        tcp_vel = np.empty(6)
-        mujoco.mj_objectVelocity(
-            self.model, data, mujoco.mjtObj.mjOBJ_SITE, scene.tcp_site, tcp_vel, 0
-        )
-        block_pos, block_quat = self._block_pose(self._current)
-        slot_pos, slot_quat = scene.target_pose(self._current)
-        seen_block = self.perception.observe(block_pos, block_quat, self._block_error)
-        seen_slot = self.perception.observe(slot_pos, slot_quat, self._slot_error)
-        inverse = quat.conjugate(tcp_quat)
-        block_in_tcp = quat.rotate(inverse, seen_block.position - tcp_pos)
-        quat_in_tcp = quat.multiply(inverse, seen_block.quat)
-        observation = np.concatenate(
-            [
-                data.qpos[scene.arm_qpos],
-                data.qvel[scene.arm_dof],
-                tcp_pos,
-                tcp_quat,
-                tcp_vel[3:],
-                tcp_vel[:3],
-                [data.qpos[scene.finger_qpos]],
-                block_in_tcp,
-                quat_in_tcp,
-                seen_block.position,
-                seen_block.quat,
-                seen_slot.position,
-                seen_slot.quat,
-            ]
-        )
-        return {
-            "observation": observation,
-            "achieved_goal": np.concatenate([block_pos, block_quat]),
-            "desired_goal": np.concatenate([slot_pos, slot_quat]),
-        }
-
-    def touching_gripper(self, k: int) -> bool:
-        """Whether block ``k`` touches any robot or gripper geom."""
-        data = self.data
-        ncon = data.ncon
-        if not ncon:
-            return False
-        geoms = data.contact.geom[:ncon]
-        block = self.scene.block_geoms[k]
-        with_block = (geoms[:, 0] == block) | (geoms[:, 1] == block)
-        other = np.where(geoms[:, 0] == block, geoms[:, 1], geoms[:, 0])
-        return bool(np.any(with_block & self._robot_geom[other]))
-
-    def _at_rest(self, k: int) -> bool:
-        """Whether block ``k`` moves slower than ``REST_SPEED`` (m/s) and ``REST_SPIN`` (rad/s)."""
-        dof = self._block_dof[k]
-        velocity = self.data.qvel[dof : dof + 6]
-        return bool(
-            np.linalg.norm(velocity[:3]) < REST_SPEED and np.linalg.norm(velocity[3:]) < REST_SPIN
-        )
+        return self._observer.observe(self._current)
 
     def _info(
-        self, obs: dict[str, np.ndarray], reward_terms: tuple[float, float, float] | None = None
+        self, obs: dict[str, np.ndarray], terms: tuple[float, float, float] | None = None
     ) -> dict[str, Any]:
         k = self._current
-        at_rest = self._at_rest(k)
-        released = not self.touching_gripper(k)
+        at_rest = self._monitor.at_rest(k)
+        released = not self._monitor.touching_gripper(k)
         position_error, orientation_error = pose_errors(obs["achieved_goal"], obs["desired_goal"])
         flags = {"block_at_rest": at_rest, "released": released}
         success = bool(is_success(obs["achieved_goal"], obs["desired_goal"], flags))
-        if reward_terms is None:
-            if self.reward_type == "sparse":
-                reward_terms = (0.0, 0.0, float(success) - 1.0)
-            else:
-                reward_terms = (
-                    -float(position_error) / 0.1,
-                    -float(orientation_error) / np.pi,
-                    float(success),
-                )
+        if terms is None:
+            terms = reward_terms(self.reward_type, position_error, orientation_error, success)
         return {
-            "reward_position": reward_terms[0],
-            "reward_orientation": reward_terms[1],
-            "reward_success": reward_terms[2],
+            "reward_position": terms[0],
+            "reward_orientation": terms[1],
+            "reward_success": terms[2],
             "position_error": float(position_error),
             "orientation_error": float(orientation_error),
-            "peak_contact_force": self._peak_force,
-            "controller_saturated": self._saturated,
+            "peak_contact_force": self._monitor.peak_force,
+            "controller_saturated": self._monitor.saturated,
             "is_success": success,
             "block_at_rest": at_rest,
             "released": released,

@@ -8,7 +8,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hybrid_env.envs.assembly import EnvSpecError, IiwaBlockAssemblyEnv
+from hybrid_env.envs.arguments import EnvSpecError
+from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.envs.options import (
     Operator,
     OptionLibrary,

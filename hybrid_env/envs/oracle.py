@@ -16,11 +16,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from hybrid_env.envs.assembly import (
-    MAX_POSITION_STEP,
-    MAX_ROTATION_STEP,
-    IiwaBlockAssemblyEnv,
-)
+from hybrid_env.envs.actions import MAX_POSITION_STEP, MAX_ROTATION_STEP
+from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.scene import TABLE_TOP
 from skills import spatial as quat
 

@@ -22,6 +22,9 @@ ORIENTATION_TOLERANCE = np.radians(5.0)
 
 REWARD_TYPES: tuple[str, ...] = ("sparse", "dense")
 
+DENSE_POSITION_SCALE = 0.1
+"""Position error (m) that costs 1 in the dense reward (an orientation error of π costs 1)."""
+
 
 def pose_errors(achieved: np.ndarray, desired: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Position error (m) and orientation error (rad) between goal arrays of shape (..., 7)."""
@@ -65,11 +68,33 @@ def compute_reward(
 ) -> np.ndarray:
     """Reward of reaching ``achieved`` for goal ``desired``.
 
-    ``sparse``: 0 on success, −1 otherwise. ``dense``: −(position error / 0.1 m) −
-    (orientation error / π) plus 1 on success, so it grows towards the goal everywhere.
+    ``sparse``: 0 on success, −1 otherwise. ``dense``: −(position error /
+    :data:`DENSE_POSITION_SCALE`) − (orientation error / π) plus 1 on success, so it grows
+    towards the goal everywhere.
     """
     success = is_success(achieved, desired, info).astype(float)
     if reward_type == "sparse":
         return success - 1.0
     position, orientation = pose_errors(achieved, desired)
-    return -position / 0.1 - orientation / np.pi + success
+    return -position / DENSE_POSITION_SCALE - orientation / np.pi + success
+
+
+def reward_terms(
+    reward_type: str, position_error: float, orientation_error: float, success: bool
+) -> tuple[float, float, float]:
+    """The position, orientation and success terms of one step's reward; they sum to
+    :func:`compute_reward` of the step.
+
+    Args:
+        reward_type: ``"sparse"`` or ``"dense"``.
+        position_error: the block's position error (m).
+        orientation_error: its orientation error (rad).
+        success: whether the block is placed.
+    """
+    if reward_type == "sparse":
+        return (0.0, 0.0, float(success) - 1.0)
+    return (
+        -float(position_error) / DENSE_POSITION_SCALE,
+        -float(orientation_error) / np.pi,
+        float(success),
+    )

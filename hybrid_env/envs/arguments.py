@@ -1,0 +1,105 @@
+"""Constructor arguments of the block-assembly env: accepted values and their checks.
+
+Every check raises :class:`EnvSpecError` with a message naming the argument, the value refused
+and what is accepted.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hybrid_env.envs.rewards import REWARD_TYPES
+from hybrid_env.errors import HybridEnvError
+
+IMPEDANCE_MODES: tuple[str, ...] = ("fixed", "variable")
+RENDER_MODES: tuple[str, ...] = ("human", "rgb_array", "depth_array")
+CAMERAS: tuple[str, ...] = ("front", "top")
+MIN_IMAGE_SIZE, MAX_IMAGE_SIZE = 16, 4096
+"""Accepted range of the rendered image's width and height (pixels)."""
+SUBSTEP_TOLERANCE = 1e-9
+"""How far (in physics steps) the control period may be from a whole number of them."""
+
+
+class EnvSpecError(HybridEnvError, ValueError):
+    """An invalid constructor argument of an env."""
+
+
+def check_choices(
+    reward_type: str,
+    impedance_mode: str,
+    render_mode: str | None,
+    camera: str,
+    width: int,
+    height: int,
+) -> None:
+    """Check the string options and the image size (pixels) of the env.
+
+    Raises:
+        EnvSpecError: an unknown option, or a width or height that is not an integer in
+            [:data:`MIN_IMAGE_SIZE`, :data:`MAX_IMAGE_SIZE`].
+    """
+    if reward_type not in REWARD_TYPES:
+        raise EnvSpecError(
+            f"unknown reward_type {reward_type!r}; accepted: {', '.join(REWARD_TYPES)}"
+        )
+    if impedance_mode not in IMPEDANCE_MODES:
+        raise EnvSpecError(
+            f"unknown impedance_mode {impedance_mode!r}; accepted: {', '.join(IMPEDANCE_MODES)}"
+        )
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise EnvSpecError(
+            f"unknown render_mode {render_mode!r}; accepted: None, {', '.join(RENDER_MODES)}"
+        )
+    if camera not in CAMERAS:
+        raise EnvSpecError(f"unknown camera {camera!r}; accepted: {', '.join(CAMERAS)}")
+    if not (
+        isinstance(width, int)
+        and isinstance(height, int)
+        and MIN_IMAGE_SIZE <= width <= MAX_IMAGE_SIZE
+        and MIN_IMAGE_SIZE <= height <= MAX_IMAGE_SIZE
+    ):
+        raise EnvSpecError(
+            f"width and height must be integers in [{MIN_IMAGE_SIZE}, {MAX_IMAGE_SIZE}], "
+            f"got {width!r}, {height!r}"
+        )
+
+
+def control_substeps(control_freq: float, timestep: float) -> int:
+    """The number of physics steps of ``timestep`` (s) in one control period of ``control_freq``
+    (Hz).
+
+    Raises:
+        EnvSpecError: ``control_freq`` not a positive number, or its period not a whole number
+            of physics steps.
+    """
+    if not np.isfinite(control_freq) or control_freq <= 0:
+        raise EnvSpecError(f"control_freq must be a positive number of Hz, got {control_freq!r}")
+    substeps = 1.0 / (control_freq * timestep)
+    if abs(substeps - round(substeps)) > SUBSTEP_TOLERANCE or round(substeps) < 1:
+        raise EnvSpecError(
+            f"the control period 1/{control_freq} s must be a whole number of {timestep} s "
+            f"physics steps (e.g. control_freq 10, 20, 25, 50, 100)"
+        )
+    return round(substeps)
+
+
+def offset_range(
+    name: str, value: float | tuple[tuple[float, float], tuple[float, float]]
+) -> np.ndarray:
+    """A (2, 2) array [[x_low, x_high], [y_low, y_high]] (m) from a number r (= ±r) or pairs.
+
+    Raises:
+        EnvSpecError: a negative or non-finite number, or pairs that are not finite, low <= high.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.shape == ():
+        if not np.isfinite(arr) or arr < 0:
+            raise EnvSpecError(
+                f"{name} must be a range >= 0 m or [[x_lo, x_hi], [y_lo, y_hi]], got {value!r}"
+            )
+        return np.array([[-arr, arr], [-arr, arr]], dtype=float)
+    if arr.shape != (2, 2) or not np.all(np.isfinite(arr)) or np.any(arr[:, 0] > arr[:, 1]):
+        raise EnvSpecError(
+            f"{name} must be a range >= 0 m or [[x_lo, x_hi], [y_lo, y_hi]], got {value!r}"
+        )
+    return arr

@@ -1,0 +1,128 @@
+"""What the low-level env measures of the simulator's truth, besides the observation.
+
+Per physics step: the peak normal force of robot contacts, whether a commanded torque reached
+its limit, and whether the simulation became unstable (MuJoCo's bad-qacc/qpos/qvel warnings,
+non-finite state). Per placed block: whether it touches a robot or gripper geom, whether it is
+at rest (slower than :data:`REST_SPEED` and :data:`REST_SPIN`) and whether it is placed
+(:func:`hybrid_env.envs.rewards.is_success` with those two facts). None of it is known to the
+robot: it serves rewards, success measurement and the ``info`` dict.
+
+Units: N, N·m, m/s, rad/s.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from hybrid_env.envs.rewards import is_success
+from hybrid_env.scene import Scene
+
+REST_SPEED = 0.005
+REST_SPIN = 0.05
+"""A block is at rest below this speed (m/s) and angular speed (rad/s)."""
+
+SATURATION_TOLERANCE = 1e-9
+"""Relative margin below the torque limit at which a commanded torque counts as saturated."""
+
+_UNSTABLE_WARNINGS = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    ]
+)
+
+
+class SimulationMonitor:
+    """Reads the facts above from an env's data.
+
+    Args:
+        scene: the work cell.
+        data: the env's simulation state.
+        torque_limit: the controller's torque saturation per joint (N·m).
+
+    Attributes:
+        peak_force: largest robot contact normal force (N) since :meth:`start_step` (or
+            :meth:`start_episode`).
+        saturated: whether a torque reached the limit since :meth:`start_step`.
+        unstable: whether the simulation became unstable since :meth:`start_episode`.
+    """
+
+    def __init__(self, scene: Scene, data: mujoco.MjData, torque_limit: np.ndarray) -> None:
+        model = scene.model
+        self._scene = scene
+        self._data = data
+        self._warnings = data.warning.number
+        self._torque_limit = torque_limit * (1.0 - SATURATION_TOLERANCE)
+        self._robot_geom = np.zeros(model.ngeom, dtype=bool)
+        self._robot_geom[scene.robot_geoms] = True
+        self._block_dof = np.array(
+            [model.jnt_dofadr[model.body_jntadr[b]] for b in scene.block_bodies]
+        )
+        self.peak_force = 0.0
+        self.saturated = False
+        self.unstable = False
+
+    def start_episode(self) -> None:
+        """Forget the instability and the peak force of the last episode."""
+        self.unstable = False
+        self.peak_force = 0.0
+
+    def start_step(self) -> None:
+        """Forget the peak force and the saturation of the last env step."""
+        self.peak_force = 0.0
+        self.saturated = False
+
+    def check_torque(self, tau: np.ndarray) -> None:
+        """Note whether the commanded joint torques ``tau`` (N·m) reach the torque limit."""
+        if not self.saturated and np.any(np.abs(tau) >= self._torque_limit):
+            self.saturated = True
+
+    def after_substep(self) -> None:
+        """Track the peak robot contact force and detect simulator instability."""
+        data = self._data
+        if self._warnings[_UNSTABLE_WARNINGS].any():
+            self.unstable = True
+        ncon = data.ncon
+        if ncon:
+            geoms = data.contact.geom[:ncon]
+            robot = self._robot_geom[geoms[:, 0]] | self._robot_geom[geoms[:, 1]]
+            if robot.any():
+                normal = data.efc_force[data.contact.efc_address[:ncon][robot]]
+                self.peak_force = max(self.peak_force, float(np.max(np.abs(normal))))
+
+    def after_step(self) -> None:
+        """Check the simulation state for non-finite values."""
+        if not (np.all(np.isfinite(self._data.qpos)) and np.all(np.isfinite(self._data.qvel))):
+            self.unstable = True
+
+    def touching_gripper(self, k: int) -> bool:
+        """Whether block ``k`` touches any robot or gripper geom."""
+        data = self._data
+        ncon = data.ncon
+        if not ncon:
+            return False
+        geoms = data.contact.geom[:ncon]
+        block = self._scene.block_geoms[k]
+        with_block = (geoms[:, 0] == block) | (geoms[:, 1] == block)
+        other = np.where(geoms[:, 0] == block, geoms[:, 1], geoms[:, 0])
+        return bool(np.any(with_block & self._robot_geom[other]))
+
+    def at_rest(self, k: int) -> bool:
+        """Whether block ``k`` moves slower than ``REST_SPEED`` (m/s) and ``REST_SPIN`` (rad/s)."""
+        dof = self._block_dof[k]
+        velocity = self._data.qvel[dof : dof + 6]
+        return bool(
+            np.linalg.norm(velocity[:3]) < REST_SPEED and np.linalg.norm(velocity[3:]) < REST_SPIN
+        )
+
+    def placed(self, k: int) -> bool:
+        """Whether block ``k`` is in its slot now: within 5 mm and 5° of its target pose,
+        released (not touching the gripper) and at rest."""
+        scene, data = self._scene, self._data
+        body = scene.block_bodies[k]
+        achieved = np.concatenate([data.xpos[body], data.xquat[body]])
+        desired = np.concatenate(scene.target_pose(k))
+        facts = {"released": not self.touching_gripper(k), "block_at_rest": self.at_rest(k)}
+        return bool(is_success(achieved, desired, facts))

@@ -1,0 +1,125 @@
+"""The low-level env's observation: its space and how it is built from the simulation state.
+
+The observation table is in :class:`~hybrid_env.envs.assembly.IiwaBlockAssemblyEnv`'s
+docstring. Block and slot enter it only through the perception model; ``achieved_goal`` and
+``desired_goal`` are the true block pose and its true target pose.
+
+Frames and units: world frame unless a name says otherwise (``*_in_tcp``: the TCP frame);
+metres, radians; quaternions (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from hybrid_env.envs.arguments import EnvSpecError
+from hybrid_env.perception import PerceivedPose, Perception
+from hybrid_env.scene import Scene
+from skills import spatial as quat
+
+OBSERVATION_SIZE = 49
+"""Length of the ``observation`` vector."""
+GOAL_SIZE = 7
+"""Length of a goal: position (3, m) then quaternion (4, w-x-y-z)."""
+
+
+def observation_space() -> spaces.Dict:
+    """``Dict`` of ``observation`` (49,), ``achieved_goal`` (7,) and ``desired_goal`` (7,)."""
+    return spaces.Dict(
+        {
+            "observation": spaces.Box(-np.inf, np.inf, (OBSERVATION_SIZE,), np.float64),
+            "achieved_goal": spaces.Box(-np.inf, np.inf, (GOAL_SIZE,), np.float64),
+            "desired_goal": spaces.Box(-np.inf, np.inf, (GOAL_SIZE,), np.float64),
+        }
+    )
+
+
+def block_pose(scene: Scene, data: mujoco.MjData, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """True world pose of placed block ``k``: position (m) and quaternion (w, x, y, z), copies."""
+    body = scene.block_bodies[k]
+    return data.xpos[body].copy(), data.xquat[body].copy()
+
+
+class Observer:
+    """Tells the env's agent and skills about the state: the observation, the perceived poses.
+
+    Block and slot poses pass through the perception model with the episode's errors.
+
+    Args:
+        scene: the work cell.
+        data: the env's simulation state (after forward kinematics).
+        perception: the perception model.
+
+    Attributes:
+        block_error, slot_error: the episode's perception errors (m) of the block and its slot.
+    """
+
+    def __init__(self, scene: Scene, data: mujoco.MjData, perception: Perception) -> None:
+        self._scene = scene
+        self._data = data
+        self._perception = perception
+        self.block_error = np.zeros(3)
+        self.slot_error = np.zeros(3)
+
+    def draw_errors(self, rng: np.random.Generator) -> None:
+        """Draw the episode's perception errors: the block's first, then the slot's."""
+        self.block_error = self._perception.draw_error(rng)
+        self.slot_error = self._perception.draw_error(rng)
+
+    def perceive(self, target: str, k: int) -> PerceivedPose:
+        """What the perception model reports now of placed block ``k`` (``"block"``) or of its
+        ``"slot"``.
+
+        Raises:
+            EnvSpecError: another target name.
+        """
+        if target == "block":
+            position, quat = block_pose(self._scene, self._data, k)
+            return self._perception.observe(position, quat, self.block_error)
+        if target == "slot":
+            position, quat = self._scene.target_pose(k)
+            return self._perception.observe(position, quat, self.slot_error)
+        raise EnvSpecError(f"unknown perception target {target!r}; accepted: block, slot")
+
+    def observe(self, k: int) -> dict[str, np.ndarray]:
+        """The observation of the state now while placed block ``k`` is being placed."""
+        scene, data, perception = self._scene, self._data, self._perception
+        block_error, slot_error = self.block_error, self.slot_error
+        tcp_pos = data.site_xpos[scene.tcp_site].copy()
+        tcp_quat = np.empty(4)
+        mujoco.mju_mat2Quat(tcp_quat, data.site_xmat[scene.tcp_site])
+        tcp_vel = np.empty(6)
+        mujoco.mj_objectVelocity(
+            scene.model, data, mujoco.mjtObj.mjOBJ_SITE, scene.tcp_site, tcp_vel, 0
+        )
+        block_pos, block_quat = block_pose(scene, data, k)
+        slot_pos, slot_quat = scene.target_pose(k)
+        seen_block = perception.observe(block_pos, block_quat, block_error)
+        seen_slot = perception.observe(slot_pos, slot_quat, slot_error)
+        inverse = quat.conjugate(tcp_quat)
+        block_in_tcp = quat.rotate(inverse, seen_block.position - tcp_pos)
+        quat_in_tcp = quat.multiply(inverse, seen_block.quat)
+        observation = np.concatenate(
+            [
+                data.qpos[scene.arm_qpos],
+                data.qvel[scene.arm_dof],
+                tcp_pos,
+                tcp_quat,
+                tcp_vel[3:],
+                tcp_vel[:3],
+                [data.qpos[scene.finger_qpos]],
+                block_in_tcp,
+                quat_in_tcp,
+                seen_block.position,
+                seen_block.quat,
+                seen_slot.position,
+                seen_slot.quat,
+            ]
+        )
+        return {
+            "observation": observation,
+            "achieved_goal": np.concatenate([block_pos, block_quat]),
+            "desired_goal": np.concatenate([slot_pos, slot_quat]),
+        }
