@@ -34,6 +34,9 @@ from hybrid_env.scene import HOME_Q, Scene, SceneConfig, build_scene
 START_Q_NOISE = 0.02
 """Half-width (rad) of the uniform noise added to each joint of :data:`HOME_Q` at a reset."""
 
+NULLSPACE_FILTER = 0.1
+"""Per-cycle filter factor of the controller's nullspace target (a 10 ms time constant)."""
+
 
 class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     """KUKA LBR iiwa block assembly through a Cartesian impedance controller.
@@ -154,7 +157,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             self.scene.robot.model,
             self.scene.robot.tcp_frame,
             stiffness=self.stiffness,
-            filters=FilterFactors(nullspace=0.1),
+            filters=FilterFactors(nullspace=NULLSPACE_FILTER),
         )
         self.loop = ControlLoop(self.scene, self.controller)
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
@@ -186,7 +189,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def observation(self) -> dict[str, np.ndarray]:
         """The observation of the current state (see the class documentation)."""
-        return self._observation()
+        return self._observer.observe(self._current)
 
     def step_info(self, obs: dict[str, np.ndarray]) -> dict[str, Any]:
         """The ``info`` dict that :meth:`step` would return for ``obs`` now."""
@@ -279,7 +282,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         """Start an episode (see the class docstring, "Starting state")."""
         super().reset(seed=seed)
         self.initialize_episode()
-        obs = self._observation()
+        obs = self.observation()
         self._last_obs = obs
         info = self._info(obs, terms=(0.0, 0.0, 0.0))
         if self.render_mode == "human":
@@ -307,13 +310,13 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 )
             )
             return self._last_obs, reward, False, True, info
-        obs = self._observation()
+        obs = self.observation()
         info = self._info(obs)
         reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
         if info["is_success"] and self._current < self.scene.n_blocks - 1:
             self._current += 1
             info["blocks_placed"] = self._current
-            obs = self._observation()
+            obs = self.observation()
         self._last_obs = obs
         terminated = bool(info["blocks_placed"] == self.scene.n_blocks)
         if self.render_mode == "human":
@@ -363,9 +366,6 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             stiffness, damping = commanded_impedance(action)
             self.controller.set_stiffness(stiffness)
             self.controller.set_damping_ratio(damping)
-
-    def _observation(self) -> dict[str, np.ndarray]:
-        return self._observer.observe(self._current)
 
     def _info(
         self, obs: dict[str, np.ndarray], terms: tuple[float, float, float] | None = None
