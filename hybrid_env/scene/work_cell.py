@@ -1,0 +1,153 @@
+"""The compiled work cell: its model, the indices into it, and moving and resetting its layout.
+
+Frames and units: world frame, z up, metres, radians; quaternions (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from hybrid_env.blocks import BlockPatch
+from hybrid_env.robot import (
+    ARM_JOINTS,
+    FINGER_JOINT,
+    GRIPPER_ACTUATOR,
+    GRIPPER_PREFIX,
+    TCP_SITE,
+    Robot,
+)
+from hybrid_env.scene.config import SceneConfig
+from hybrid_env.scene.layout import QUEUE_SPACING, TABLE_TOP, check_on_table, slot_pose, yaw_quat
+
+ROBOT_PREFIX = "robot/"
+"""Prefix of the robot's element names in the work cell's model."""
+HOME_Q = np.array([0.0, 0.6, 0.0, -1.4, 0.0, 1.14, 0.0])
+"""Home configuration (rad): TCP about 0.5 m in front of the base, gripper pointing down."""
+
+
+@dataclass
+class Scene:
+    """A compiled work cell and the indices into it.
+
+    Attributes:
+        config: the parameters it was built from.
+        patch: the Voronoi block patch.
+        robot: the robot (its Pinocchio model is expressed in this scene's world frame).
+        model: the compiled MuJoCo model.
+        arm_qpos, arm_dof: qpos and dof addresses of the seven arm joints.
+        arm_actuators: actuator ids of the seven arm motors.
+        finger_qpos, finger_dof: qpos and dof address of the gripper's finger joint.
+        gripper_actuator: id of the gripper's opening actuator (ctrl 1 opens, 0 closes).
+        tcp_site: site id of the TCP.
+        block_bodies: body ids of the blocks the robot places, in placement order.
+        block_qpos: qpos address of each such block's free joint.
+        robot_geoms: geom ids of the arm and the gripper.
+        pad_geoms: geom ids of the gripper's foam pads.
+        block_geoms: geom id of each placed block (one convex mesh each).
+        feeder_xy: current (x, y) of the feeder (m, world); see :meth:`move_layout`.
+        assembly_xy: current (x, y) of the patch centre (m, world).
+    """
+
+    config: SceneConfig
+    patch: BlockPatch
+    robot: Robot
+    model: mujoco.MjModel
+    arm_qpos: np.ndarray = field(init=False)
+    arm_dof: np.ndarray = field(init=False)
+    arm_actuators: np.ndarray = field(init=False)
+    finger_qpos: int = field(init=False)
+    finger_dof: int = field(init=False)
+    gripper_actuator: int = field(init=False)
+    tcp_site: int = field(init=False)
+    block_bodies: np.ndarray = field(init=False)
+    block_qpos: np.ndarray = field(init=False)
+    robot_geoms: np.ndarray = field(init=False)
+    pad_geoms: np.ndarray = field(init=False)
+    block_geoms: np.ndarray = field(init=False)
+    feeder_xy: np.ndarray = field(init=False)
+    assembly_xy: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        m = self.model
+        self.feeder_xy = np.array(self.config.feeder_position, dtype=float)
+        self.assembly_xy = np.array(self.config.assembly_position, dtype=float)
+        joints = [m.joint(ROBOT_PREFIX + name) for name in ARM_JOINTS]
+        self.arm_qpos = np.array([int(j.qposadr[0]) for j in joints])
+        self.arm_dof = np.array([int(j.dofadr[0]) for j in joints])
+        self.arm_actuators = np.array(
+            [m.actuator(f"{ROBOT_PREFIX}motor{i}").id for i in range(1, 8)]
+        )
+        finger = m.joint(ROBOT_PREFIX + FINGER_JOINT)
+        self.finger_qpos = int(finger.qposadr[0])
+        self.finger_dof = int(finger.dofadr[0])
+        self.gripper_actuator = m.actuator(ROBOT_PREFIX + GRIPPER_ACTUATOR).id
+        self.tcp_site = m.site(ROBOT_PREFIX + TCP_SITE).id
+        self.block_bodies = np.array([m.body(f"block_{k}").id for k in range(self.n_blocks)])
+        self.block_qpos = np.array(
+            [int(m.jnt_qposadr[m.body_jntadr[b]]) for b in self.block_bodies]
+        )
+        robot_root = m.body(ROBOT_PREFIX + "link0").id
+        self.robot_geoms = np.flatnonzero(
+            np.isin(m.geom_bodyid, np.flatnonzero(m.body_rootid == m.body_rootid[robot_root]))
+        )
+        self.pad_geoms = np.array(
+            [
+                m.geom(ROBOT_PREFIX + GRIPPER_PREFIX + name).id
+                for name in ("static_pad_a", "static_pad_b", "movable_pad")
+            ]
+        )
+        self.block_geoms = np.array([m.geom(f"block_{k}").id for k in range(self.n_blocks)])
+
+    @property
+    def n_blocks(self) -> int:
+        """Number of blocks the robot places."""
+        return len(self.patch.targets)
+
+    def target_pose(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """World pose of the slot of the ``k``-th placed block: position (m), quaternion (wxyz)."""
+        block = self.patch.blocks[self.patch.targets[k]]
+        return slot_pose(block, self.assembly_xy, self.config.assembly_yaw)
+
+    def feeder_pose(self, slot: int) -> tuple[np.ndarray, np.ndarray]:
+        """World pose of a block lying in the feeder (slot 0) or waiting behind it (slot > 0)."""
+        x, y = self.feeder_xy
+        height = self.patch.blocks[self.patch.targets[0]].height
+        position = np.array([x - slot * QUEUE_SPACING, y, TABLE_TOP + height / 2.0])
+        return position, yaw_quat(self.config.feeder_yaw)
+
+    def move_layout(self, feeder_xy: np.ndarray, assembly_xy: np.ndarray) -> None:
+        """Move the feeder and the assembly site on the table without recompiling the model.
+
+        Args:
+            feeder_xy: new (x, y) of the feeder (m, world).
+            assembly_xy: new (x, y) of the patch centre (m, world).
+
+        Raises:
+            SceneSpecError: a position off the table.
+        """
+        feeder_xy = check_on_table("feeder position", feeder_xy)
+        assembly_xy = check_on_table("assembly position", assembly_xy)
+        m = self.model
+        feeder_shift = feeder_xy - self.feeder_xy
+        m.geom_pos[m.geom("feeder").id, :2] += feeder_shift
+        m.site_pos[m.site("feeder").id, :2] += feeder_shift
+        m.body_pos[m.body("assembly_site").id, :2] = assembly_xy
+        self.feeder_xy = feeder_xy
+        self.assembly_xy = assembly_xy
+        for k in range(self.n_blocks):
+            m.site_pos[m.site(f"target_{k}").id] = self.target_pose(k)[0]
+
+    def reset(self, data: mujoco.MjData, q: np.ndarray | None = None) -> None:
+        """Put the arm at ``q`` (default :data:`HOME_Q`) at rest, the gripper closed, and the
+        blocks in the feeder and its queue; then run forward kinematics."""
+        mujoco.mj_resetData(self.model, data)
+        data.qpos[self.arm_qpos] = HOME_Q if q is None else q
+        data.qpos[self.finger_qpos] = self.model.jnt_range[self.model.dof_jntid[self.finger_dof], 0]
+        for k, adr in enumerate(self.block_qpos):
+            position, quat = self.feeder_pose(k)
+            data.qpos[adr : adr + 3] = position
+            data.qpos[adr + 3 : adr + 7] = quat
+        mujoco.mj_forward(self.model, data)
