@@ -18,6 +18,7 @@ import numpy as np
 
 from hybrid_env.envs.actions import MAX_POSITION_STEP, MAX_ROTATION_STEP
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
+from hybrid_env.grasping import APPROACH_HEIGHT, PLACE_CLEARANCE
 from hybrid_env.scene import TABLE_TOP
 from skills import spatial as quat
 
@@ -82,7 +83,7 @@ class ScriptedOracle:
         block_pos, block_quat = env.data.xpos[body].copy(), env.data.xquat[body].copy()
         grasp_quat = quat.multiply(quat.multiply(block_quat, quat.about_z(block.grasp_yaw)), _RX_PI)
         grasp_pos = block_pos + quat.rotate(block_quat, block.grasp_point)
-        up = np.array([0.0, 0.0, 0.1])
+        up = np.array([0.0, 0.0, APPROACH_HEIGHT])
         tcp = env.data.site_xpos[scene.tcp_site]
         return [
             *self._around_the_base(tcp, grasp_pos + up, grasp_quat, 1.0),
@@ -105,8 +106,8 @@ class ScriptedOracle:
         target_pos, target_quat = scene.target_pose(k)
         place_quat = quat.multiply(target_quat, quat.conjugate(in_hand_quat))
         place_pos = target_pos - quat.rotate(place_quat, in_hand_pos)
-        up = np.array([0.0, 0.0, 0.1])
-        above_slot = np.array([0.0, 0.0, 0.003])
+        up = np.array([0.0, 0.0, APPROACH_HEIGHT])
+        above_slot = np.array([0.0, 0.0, PLACE_CLEARANCE])
         return [
             *self._around_the_base(tcp_pos, place_pos + 1.5 * up, place_quat, 0.0),
             _Waypoint(place_pos + 1.5 * up, place_quat, 0.0),
