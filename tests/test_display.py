@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from hybrid_env.display import NoDisplayError, display_available, require_display
-from hybrid_env.envs.assembly import EnvSpecError, NoDisplayEnvError
+from hybrid_env.envs.arguments import EnvSpecError, NoDisplayEnvError
 from hybrid_env.errors import HybridEnvError
 
 
