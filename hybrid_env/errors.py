@@ -27,3 +27,31 @@ class ModelFileError(HybridEnvError, ValueError):
 
 class UnknownBlockError(HybridEnvError, ValueError):
     """A block index that is not one of the scene's placed blocks."""
+
+
+class TrainingConfigError(HybridEnvError, ValueError):
+    """An invalid training config; the message names the file, the field and what is accepted."""
+
+
+class UnknownAlgorithmError(TrainingConfigError):
+    """An algorithm name that is not known; the message lists the accepted ones."""
+
+
+class UnknownEnvError(TrainingConfigError):
+    """An env id that is not one of the work cell's envs."""
+
+
+class UnknownEnvKwargError(TrainingConfigError):
+    """An env argument that the env's constructor does not take."""
+
+
+class UnknownHyperparameterError(TrainingConfigError):
+    """A hyperparameter or policy argument that the algorithm does not take."""
+
+
+class BudgetError(TrainingConfigError):
+    """A budget that is not a positive number of env steps or seconds."""
+
+
+class IncompatibleConfigError(TrainingConfigError):
+    """Settings that cannot work together (HER without a goal env, SAC on discrete options)."""

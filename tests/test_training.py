@@ -5,17 +5,16 @@ from pathlib import Path
 
 import pytest
 
-from hybrid_env.training.checkpoints import latest_checkpoint, read_sidecar
-from hybrid_env.training.config import (
+from hybrid_env.errors import (
     BudgetError,
     IncompatibleConfigError,
     TrainingConfigError,
     UnknownAlgorithmError,
     UnknownEnvKwargError,
     UnknownHyperparameterError,
-    load_config,
-    parse_config,
 )
+from hybrid_env.training.checkpoints import latest_checkpoint, read_sidecar
+from hybrid_env.training.config import load_config, parse_config
 from hybrid_env.training.curves import LearningCurve
 from hybrid_env.training.session import train
 from hybrid_env.training.strategy import LEARNED_OPTIONS, run_learned_episode
