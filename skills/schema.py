@@ -13,8 +13,9 @@ whose message names the file, the field (a dotted path such as ``budget.timestep
     run.yaml: field 'budget.timesteps' must be an integer >= 1, got -5
     run.yaml: missing field 'budget' (expected a mapping with fields timesteps, wall_clock_s)
 
-What is accepted is read from the field's type and bounds; :class:`Accepts` metadata states it
-where the type cannot (``Annotated[str, AfterValidator(...), Accepts("an ISO-8601 time")]``).
+What is accepted is read from the field's type and bounds; the metadata
+:class:`~skills.schema_types.Accepts` states it where the type cannot
+(``Annotated[datetime, BeforeValidator(...), Accepts("an ISO-8601 time")]``).
 A validator that merely rejects a value raises a plain ``ValueError`` (the message then says
 what the field accepts); a rule that explains itself raises one of the project's exceptions
 (a ``ValueError`` subclass), which :func:`validate` raises again with the file and the field.
@@ -22,25 +23,25 @@ what the field accepts); a rule that explains itself raises one of the project's
 
 from __future__ import annotations
 
-import types
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from datetime import datetime
 from pathlib import Path
-from typing import (
-    Annotated,
-    Any,
-    Literal,
-    TypeVar,
-    Union,
-    get_args,
-    get_origin,
-)
+from typing import Annotated, Any, Literal, TypeVar, get_args, get_origin
 
-import annotated_types
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Discriminator, Tag, ValidationError
-from pydantic.fields import FieldInfo
-from typing_extensions import get_type_hints, is_typeddict
+from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError
+
+from skills.schema_types import (
+    Accepts,
+    describe,
+    discriminator,
+    fields_of,
+    is_union,
+    listed,
+    non_null,
+    tags,
+    union_member,
+    unwrap,
+)
 
 ModelT = TypeVar("ModelT", bound=BaseModel)
 
@@ -65,21 +66,6 @@ _VALUE_ERRORS = frozenset(
 )
 """Pydantic error types of a value of the right type but out of what is accepted."""
 
-_BASE_TYPES: dict[Any, str] = {
-    bool: "true or false",
-    int: "an integer",
-    float: "a number",
-    str: "a string",
-    Path: "a path",
-    datetime: "a date and time",
-    Any: "any value",
-}
-_BOUNDS: tuple[tuple[type, str, str], ...] = (
-    (annotated_types.Gt, "gt", ">"),
-    (annotated_types.Ge, "ge", ">="),
-    (annotated_types.Lt, "lt", "<"),
-    (annotated_types.Le, "le", "<="),
-)
 _ABSENT = object()
 
 
@@ -96,13 +82,6 @@ class StrictModel(BaseModel):
     """
 
     model_config = STRICT
-
-
-@dataclass(frozen=True)
-class Accepts:
-    """Field metadata: what the field accepts, in words, where its type cannot say it."""
-
-    text: str
 
 
 def _path(value: object) -> Path:
@@ -180,49 +159,6 @@ def issues(model: type[BaseModel], data: object, exc: ValidationError) -> list[I
     return [issue for issue in found.values() if not any(_inside(p, issue.path) for p in paths)]
 
 
-def describe(annotation: Any, metadata: Sequence[Any] = ()) -> str:
-    """What a field of type ``annotation`` with constraints ``metadata`` accepts, in words."""
-    tp, meta = _unwrap(annotation, metadata)
-    for item in meta:
-        if isinstance(item, Accepts):
-            return item.text
-    if tp is type(None):
-        return "null"
-    if _is_union(tp):
-        members = [m for m in get_args(tp) if m is not type(None)]
-        key = _discriminator(meta)
-        if isinstance(key, str):
-            text = f"a mapping whose {key} is one of {_listed(_tags(members, key))}"
-        elif len(members) == 1:
-            text = describe(members[0], meta)
-        else:
-            text = " or ".join(_grouped(describe(m)) for m in members)
-        if len(members) == len(get_args(tp)):
-            return text
-        return text + (", or null" if "," in text else " or null")
-    origin = get_origin(tp)
-    if origin is Literal:
-        values = get_args(tp)
-        return repr(values[0]) if len(values) == 1 else f"one of {_listed(values)}"
-    fields = _fields(tp)
-    if fields is not None:
-        return f"a mapping with fields {', '.join(fields)}"
-    if origin in (list, tuple):
-        args = get_args(tp)
-        item = args[0] if args else Any
-        text = _sized_list(meta)
-        return text if item is Any else f"{text}, each {describe(item)}"
-    if origin is dict:
-        args = get_args(tp)
-        return "a mapping" if not args or args[1] is Any else f"a mapping, each {describe(args[1])}"
-    text = _BASE_TYPES.get(tp, getattr(tp, "__name__", str(tp)))
-    if tp is float and any(getattr(m, "allow_inf_nan", True) is False for m in meta):
-        text = "a finite number"
-    if tp is str and any(isinstance(m, annotated_types.MinLen) and m.min_length >= 1 for m in meta):
-        text = "a non-empty string"
-    return text + _bounds(meta)
-
-
 @dataclass(frozen=True)
 class _Spot:
     """Where an error points: the user's path, the type there and the value given."""
@@ -247,25 +183,25 @@ def _issue(model: type[BaseModel], data: object, error: Mapping[str, Any]) -> Is
     if spot.union:
         return Issue(spot.path, "type", wrong)
     if kind == "extra_forbidden":
-        accepted = ", ".join(_fields(spot.parent) or ())
-        return Issue(spot.path, "unknown", f"unknown field {spot.path!r}; accepted: {accepted}")
+        names = ", ".join(fields_of(spot.parent) or ())
+        return Issue(spot.path, "unknown", f"unknown field {spot.path!r}; accepted: {names}")
     if kind == "missing":
         expected = describe(spot.annotation, spot.metadata)
         return Issue(spot.path, "missing", f"missing field {spot.path!r} (expected {expected})")
-    key = _discriminator(spot.metadata)
+    key = discriminator(spot.metadata)
     if kind in ("union_tag_invalid", "union_tag_not_found") and isinstance(key, str):
         path = f"{spot.path}.{key}" if spot.path else key
-        tags = _listed(_tags(get_args(_non_null(spot.annotation)), key))
+        accepted = listed(tags(get_args(non_null(spot.annotation)), key))
         if kind == "union_tag_not_found":
-            return Issue(path, "missing", f"missing field {path!r} (expected one of {tags})")
+            return Issue(path, "missing", f"missing field {path!r} (expected one of {accepted})")
         tag = error["ctx"]["tag"]
-        return Issue(path, "value", f"field {path!r} is {tag!r}; accepted: {tags}")
-    literal = _non_null(spot.annotation)
+        return Issue(path, "value", f"field {path!r} is {tag!r}; accepted: {accepted}")
+    literal = non_null(spot.annotation)
     if kind == "literal_error" and get_origin(literal) is Literal:
         values = get_args(literal)
         if len(values) == 1:
             return Issue(spot.path, "value", f"{subject} is {value!r}, expected {values[0]!r}")
-        return Issue(spot.path, "value", f"{subject} is {value!r}; accepted: {_listed(values)}")
+        return Issue(spot.path, "value", f"{subject} is {value!r}; accepted: {listed(values)}")
     cause = (error.get("ctx") or {}).get("error")
     if kind == "value_error" and isinstance(cause, ValueError) and type(cause) is not ValueError:
         message = f"{subject} {cause}" if spot.path else str(cause)
@@ -286,16 +222,16 @@ def _locate(model: type[BaseModel], data: object, loc: tuple[Any, ...]) -> _Spot
     index = 0
     while index < len(loc):
         segment = loc[index]
-        tp, meta = _unwrap(tp, meta)
-        nav = _non_null(tp)
-        if _is_union(nav):
-            member = _member(nav, meta, segment)
+        tp, meta = unwrap(tp, meta)
+        nav = non_null(tp)
+        if is_union(nav):
+            member = union_member(nav, meta, segment)
             if member is None or index == len(loc) - 1:
                 return _Spot(path, tp, meta, parent, value, union=member is None)
             tp, meta = member, ()
             index += 1
             continue
-        fields = _fields(nav)
+        fields = fields_of(nav)
         origin = get_origin(nav)
         args = get_args(nav) or (Any, Any)
         parent = nav
@@ -330,116 +266,6 @@ def _child(value: Any, segment: Any) -> Any:
     if isinstance(value, Sequence) and isinstance(segment, int) and 0 <= segment < len(value):
         return value[segment]
     return _ABSENT
-
-
-def _unwrap(annotation: Any, metadata: Sequence[Any] = ()) -> tuple[Any, tuple[Any, ...]]:
-    """The bare type of ``annotation`` and its constraints (``Annotated`` and ``Field`` read)."""
-    tp = annotation
-    found = list(metadata)
-    while get_origin(tp) is Annotated:
-        tp, *extra = get_args(tp)
-        found.extend(extra)
-    flat: list[Any] = []
-    for item in found:
-        if isinstance(item, FieldInfo):
-            flat.extend(item.metadata)
-            if item.discriminator is not None:
-                flat.append(Discriminator(item.discriminator))
-        else:
-            flat.append(item)
-    return tp, tuple(flat)
-
-
-def _fields(tp: Any) -> dict[str, tuple[Any, tuple[Any, ...]]] | None:
-    """The fields (by their names in the file) of a model or TypedDict; None for other types."""
-    if is_typeddict(tp):
-        return {name: (hint, ()) for name, hint in get_type_hints(tp, include_extras=True).items()}
-    if not (isinstance(tp, type) and issubclass(tp, BaseModel)):
-        return None
-    fields: dict[str, tuple[Any, tuple[Any, ...]]] = {}
-    for name, info in tp.model_fields.items():
-        meta = list(info.metadata)
-        if info.discriminator is not None:
-            meta.append(Discriminator(info.discriminator))
-        fields[info.alias or name] = (info.annotation, tuple(meta))
-    return fields
-
-
-def _is_union(tp: Any) -> bool:
-    return get_origin(tp) in (Union, types.UnionType)
-
-
-def _non_null(tp: Any) -> Any:
-    """``X`` for ``X | None``; other types as they are."""
-    tp, _ = _unwrap(tp)
-    if _is_union(tp):
-        members = [m for m in get_args(tp) if m is not type(None)]
-        if len(members) == 1:
-            return members[0]
-    return tp
-
-
-def _discriminator(metadata: Sequence[Any]) -> Any:
-    """The field name or function that picks a union's member (None: no discriminator)."""
-    for item in metadata:
-        if isinstance(item, Discriminator):
-            return item.discriminator
-    return None
-
-
-def _member(union: Any, metadata: Sequence[Any], tag: Any) -> Any:
-    """The member of a discriminated union that ``tag`` (a loc segment) names, else None."""
-    key = _discriminator(metadata)
-    for member in get_args(union):
-        inner, meta = _unwrap(member)
-        if isinstance(key, str) and tag in _tags([inner], key):
-            return member
-        if key is not None and any(isinstance(m, Tag) and m.tag == tag for m in meta):
-            return member
-    return None
-
-
-def _tags(members: Sequence[Any], key: str) -> list[Any]:
-    """The values of the discriminating field ``key`` of a union's models."""
-    tags: list[Any] = []
-    for member in members:
-        fields = _fields(_unwrap(member)[0]) or {}
-        annotation = fields.get(key, (None, ()))[0]
-        tags.extend(get_args(annotation) if get_origin(annotation) is Literal else ())
-    return tags
-
-
-def _sized_list(metadata: Sequence[Any]) -> str:
-    low = max((m.min_length for m in metadata if isinstance(m, annotated_types.MinLen)), default=0)
-    high = min(
-        (m.max_length for m in metadata if isinstance(m, annotated_types.MaxLen)), default=None
-    )
-    if high is None:
-        return "a non-empty list" if low == 1 else f"a list of {low}+ items" if low else "a list"
-    return f"a list of {high} items" if low == high else f"a list of {low} to {high} items"
-
-
-def _bounds(metadata: Sequence[Any]) -> str:
-    parts = [
-        f"{symbol} {_number(getattr(item, attribute))}"
-        for item in metadata
-        for cls, attribute, symbol in _BOUNDS
-        if isinstance(item, cls)
-    ]
-    return (" " + " and ".join(parts)) if parts else ""
-
-
-def _number(value: Any) -> str:
-    return f"{value:g}" if isinstance(value, float) else str(value)
-
-
-def _grouped(text: str) -> str:
-    """``text`` in parentheses where it holds a comma (a member of an ``or``)."""
-    return f"({text})" if "," in text else text
-
-
-def _listed(values: Sequence[Any]) -> str:
-    return ", ".join(str(v) for v in values)
 
 
 def _shown(value: Any) -> str:
