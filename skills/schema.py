@@ -188,17 +188,17 @@ def _issue(model: type[BaseModel], data: object, error: Mapping[str, Any]) -> Is
     if kind == "missing":
         expected = describe(spot.annotation, spot.metadata)
         return Issue(spot.path, "missing", f"missing field {spot.path!r} (expected {expected})")
-    key = discriminator(spot.metadata)
+    nav, nav_meta = non_null(spot.annotation, spot.metadata)
+    key = discriminator(nav_meta)
     if kind in ("union_tag_invalid", "union_tag_not_found") and isinstance(key, str):
         path = f"{spot.path}.{key}" if spot.path else key
-        accepted = listed(tags(get_args(non_null(spot.annotation)), key))
+        accepted = listed(tags(get_args(nav), key))
         if kind == "union_tag_not_found":
             return Issue(path, "missing", f"missing field {path!r} (expected one of {accepted})")
         tag = error["ctx"]["tag"]
         return Issue(path, "value", f"field {path!r} is {tag!r}; accepted: {accepted}")
-    literal = non_null(spot.annotation)
-    if kind == "literal_error" and get_origin(literal) is Literal:
-        values = get_args(literal)
+    if kind == "literal_error" and get_origin(nav) is Literal:
+        values = get_args(nav)
         if len(values) == 1:
             return Issue(spot.path, "value", f"{subject} is {value!r}, expected {values[0]!r}")
         return Issue(spot.path, "value", f"{subject} is {value!r}; accepted: {listed(values)}")
@@ -223,9 +223,9 @@ def _locate(model: type[BaseModel], data: object, loc: tuple[Any, ...]) -> _Spot
     while index < len(loc):
         segment = loc[index]
         tp, meta = unwrap(tp, meta)
-        nav = non_null(tp)
+        nav, nav_meta = non_null(tp, meta)
         if is_union(nav):
-            member = union_member(nav, meta, segment)
+            member = union_member(nav, nav_meta, segment)
             if member is None or index == len(loc) - 1:
                 return _Spot(path, tp, meta, parent, value, union=member is None)
             tp, meta = member, ()

@@ -9,7 +9,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union, get_args, get_origin
+from typing import (
+    Annotated,
+    Any,
+    Literal,
+    NotRequired,
+    Required,
+    Union,
+    get_args,
+    get_origin,
+)
 
 import annotated_types
 from pydantic import BaseModel, Discriminator, Tag
@@ -106,7 +115,8 @@ def unwrap(annotation: Any, metadata: Sequence[Any] = ()) -> tuple[Any, tuple[An
 def fields_of(tp: Any) -> Fields | None:
     """The fields (by their names in the file) of a model or TypedDict; None for other types."""
     if is_typeddict(tp):
-        return {name: (hint, ()) for name, hint in get_type_hints(tp, include_extras=True).items()}
+        hints = get_type_hints(tp, include_extras=True).items()
+        return {name: (_required_or_not(hint), ()) for name, hint in hints}
     if not (isinstance(tp, type) and issubclass(tp, BaseModel)):
         return None
     fields: Fields = {}
@@ -118,18 +128,25 @@ def fields_of(tp: Any) -> Fields | None:
     return fields
 
 
+def _required_or_not(hint: Any) -> Any:
+    """A TypedDict key's type without its ``Required`` or ``NotRequired`` mark."""
+    while get_origin(hint) in (Required, NotRequired):
+        hint = get_args(hint)[0]
+    return hint
+
+
 def is_union(tp: Any) -> bool:
     return get_origin(tp) in (Union, types.UnionType)
 
 
-def non_null(tp: Any) -> Any:
-    """``X`` for ``X | None``; other types as they are."""
-    tp, _ = unwrap(tp)
+def non_null(annotation: Any, metadata: Sequence[Any] = ()) -> tuple[Any, tuple[Any, ...]]:
+    """The bare type and constraints of ``X`` for ``X | None``; of other types as they are."""
+    tp, meta = unwrap(annotation, metadata)
     if is_union(tp):
         members = [m for m in get_args(tp) if m is not type(None)]
         if len(members) == 1:
-            return members[0]
-    return tp
+            return unwrap(members[0], meta)
+    return tp, meta
 
 
 def discriminator(metadata: Sequence[Any]) -> Any:

@@ -173,12 +173,20 @@ def config_data(**changes: Any) -> dict[str, Any]:
 @pytest.mark.parametrize(
     ("changes", "error", "message"),
     [
-        ({"exploration": {"sigma": 0.0}}, ConfigValueError, "'exploration.sigma' must be > 0"),
-        ({"exploration": {"sigma": -1.0}}, ConfigValueError, "'exploration.sigma' must be > 0"),
+        (
+            {"exploration": {"sigma": 0.0}},
+            ConfigValueError,
+            "field 'exploration.sigma' must be a finite number > 0, got 0.0",
+        ),
+        (
+            {"exploration": {"sigma": -1.0}},
+            ConfigValueError,
+            "field 'exploration.sigma' must be a finite number > 0, got -1.0",
+        ),
         (
             {"updater": {"name": "pibb", "eliteness": 0}},
             ConfigValueError,
-            "'updater': eliteness must be a finite number > 0, got 0",
+            "field 'updater' has an invalid hyperparameter: eliteness must be a finite number > 0",
         ),
         (
             {"updater": {"name": "power", "eliteness": -2.0}},
@@ -188,19 +196,24 @@ def config_data(**changes: Any) -> dict[str, Any]:
         (
             {"updater": {"name": "pi2"}},
             UnknownUpdaterError,
-            "'updater.name' is 'pi2'; accepted: pibb, cem, cmaes, power, adam",
+            "field 'updater.name' is 'pi2'; accepted: pibb, cem, cmaes, power, adam",
         ),
         (
             {"costs": {"acceleration": [1.0, 2.0]}},
             ConfigShapeError,
-            "'costs.acceleration' must be a number, got a list of 2",
+            "field 'costs.acceleration' must be a finite number >= 0 or a mapping with fields weight"
+            " or null, got [1.0, 2.0]",
         ),
         (
             {"costs": {"via_point": {"weight": 1.0, "point": [0.1, 0.2, 0.3, 0.4], "time": 1}}},
             ConfigShapeError,
-            "'costs.via_point.point' must list 1 to 3 numbers",
+            "field 'costs.via_point.point' must be a list of 1 to 3 items, each a finite number, got",
         ),
-        ({"costs": {"speed": 1.0}}, UnknownCostError, "'costs.speed' is not a cost"),
+        (
+            {"costs": {"speed": 1.0}},
+            UnknownCostError,
+            "unknown field 'costs.speed'; accepted: acceleration, jerk, deviation, goal,",
+        ),
         (
             {"costs": {"acceleration": 1.0, "failure": 1.0}},
             ConfigValueError,
@@ -209,18 +222,27 @@ def config_data(**changes: Any) -> dict[str, Any]:
         (
             {"mode": "physical", "updater": {"name": "adam"}},
             ConfigValueError,
-            "'adam' needs gradients",
+            "field 'updater' names 'adam', which needs gradients (mode 'kinematic' only)",
         ),
         (
             {"updater": {"name": "pibb", "covariance": {"mode": "adapt"}}},
             ConfigValueError,
             "needs min_sigma > 0",
         ),
-        ({"updater": {"name": "cmaes", "eliteness": 10}}, ConfigFieldError, "updater.eliteness"),
+        (
+            {"updater": {"name": "cmaes", "eliteness": 10}},
+            ConfigFieldError,
+            "unknown field 'updater.eliteness'; accepted: name, min_sigma, max_sigma",
+        ),
         ({"samples_per_update": 0}, ConfigValueError, "'samples_per_update' must be an integer"),
-        ({"dims": ["x", "w"]}, ConfigValueError, "'dims' must list distinct names"),
+        ({"dims": ["x", "w"]}, ConfigValueError, "field 'dims[1]' is 'w'; accepted: x, y, z, rx"),
+        (
+            {"dims": ["x", "x"]},
+            ConfigValueError,
+            "field 'dims' must be a non-empty list of distinct names among x, y, z, rx, ry, rz",
+        ),
         ({"source": {"synthetic_grasp": {}, "dmp": "a.npz"}}, ConfigFieldError, "alone"),
-        ({"sigma": 1.0}, ConfigFieldError, "unknown field(s) sigma"),
+        ({"sigma": 1.0}, ConfigFieldError, "unknown field 'sigma'; accepted: kind, version, robot"),
         ({"version": 2}, ConfigValueError, "'version' is 2, expected 1"),
     ],
 )
@@ -301,5 +323,5 @@ def test_script_learns_resumes_explores_and_refuses_bad_configs(
     bad_path = tmp_path / "bad.yaml"
     bad_path.write_text(yaml.safe_dump(bad))
     assert optimise_dmp.main([str(bad_path)]) == 2
-    assert "'exploration.sigma' must be > 0" in capsys.readouterr().err
+    assert "field 'exploration.sigma' must be a finite number > 0" in capsys.readouterr().err
     assert not (tmp_path / "never").exists(), "nothing may run for an invalid config"
