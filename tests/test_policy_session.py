@@ -201,13 +201,13 @@ def config_data(**changes: Any) -> dict[str, Any]:
         (
             {"costs": {"acceleration": [1.0, 2.0]}},
             ConfigShapeError,
-            "field 'costs.acceleration' must be a finite number >= 0 or a mapping with fields weight"
-            " or null, got [1.0, 2.0]",
+            "field 'costs.acceleration' must be a finite number >= 0 or a mapping with fields"
+            " weight or null, got [1.0, 2.0]",
         ),
         (
             {"costs": {"via_point": {"weight": 1.0, "point": [0.1, 0.2, 0.3, 0.4], "time": 1}}},
             ConfigShapeError,
-            "field 'costs.via_point.point' must be a list of 1 to 3 items, each a finite number, got",
+            "field 'costs.via_point.point' must be a list of 1 to 3 items, each a finite number",
         ),
         (
             {"costs": {"speed": 1.0}},
