@@ -25,12 +25,16 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Annotated, Literal
 
 import numpy as np
 import yaml
+from pydantic import BeforeValidator
 
 from skills.errors import FileFormatError, SkillsError
-from skills.fileio import atomic_write_text, check_version, require_field
+from skills.fileio import atomic_write_text
+from skills.schema import StrictModel, validate
+from skills.schema_types import Accepts
 
 FILE_KIND = "configurations"
 FILE_VERSION = 1
@@ -80,6 +84,35 @@ class NamedConfiguration:
 
 def _format_time(moment: datetime) -> str:
     return moment.astimezone(UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
+
+
+def _utc_time(stamp: object) -> datetime:
+    """``stamp`` (a datetime, or an ISO-8601 text) in UTC; one without a zone is taken as UTC."""
+    moment = stamp if isinstance(stamp, datetime) else datetime.fromisoformat(str(stamp))
+    if moment.tzinfo is None:
+        moment = moment.replace(tzinfo=UTC)
+    return moment.astimezone(UTC)
+
+
+class StoredConfiguration(StrictModel, frozen=True):
+    """One entry of the file, as stored: joint positions (rad) and when they were stored."""
+
+    joints: list[float]
+    stored_at: Annotated[
+        datetime,
+        BeforeValidator(_utc_time),
+        Accepts("an ISO-8601 time such as '2025-01-31T12:00:00Z'"),
+    ]
+
+
+class ConfigurationsFile(StrictModel, frozen=True):
+    """The file's schema; its robot and joint names are checked against the store's."""
+
+    kind: Literal[FILE_KIND]
+    version: Literal[FILE_VERSION]
+    robot: str
+    joint_names: list[str]
+    configurations: dict[str, StoredConfiguration] | None
 
 
 class ConfigurationStore:
@@ -235,75 +268,30 @@ class ConfigurationStore:
             document = yaml.safe_load(self.path.read_text(encoding="utf-8"))
         except (yaml.YAMLError, UnicodeDecodeError) as exc:
             raise FileFormatError(f"{self.path}: not a valid YAML file ({exc})") from exc
-        if not isinstance(document, Mapping):
-            raise FileFormatError(f"{self.path}: expected a mapping with fields version, kind, ...")
-        check_version(document, self.path, FILE_VERSION, FILE_KIND)
-        robot = require_field(document, "robot", self.path, repr(self.robot))
-        if robot != self.robot:
+        stored = validate(ConfigurationsFile, document, self.path, FileFormatError)
+        if stored.robot != self.robot:
             raise FileFormatError(
-                f"{self.path}: field 'robot' is {robot!r}, expected {self.robot!r}"
+                f"{self.path}: field 'robot' is {stored.robot!r}, expected {self.robot!r}"
             )
-        joint_names = require_field(document, "joint_names", self.path, str(list(self.joint_names)))
-        if not isinstance(joint_names, list) or tuple(joint_names) != self.joint_names:
+        if tuple(stored.joint_names) != self.joint_names:
             raise FileFormatError(
-                f"{self.path}: field 'joint_names' is {joint_names!r}, "
+                f"{self.path}: field 'joint_names' is {stored.joint_names!r}, "
                 f"expected {list(self.joint_names)}"
             )
-        stored = require_field(document, "configurations", self.path, "a mapping of names")
-        if stored is None:
-            stored = {}
-        if not isinstance(stored, Mapping):
-            raise FileFormatError(
-                f"{self.path}: field 'configurations' is {type(stored).__name__}, "
-                "expected a mapping of names"
-            )
-        return {str(name): self._parse_entry(name, value) for name, value in stored.items()}
+        entries = (stored.configurations or {}).items()
+        return {name: self._checked_entry(name, entry) for name, entry in entries}
 
-    def _parse_entry(self, name: object, value: object) -> NamedConfiguration:
+    def _checked_entry(self, name: str, entry: StoredConfiguration) -> NamedConfiguration:
         field = f"configurations.{name}"
         try:
             self._check_name(name)
         except ConfigurationNameError as exc:
             raise FileFormatError(f"{self.path}: field {field!r}: {exc}") from exc
-        if not isinstance(value, Mapping):
-            raise FileFormatError(
-                f"{self.path}: field {field!r} is {value!r}, expected a mapping with joints "
-                "and stored_at"
-            )
-        dof = len(self.joint_names)
-        expected = {"joints": f"{dof} numbers (rad)", "stored_at": "an ISO-8601 UTC time"}
-        for key, wanted in expected.items():
-            if key not in value:
-                raise FileFormatError(
-                    f"{self.path}: missing field '{field}.{key}' (expected {wanted})"
-                )
-        joints = value["joints"]
-        if not isinstance(joints, list) or not all(
-            isinstance(v, int | float) and not isinstance(v, bool) for v in joints
-        ):
-            raise FileFormatError(
-                f"{self.path}: field '{field}.joints' is {joints!r}, expected {dof} numbers (rad)"
-            )
         try:
-            checked = self._check_joints(joints, f"field '{field}.joints'")
+            joints = self._check_joints(entry.joints, f"field '{field}.joints'")
         except ConfigurationError as exc:
             raise FileFormatError(f"{self.path}: {exc}") from exc
-        return NamedConfiguration(str(name), checked, self._parse_time(value["stored_at"], field))
-
-    def _parse_time(self, stamp: object, field: str) -> datetime:
-        if isinstance(stamp, datetime):
-            moment = stamp
-        else:
-            try:
-                moment = datetime.fromisoformat(str(stamp))
-            except ValueError as exc:
-                raise FileFormatError(
-                    f"{self.path}: field '{field}.stored_at' is {stamp!r}, "
-                    "expected an ISO-8601 time such as '2025-01-31T12:00:00Z'"
-                ) from exc
-        if moment.tzinfo is None:
-            moment = moment.replace(tzinfo=UTC)
-        return moment.astimezone(UTC)
+        return NamedConfiguration(name, joints, entry.stored_at)
 
     def _write(self, entries: dict[str, NamedConfiguration]) -> None:
         document = {

@@ -156,7 +156,26 @@ def issues(model: type[BaseModel], data: object, exc: ValidationError) -> list[I
         issue = _issue(model, data, error)
         found.setdefault(issue.message, issue)
     paths = [issue.path for issue in found.values()]
-    return [issue for issue in found.values() if not any(_inside(p, issue.path) for p in paths)]
+    kept = [issue for issue in found.values() if not any(_inside(p, issue.path) for p in paths)]
+    return _items_merged(kept)
+
+
+def _items_merged(found: list[Issue]) -> list[Issue]:
+    """The issues, those of the same kind in several items of one list as the first one and a
+    count."""
+    groups: dict[tuple[str, str], list[Issue]] = {}
+    for issue in found:
+        container, bracket, _ = issue.path.rpartition("[")
+        item = bool(bracket) and issue.path.endswith("]")
+        key = (container, issue.kind) if item else (issue.path, issue.message)
+        groups.setdefault(key, []).append(issue)
+    merged = []
+    for (container, _), (first, *others) in groups.items():
+        if others:
+            more = f" (and {len(others)} more items of {container!r})"
+            first = Issue(first.path, first.kind, first.message + more, first.cause)
+        merged.append(first)
+    return merged
 
 
 @dataclass(frozen=True)

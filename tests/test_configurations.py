@@ -153,7 +153,12 @@ def test_corrupted_after_opening_blocks_writes(filled: ConfigurationStore, path:
         ("version", 2, r"field 'version' is 2, expected 1"),
         ("robot", "iiwa7", r"field 'robot' is 'iiwa7', expected 'iiwa14'"),
         ("joint_names", ["a", "b"], r"field 'joint_names' is \['a', 'b'\], expected \['joint1'"),
-        ("configurations", [1, 2], r"field 'configurations' is list, expected a mapping"),
+        (
+            "configurations",
+            [1, 2],
+            r"field 'configurations' must be a mapping, each a mapping with fields joints, "
+            r"stored_at, or null, got \[1, 2\]",
+        ),
     ],
 )
 def test_foreign_file_is_rejected_and_left_as_is(
@@ -183,9 +188,16 @@ def test_robot_mismatch_from_the_store_side(filled: ConfigurationStore, path: Pa
     [
         ({"joints": [0.0] * 6, "stored_at": "2025-01-31T12:00:00Z"}, r"shape \(6,\), expected"),
         ({"joints": [0.0] * 6 + [4.0], "stored_at": "2025-01-31T12:00:00Z"}, "joint7 = 4"),
-        ({"joints": ["a"] * 7, "stored_at": "2025-01-31T12:00:00Z"}, "expected 7 numbers"),
+        (
+            {"joints": ["a"] * 7, "stored_at": "2025-01-31T12:00:00Z"},
+            r"'configurations.bad.joints\[0\]' must be a number, got 'a' \(and 6 more items",
+        ),
         ({"joints": [0.0] * 7}, r"missing field 'configurations.bad.stored_at'"),
-        ({"joints": [0.0] * 7, "stored_at": "yesterday"}, "expected an ISO-8601 time"),
+        (
+            {"joints": [0.0] * 7, "stored_at": "yesterday"},
+            "'configurations.bad.stored_at' must be an ISO-8601 time such as '2025-01-31T12:00:00Z'"
+            ", got 'yesterday'",
+        ),
     ],
 )
 def test_invalid_entry_in_file_names_the_field(
