@@ -29,17 +29,22 @@ import shutil
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import py_trees
 import yaml
+from pydantic import Discriminator, Field, Tag
 
 from skills.errors import FileFormatError, SkillsError
-from skills.fileio import atomic_write_text, check_version, require_field
+from skills.fileio import atomic_write_text
 from skills.options import Option, OptionProvider, OptionResult, OptionStatus
+from skills.schema import Issue, StrictModel, validate
+from skills.schema_types import Accepts
 
 TREE_KIND = "behaviour_tree"
 TREE_VERSION = 1
+NODE_KINDS = ("sequence", "fallback", "retry", "option", "condition")
+"""The keys that name a node's kind; a node has exactly one of them."""
 _STATUS = {
     OptionStatus.RUNNING: py_trees.common.Status.RUNNING,
     OptionStatus.SUCCESS: py_trees.common.Status.SUCCESS,
@@ -172,38 +177,96 @@ class TreeRun:
         return self.status == "success"
 
 
-def _node(
-    spec: Any, provider: OptionProvider, log: list[TickRecord], where: str
+NodeName = Annotated[str, Field(min_length=1)]
+
+
+class OptionNode(StrictModel, frozen=True):
+    """A leaf that runs the option ``option``."""
+
+    option: NodeName
+
+
+class ConditionNode(StrictModel, frozen=True):
+    """A leaf that evaluates the condition ``condition``."""
+
+    condition: NodeName
+
+
+class RetryNode(StrictModel, frozen=True):
+    """A decorator named ``retry`` that re-runs ``child`` up to ``attempts`` times."""
+
+    retry: NodeName
+    attempts: int = Field(ge=1)
+    child: Node
+
+
+class SequenceNode(StrictModel, frozen=True):
+    """A sequence (with memory) named ``sequence``."""
+
+    sequence: NodeName
+    children: list[Node] = Field(min_length=1)
+
+
+class FallbackNode(StrictModel, frozen=True):
+    """A fallback (a selector with memory) named ``fallback``."""
+
+    fallback: NodeName
+    children: list[Node] = Field(min_length=1)
+
+
+def _node_kind(spec: object) -> str | None:
+    kinds = [k for k in NODE_KINDS if k in spec] if isinstance(spec, Mapping) else []
+    return kinds[0] if len(kinds) == 1 else None
+
+
+Node = Annotated[
+    Annotated[SequenceNode, Tag("sequence")]
+    | Annotated[FallbackNode, Tag("fallback")]
+    | Annotated[RetryNode, Tag("retry")]
+    | Annotated[OptionNode, Tag("option")]
+    | Annotated[ConditionNode, Tag("condition")],
+    Discriminator(_node_kind),
+    Accepts(f"a node: a mapping with exactly one of {', '.join(NODE_KINDS)}"),
+]
+
+
+class TreeFile(StrictModel, frozen=True):
+    """A tree file (see the module documentation)."""
+
+    kind: Literal[TREE_KIND]
+    version: Literal[TREE_VERSION]
+    name: str
+    root: Node
+
+
+for _model in (RetryNode, SequenceNode, FallbackNode, TreeFile):
+    _model.model_rebuild()
+
+
+def _behaviour(
+    node: SequenceNode | FallbackNode | RetryNode | OptionNode | ConditionNode,
+    provider: OptionProvider,
+    log: list[TickRecord],
 ) -> py_trees.behaviour.Behaviour:
-    if not isinstance(spec, Mapping):
-        raise TreeSpecError(f"{where}: a node must be a mapping, got {spec!r}")
-    kinds = [k for k in ("sequence", "fallback", "retry", "option", "condition") if k in spec]
-    if len(kinds) != 1:
-        raise TreeSpecError(
-            f"{where}: a node needs exactly one of sequence, fallback, retry, option, condition; "
-            f"got keys {sorted(spec)}"
-        )
-    kind = kinds[0]
-    name = spec[kind]
-    if not isinstance(name, str) or not name:
-        raise TreeSpecError(f"{where}.{kind}: expected a non-empty name, got {name!r}")
-    if kind == "option":
-        return OptionBehaviour(name, provider, log)
-    if kind == "condition":
-        return ConditionBehaviour(name, provider, log)
-    if kind == "retry":
-        attempts = spec.get("attempts")
-        if not isinstance(attempts, int) or isinstance(attempts, bool) or attempts < 1:
-            raise TreeSpecError(f"{where}.attempts: expected an integer >= 1, got {attempts!r}")
-        child = _node(spec.get("child"), provider, log, f"{where}.child")
-        return py_trees.decorators.Retry(name=name, child=child, num_failures=attempts)
-    children = spec.get("children")
-    if not isinstance(children, list) or not children:
-        raise TreeSpecError(f"{where}.children: expected a non-empty list of nodes")
-    built = [_node(c, provider, log, f"{where}.children[{i}]") for i, c in enumerate(children)]
-    if kind == "sequence":
-        return py_trees.composites.Sequence(name=name, memory=True, children=built)
-    return py_trees.composites.Selector(name=name, memory=True, children=built)
+    if isinstance(node, OptionNode):
+        return OptionBehaviour(node.option, provider, log)
+    if isinstance(node, ConditionNode):
+        return ConditionBehaviour(node.condition, provider, log)
+    if isinstance(node, RetryNode):
+        child = _behaviour(node.child, provider, log)
+        return py_trees.decorators.Retry(name=node.retry, child=child, num_failures=node.attempts)
+    built = [_behaviour(c, provider, log) for c in node.children]
+    if isinstance(node, SequenceNode):
+        return py_trees.composites.Sequence(name=node.sequence, memory=True, children=built)
+    return py_trees.composites.Selector(name=node.fallback, memory=True, children=built)
+
+
+def _tree_error(issue: Issue) -> type[SkillsError]:
+    """A bad node is a :class:`TreeSpecError`; the rest of the file a :class:`FileFormatError`."""
+    node = (issue.path == "root" and issue.kind != "missing") or issue.path.startswith(
+        ("root.", "root[")
+    )
+    return TreeSpecError if node else FileFormatError
 
 
 def build_tree(
@@ -212,16 +275,12 @@ def build_tree(
     """Build a tree from its parsed definition (see the module documentation).
 
     Raises:
-        FileFormatError: wrong ``kind`` or ``version``.
+        FileFormatError: wrong ``kind`` or ``version``, or a missing ``name`` or ``root``.
         TreeSpecError: a malformed node.
     """
-    check_version(spec, source, TREE_VERSION, TREE_KIND)
-    name = require_field(spec, "name", source, "a tree name")
+    tree = validate(TreeFile, spec, source, _tree_error)
     log: list[TickRecord] = []
-    root = _node(
-        require_field(spec, "root", source, "the root node"), provider, log, f"{source}: root"
-    )
-    return AssemblyTree(str(name), root, log)
+    return AssemblyTree(tree.name, _behaviour(tree.root, provider, log), log)
 
 
 def load_tree(path: str | os.PathLike[str], provider: OptionProvider) -> AssemblyTree:
