@@ -44,19 +44,26 @@ def _identifier(name: str) -> str:
 
 
 Number = Annotated[float, AfterValidator(_not_nan), Accepts("a number (not NaN)")]
+"""Any number but NaN (infinities allowed: ``max_sigma: .inf``); an updater checks its range."""
 Finite = Annotated[float, Field(allow_inf_nan=False)]
+"""A finite number."""
 NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+"""A finite number >= 0."""
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+"""A finite number > 0."""
 Vector3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+"""Three finite numbers (x, y, z)."""
 Dimensions = Annotated[
     tuple[Literal[DIMENSION_NAMES], ...],
     Field(min_length=1, strict=False),
     AfterValidator(_distinct),
     Accepts(f"a non-empty list of distinct names among {', '.join(DIMENSION_NAMES)}"),
 ]
+"""Weight rows of a Cartesian DMP, each named once."""
 ConfigurationName = Annotated[
     str, AfterValidator(_identifier), Accepts("a configuration name (an identifier)")
 ]
+"""The name of a stored joint configuration."""
 
 
 @with_config(STRICT)
@@ -123,6 +130,7 @@ UpdaterSettings = Annotated[
     PibbSettings | CemSettings | CmaesSettings | PowerSettings | AdamSettings,
     Field(discriminator="name"),
 ]
+"""The ``updater`` section: a name and that updater's arguments (only those given)."""
 
 
 class SyntheticGrasp(StrictModel, frozen=True):

@@ -178,6 +178,7 @@ class TreeRun:
 
 
 NodeName = Annotated[str, Field(min_length=1)]
+"""A node's name: the option or condition it runs, or the composite's label."""
 
 
 class OptionNode(StrictModel, frozen=True):
@@ -228,6 +229,7 @@ Node = Annotated[
     Discriminator(_node_kind),
     Accepts(f"a node: a mapping with exactly one of {', '.join(NODE_KINDS)}"),
 ]
+"""One node of a tree, told apart by which of :data:`NODE_KINDS` it has."""
 
 
 class TreeFile(StrictModel, frozen=True):
@@ -239,8 +241,9 @@ class TreeFile(StrictModel, frozen=True):
     root: Node
 
 
-for _model in (RetryNode, SequenceNode, FallbackNode, TreeFile):
-    _model.model_rebuild()
+RetryNode.model_rebuild()
+SequenceNode.model_rebuild()
+FallbackNode.model_rebuild()
 
 
 def _behaviour(

@@ -66,7 +66,9 @@ OBSERVATION_KEYS: dict[str, tuple[str, ...]] = {
 }
 """The observation entries of each env."""
 EnvId = Literal[OPTIONS_ENV, LOW_LEVEL_ENV]
+"""The envs a config may train on."""
 ObservationKey = Literal[OBSERVATION_KEYS[OPTIONS_ENV]]
+"""An observation entry of either env (:data:`OBSERVATION_KEYS` says which env has which)."""
 RESERVED_HYPERPARAMETERS: frozenset[str] = frozenset(
     {
         "policy",
