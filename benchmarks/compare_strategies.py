@@ -696,7 +696,7 @@ def _write_outputs(
     )
     if not figures:
         return written
-    from hybrid_env.envs.options import TrajectoryLog
+    from hybrid_env.options import TrajectoryLog
     from hybrid_env.plots import plot_trajectory
 
     seeds = document["grid"]["seeds"]

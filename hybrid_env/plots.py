@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 from matplotlib.figure import Figure
 
-from hybrid_env.envs.options import TrajectoryLog
+from hybrid_env.options import TrajectoryLog
 from skills.fileio import atomic_write
 
 COLOURS = {"plan": "#d62728", "dmp": "#e6b800", "move": "#7f7f7f", "gripper": "#000000"}

@@ -25,15 +25,15 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from hybrid_env.envs.options import (
+from hybrid_env.envs.rewards import pose_errors
+from hybrid_env.errors import HybridEnvError
+from hybrid_env.options import (
     Operator,
     OptionLibrary,
     SimulatedRobot,
     TrajectoryLog,
     default_library_path,
 )
-from hybrid_env.envs.rewards import pose_errors
-from hybrid_env.errors import HybridEnvError
 from skills.tree import TickRecord, TreeRun, load_tree, run_tree
 
 STRATEGIES: tuple[str, ...] = ("planning_only", "dmp_only", "hybrid")

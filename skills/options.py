@@ -2,7 +2,7 @@
 
 An option (Sutton, Precup and Singh's options framework) is started once, stepped until it
 reports SUCCESS or FAILURE, and can be aborted. The behaviour tree (:mod:`skills.tree`) ticks
-options through this protocol; the simulator implements them (``hybrid_env.envs.options``), and a
+options through this protocol; the simulator implements them (``hybrid_env.options``), and a
 real robot could implement them the same way.
 """
 

@@ -9,8 +9,9 @@ import pinocchio as pin
 import pytest
 
 import hybrid_env  # noqa: F401  (registers the env ids)
-from hybrid_env.envs.options import OptionLibrary, SimulatedRobot, default_library_path
 from hybrid_env.grasping import grasp_tcp_in_block
+from hybrid_env.options import OptionLibrary, SimulatedRobot, default_library_path
+from hybrid_env.options.configurations import block_configuration
 from skills import spatial as quat
 from skills.errors import FileFormatError
 from skills.spatial import pose_inverse, pose_multiply
@@ -44,8 +45,7 @@ def test_block_configurations_turn_the_hand_to_each_blocks_grasp(robot, name):
     reference_yaw = robot.library.reference.spec.grasp_yaw
     limits = robot.scene.robot.limits
     for k in range(3):
-        robot.env._current = k
-        q, reason = robot.block_configuration(name)
+        q, reason = block_configuration(robot.library, reference_yaw, robot.scene, k, name)
         assert q is not None, reason
         assert np.all(q >= limits.lower) and np.all(q <= limits.upper)
         np.testing.assert_allclose(q[:6], stored[:6])
@@ -57,7 +57,6 @@ def test_block_configurations_turn_the_hand_to_each_blocks_grasp(robot, name):
         assert quat.angle_between(
             turned, quat.multiply(quat.about_z(yaw), stored_quat)
         ) < np.radians(0.01)
-    robot.env._current = 0
 
 
 def test_fine_goals_keep_the_demonstrated_pose_relative_to_each_blocks_grasp(robot):

@@ -7,8 +7,8 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import hybrid_env  # noqa: F401  (registers the env ids)
-from hybrid_env.envs.options import OptionLibrary, SimulatedRobot, default_library_path
 from hybrid_env.envs.options_env import DEFAULT_OPTIONS
+from hybrid_env.options import OptionLibrary, SimulatedRobot, default_library_path
 
 ENV_ID = "hybrid_env/IiwaBlockAssemblyOptions-v0"
 QUICK_OPTIONS = ("gripper(open)", "gripper(close)", "move(up)")

@@ -7,7 +7,7 @@ configurations: ../configurations/iiwa14.yaml
 planner: {planner: RRTConnect, planning_margin: 0.015, time_limit: 2.0}
 tick: 0.02
 # The block that the configurations and demonstrations were made with; grasp and assembly are
-# turned about the tool axis for other blocks (see hybrid_env/envs/options.py).
+# turned about the tool axis for other blocks (see hybrid_env/options/configurations.py).
 reference_block: {block_seed: 0, block: 0, configurations: [grasp, assembly]}
 fine:
   grasp: {dmp: ../dmps/iiwa14/grasp.npz, target: block, align: true}

@@ -9,24 +9,21 @@ import numpy as np
 from gymnasium import spaces
 
 from hybrid_env.envs.assembly import EnvSpecError, IiwaBlockAssemblyEnv
-from hybrid_env.envs.options import (
+from hybrid_env.envs.options_stage import (
+    STAGE_SIZE,
+    option_available,
+    stage_potential,
+    stage_reward_terms,
+    stage_vector,
+)
+from hybrid_env.envs.rewards import REWARD_TYPES
+from hybrid_env.options import (
     Operator,
     OptionLibrary,
-    ReachOption,
     SimulatedRobot,
     TrajectoryLog,
     default_library_path,
-    gripper_commanded_open,
 )
-from hybrid_env.envs.rewards import (
-    ORIENTATION_TOLERANCE,
-    POSITION_TOLERANCE,
-    REWARD_TYPES,
-    pose_errors,
-)
-from hybrid_env.fine import tcp_pose
-from hybrid_env.grasping import grasp_tcp_in_block
-from skills import spatial as quat
 from skills.options import OptionStatus
 
 DEFAULT_OPTIONS: tuple[str, ...] = (
@@ -44,29 +41,7 @@ CORRECTION_SCALE = np.array([0.02, 0.02, 0.02, 0.1])
 MAX_OPTION_TIME = 60.0
 """Default longest time (s, simulated) an option may run before it is stopped and fails."""
 OPTION_REWARD_TYPES: tuple[str, ...] = (*REWARD_TYPES, "stage")
-APPROACH_TERMS: tuple[tuple[float, float], ...] = ((0.25, 0.3), (0.5, 0.1))
-"""The ``stage`` reward's potential before the grasp: for each (weight, range m), weight ·
-max(0, 1 − e / range) for the TCP's distance e to the block's true grasp point; a broad term
-that leads the hand to the block and a sharp one that tells how well a grasp is aimed."""
-STAGE_CLOSED = 0.75
-"""Least potential of the ``stage`` reward while the closed hand touches the block (not lifted
-yet): closing on the block keeps the approach's full potential."""
-STAGE_GRASPED = 1.0
-"""Potential of the ``stage`` reward while the block is grasped."""
-STAGE_TRANSPORT = 1.0
-"""Largest extra potential of a grasped block, reached at its slot (linear in the distance)."""
-TRANSPORT_RANGE = 0.5
-"""Distance (m) from its slot beyond which a grasped block earns no transport potential."""
-STAGE_IN_SLOT = 2.0
-"""Potential of the ``stage`` reward while the block's pose is within 5 mm and 5° of its slot."""
-SUCCESS_BONUS = 2.0
-"""``stage`` reward of the step that ends the episode with the block placed and at rest."""
-TIME_COST = 0.01
-"""``stage`` reward per second of simulated time."""
-DECISION_COST = 0.02
-"""``stage`` reward per option chosen, whether it could start or not."""
-STAGE_SIZE = 12
-"""Entries of the ``stage`` observation before the option availabilities."""
+"""Accepted ``reward_type`` values: the low-level env's and ``stage``."""
 
 
 class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
@@ -74,12 +49,12 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
 
     ## Description
     The low-level env (``hybrid_env/IiwaBlockAssembly-v0``) with its impedance controller at
-    1 kHz, driven by the options of :mod:`hybrid_env.envs.options`: an action picks an option,
+    1 kHz, driven by the options of :mod:`hybrid_env.options`: an action picks an option,
     which then runs to termination. This is the space in which the behaviour tree of the
     published system acts, and in which a policy can learn which option to run when.
 
     An option whose initiation condition does not hold (``can_start`` in
-    :mod:`hybrid_env.envs.options`: ``fine(place)`` without the block held, ``fine(grasp)``
+    :mod:`hybrid_env.options`: ``fine(place)`` without the block held, ``fine(grasp)``
     with the gripper closed or farther than its demonstration generalises, ``reach(assembly)``
     with an empty hand, ``gripper(close)`` when closed or with the perceived block out of the
     hand's reach, ``move(up)`` away from the perceived block and slot) fails at once, taking no
@@ -256,7 +231,7 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
         name = self.options[index]
         if name in self.corrected_options:
             robot.goal_correction = correction
-        potential = self._potential()
+        potential = stage_potential(robot)
         option = robot.option(name)
         start_time = float(self.data.time)
         result = option.can_start()
@@ -286,73 +261,20 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
             is_success=success,
         )
         if self.reward_type == "stage":
-            terms = {
-                "reward_progress": self._potential() - potential,
-                "reward_success": SUCCESS_BONUS * float(success),
-                "reward_time": -TIME_COST * duration,
-                "reward_decision": -DECISION_COST,
-            }
+            terms = stage_reward_terms(stage_potential(robot) - potential, success, duration)
             info.update(terms)
             reward = float(sum(terms.values()))
         truncated = self.low.sim_unstable
         info["sim_unstable"] = truncated
         return obs, reward, bool(success), bool(truncated), info
 
-    def _potential(self) -> float:
-        """Φ of the ``stage`` reward now (see the class documentation)."""
-        assert self._robot is not None
-        obs = self.low.observation()
-        distance, angle = pose_errors(obs["achieved_goal"], obs["desired_goal"])
-        if distance < POSITION_TOLERANCE and angle < ORIENTATION_TOLERANCE:
-            return STAGE_IN_SLOT
-        robot = self._robot
-        if robot.block_grasped():
-            transport = max(0.0, 1.0 - float(distance) / TRANSPORT_RANGE)
-            return STAGE_GRASPED + STAGE_TRANSPORT * transport
-        block = self.low.current_block
-        grasp, _ = grasp_tcp_in_block(self.low.scene, block)
-        aim = obs["achieved_goal"][:3] + quat.rotate(obs["achieved_goal"][3:], grasp)
-        error = float(np.linalg.norm(self.data.site_xpos[self.low.scene.tcp_site] - aim))
-        approach = sum(weight * max(0.0, 1.0 - error / reach) for weight, reach in APPROACH_TERMS)
-        closed_on_block = self.low.touching_gripper(block) and not gripper_commanded_open(robot)
-        return max(approach, STAGE_CLOSED) if closed_on_block else approach
-
     def _observation(self) -> dict[str, np.ndarray]:
         """The low-level observation plus ``stage`` (see the class documentation)."""
         assert self._robot is not None
         robot = self._robot
         obs = self.low.observation()
-        tcp, _ = tcp_pose(robot)
-        self._available = np.array([self._is_available(name) for name in self.options])
-        stage = np.concatenate(
-            [
-                [
-                    float(gripper_commanded_open(robot)),
-                    float(self.data.qpos[self.low.scene.finger_qpos]),
-                    float(robot.block_grasped()),
-                ],
-                tcp,
-                self.low.perceive("block").position - tcp,
-                self.low.perceive("slot").position - tcp,
-                self._available.astype(float),
-            ]
-        )
-        return {**obs, "stage": stage}
-
-    def _is_available(self, name: str) -> bool:
-        """Whether option ``name`` may start now and would change something: an open gripper
-        is not opened again, nor a reach started where it ends."""
-        assert self._robot is not None
-        robot = self._robot
-        option = robot.option(name)
-        if option.can_start().status is not OptionStatus.SUCCESS:
-            return False
-        if name == "gripper(open)":
-            return not gripper_commanded_open(robot)
-        if isinstance(option, ReachOption) and option.goal is not None:
-            q = self.data.qpos[self.low.scene.arm_qpos]
-            return float(np.max(np.abs(q - option.goal))) >= option.tolerance
-        return True
+        self._available = np.array([option_available(robot, name) for name in self.options])
+        return {**obs, "stage": stage_vector(robot, self._available)}
 
     def _tick_reward(self) -> float:
         obs = self.low.observation()

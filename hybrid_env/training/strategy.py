@@ -14,7 +14,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from hybrid_env.envs.options import TrajectoryLog
+from hybrid_env.options import TrajectoryLog
 from hybrid_env.strategies import LEARNED_OPTIONS, EpisodeResult
 from hybrid_env.training.checkpoints import read_sidecar
 from hybrid_env.training.config import (

@@ -1,0 +1,43 @@
+"""What every option of the simulated work cell shares."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from skills.options import OptionResult
+
+if TYPE_CHECKING:
+    from hybrid_env.options.robot import SimulatedRobot
+
+
+class SimulatedOption:
+    """The base of the options that :class:`~hybrid_env.options.robot.SimulatedRobot` serves.
+
+    It implements :class:`skills.options.Option` up to ``start`` and ``step``, which each kind
+    of option adds: the initiation check that every option makes (a stable simulation), and an
+    abort that holds the current TCP pose.
+
+    Attributes:
+        kind: what drives the TCP while the option runs, as the trajectory log records it:
+            ``"plan"``, ``"dmp"``, ``"move"`` or ``"gripper"``.
+        robot: the robot the option runs on.
+        name: the option's name, e.g. ``"reach(grasp)"``.
+        steps_per_tick: physics steps of one option step (the library's tick, at least one).
+    """
+
+    kind = "move"
+
+    def __init__(self, robot: SimulatedRobot, name: str) -> None:
+        self.robot = robot
+        self.name = name
+        self.steps_per_tick = max(1, round(robot.library.tick / robot.dt))
+
+    def can_start(self) -> OptionResult:
+        """Fails at once when the simulation is unstable."""
+        if self.robot.sim_unstable:
+            return OptionResult.failure("the simulation is unstable")
+        return OptionResult.success("ready")
+
+    def abort(self) -> None:
+        """Stop now: the current TCP pose becomes the reference."""
+        self.robot.hold_here()

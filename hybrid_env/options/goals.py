@@ -1,0 +1,179 @@
+"""Where the options aim: fine goals carried over from the demonstrated block, and the target
+poses of the planning-only strategy.
+
+Fine goals: the configurations and the demonstrations were made with one block, the library's
+``reference_block`` (a block of a patch seed, at the default layout). A fine skill's goal is the
+TCP pose relative to its target's grasp as it was demonstrated, carried over to the current
+block: ``target ∘ grasp(block) ∘ (target_ref ∘ grasp(reference))⁻¹ ∘ demonstrated goal``, the
+target's orientation being its nominal one (the feeder's or the patch's yaw; position-only
+perception measures positions only). With the block in the hand, a goal toward the slot also
+corrects for where the block sits in the hand versus a nominal grasp, and lets go high enough
+that the fingertips clear the blocks already placed.
+
+Planning-only targets: the TCP pose that grasps the perceived block, or puts the held block
+:data:`~hybrid_env.grasping.PLACE_CLEARANCE` above its perceived slot.
+
+Frames and units: world frame unless named; metres, radians; quaternions (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import mujoco
+import numpy as np
+
+from hybrid_env.blocks import Block
+from hybrid_env.grasping import PLACE_CLEARANCE, grasp_pose
+from hybrid_env.options.library import FineSkill
+from hybrid_env.perception import PerceivedPose
+from hybrid_env.scene import TABLE_TOP, Scene, SceneConfig, slot_pose, yaw_quat
+from skills import spatial as quat
+from skills.spatial import Pose, pose_inverse, pose_multiply
+
+FINGERTIP_DEPTH = 0.015
+"""How far (m) the fingertips reach below the TCP (``gripper.xml``: pad bottoms at 0.125 m from
+the flange, the TCP at 0.11 m)."""
+FINGERTIP_CLEARANCE = 0.004
+"""Height (m) of the fingertips above the tops of blocks already placed when placing ends."""
+
+
+def demonstrated_offsets(
+    config: SceneConfig, reference: Block, skills: Mapping[str, FineSkill]
+) -> dict[str, Pose]:
+    """Each fine skill's demonstrated goal in the frame of its target's grasp, both of the
+    reference block at the default layout.
+
+    Args:
+        config: the work cell's layout (feeder and assembly positions and yaws).
+        reference: the block the skills were demonstrated with.
+        skills: the fine skills by name.
+
+    Returns:
+        ``(target_ref ∘ grasp(reference))⁻¹ ∘ demonstrated goal`` by skill name: positions (m)
+        and quaternions (w, x, y, z) in the grasp frame.
+    """
+    targets = {
+        "block": (
+            np.array([*config.feeder_position, TABLE_TOP + reference.height / 2.0]),
+            yaw_quat(config.feeder_yaw),
+        ),
+        "slot": slot_pose(reference, config.assembly_position, config.assembly_yaw),
+    }
+    grasp_inverse = pose_inverse(grasp_pose(reference))
+    offsets = {}
+    for name, skill in skills.items():
+        goal = (skill.dmp.goal_position, skill.dmp.goal_quaternion)
+        in_target = pose_multiply(pose_inverse(targets[skill.target]), goal)
+        offsets[name] = pose_multiply(grasp_inverse, in_target)
+    return offsets
+
+
+def carried_goal(
+    config: SceneConfig, target: str, position: np.ndarray, grasp: Pose, offset: Pose
+) -> Pose:
+    """A fine skill's TCP goal pose for the current block: ``target ∘ grasp ∘ offset``.
+
+    Args:
+        config: the work cell's layout; the target's orientation is its nominal yaw (the
+            feeder's for ``"block"``, the assembly's for ``"slot"``).
+        target: ``"block"`` or ``"slot"``.
+        position: the target's perceived position (m, world).
+        grasp: the TCP's pose in the current block's frame at its grasp.
+        offset: the skill's demonstrated offset (:func:`demonstrated_offsets`).
+
+    Returns:
+        The TCP goal position (m) and quaternion (w, x, y, z), world frame.
+    """
+    yaw = config.feeder_yaw if target == "block" else config.assembly_yaw
+    return pose_multiply(pose_multiply((position, yaw_quat(yaw)), grasp), offset)
+
+
+def in_hand_shift(
+    goal_quat: np.ndarray, tcp: Pose, held: np.ndarray, nominal: np.ndarray
+) -> np.ndarray:
+    """How far (m, world) to move a goal toward the slot for where the block sits in the hand.
+
+    Both the held block's offset from the TCP and its nominal offset are positions, so a
+    position-only perception of the held block suffices.
+
+    Args:
+        goal_quat: the TCP goal orientation (w, x, y, z, world).
+        tcp: the TCP's current position (m) and quaternion (w, x, y, z), world frame.
+        held: the perceived position (m, world) of the held block.
+        nominal: the block's position (m) in the TCP frame in a nominal grasp.
+    """
+    tcp_position, tcp_quat = tcp
+    in_hand = quat.rotate(quat.conjugate(tcp_quat), held - tcp_position)
+    return quat.rotate(goal_quat, nominal - in_hand)
+
+
+def release_lift(scene: Scene, data: mujoco.MjData, block: int, tcp_height: float) -> float:
+    """How much (m) higher than ``tcp_height`` the hand must let go of ``block`` so that its
+    fingertips stay :data:`FINGERTIP_CLEARANCE` above the blocks already placed.
+
+    The fingers that squeeze a block reach below its top, and a neighbour placed before is
+    as tall as the block: lowering the block fully would drive a finger onto it. The hand
+    then releases the block above its slot and the block drops the rest of the way, guided
+    by the slot's walls.
+
+    Args:
+        scene: the work cell.
+        data: the simulation state (block positions, m, world).
+        block: the index of the block being placed; blocks ``0 .. block - 1`` are placed.
+        tcp_height: the TCP's height (m, world) at the goal.
+    """
+    tops = [
+        data.xpos[scene.block_bodies[j]][2]
+        + scene.patch.blocks[scene.patch.targets[j]].height / 2.0
+        for j in range(block)
+    ]
+    if not tops:
+        return 0.0
+    return max(0.0, max(tops) + FINGERTIP_CLEARANCE - (tcp_height - FINGERTIP_DEPTH))
+
+
+def grasp_target_pose(seen: PerceivedPose, grasp: Pose) -> tuple[np.ndarray, np.ndarray | None]:
+    """The TCP pose that grasps the perceived block, for the planning-only strategy.
+
+    Args:
+        seen: the perceived block.
+        grasp: the TCP's pose in the block's frame at its grasp.
+
+    Returns:
+        The TCP position (m, world) and, with exact perception, its quaternion (w, x, y, z);
+        with position-only perception the orientation is unknown (None) and the grasp point is
+        taken at the perceived position, raised by the grasp's height.
+    """
+    grasp_position, grasp_quat = grasp
+    if seen.has_orientation:
+        return seen.position + quat.rotate(seen.quat, grasp_position), quat.multiply(
+            seen.quat, grasp_quat
+        )
+    return seen.position + np.array([0.0, 0.0, grasp_position[2]]), None
+
+
+def place_target_pose(
+    seen: PerceivedPose, tcp: Pose, held: PerceivedPose
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The TCP pose that puts the held block :data:`~hybrid_env.grasping.PLACE_CLEARANCE`
+    above its perceived slot, for the planning-only strategy.
+
+    Args:
+        seen: the perceived slot.
+        tcp: the TCP's current position (m) and quaternion (w, x, y, z), world frame.
+        held: the perceived held block.
+
+    Returns:
+        The TCP position (m, world) and, with exact perception, its quaternion (w, x, y, z)
+        that keeps the block's pose in the hand; with position-only perception the orientation
+        is unknown (None) and the block keeps its current offset from the TCP in world axes.
+    """
+    tcp_position, tcp_quat = tcp
+    lift = np.array([0.0, 0.0, PLACE_CLEARANCE])
+    if seen.has_orientation and held.has_orientation:
+        block_in_tcp = quat.multiply(quat.conjugate(tcp_quat), held.quat)
+        goal_quat = quat.multiply(seen.quat, quat.conjugate(block_in_tcp))
+        in_hand = quat.rotate(quat.conjugate(tcp_quat), tcp_position - held.position)
+        return seen.position + quat.rotate(goal_quat, in_hand) + lift, goal_quat
+    return seen.position + (tcp_position - held.position) + lift, None

@@ -1,0 +1,207 @@
+"""The option library of a robot and its file format.
+
+A library (``configs/options/<robot>.yaml``) holds what the options of one robot need: its
+stored configurations, its fine skills (DMPs and the demonstrations' gripper events), the
+planner settings, the tick length and the reference block::
+
+    version: 1
+    kind: option_library
+    robot: iiwa14
+    configurations: ../configurations/iiwa14.yaml   # paths relative to the library file
+    planner: {planner: RRTConnect, planning_margin: 0.015, time_limit: 2.0}
+    tick: 0.02                                      # simulated seconds per option step
+    reference_block: {block_seed: 0, block: 0, configurations: [grasp, assembly]}
+    fine:
+      grasp: {dmp: ../dmps/iiwa14/grasp.npz, target: block}
+      place: {dmp: ../dmps/iiwa14/place.npz, target: slot}
+      assembly: {dmp: ../dmps/iiwa14/assembly.npz, target: slot,
+                 demonstration: ../demonstrations/iiwa14/assembly.npz}  # gripper events
+
+The configurations and the demonstrations were made with one block, the library's
+``reference_block`` (a block of a patch seed, at the default layout);
+:mod:`hybrid_env.options.goals` and :mod:`hybrid_env.options.configurations` carry them over to
+other blocks.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from hybrid_env.blocks import Block, make_patch
+from hybrid_env.errors import HybridEnvError
+from hybrid_env.options.conditions import GRIPPER_CLOSED, GRIPPER_OPEN, GRIPPER_OPEN_ABOVE
+from hybrid_env.robot import ARM_JOINTS, Robot
+from skills.configurations import ConfigurationStore
+from skills.demonstrations import Demonstration
+from skills.dmp import CartesianDMP
+from skills.errors import FileFormatError
+from skills.fileio import check_version, require_field
+from skills.planning import PlannerSettings
+
+LIBRARY_KIND = "option_library"
+"""The ``kind`` field of a library file."""
+LIBRARY_VERSION = 1
+"""The ``version`` field of a library file."""
+TARGETS = ("block", "slot")
+"""What a fine skill's goal may be relative to."""
+DEFAULT_TICK = 0.02
+"""Simulated time (s) of one option step when the library names no ``tick``."""
+
+
+@dataclass(frozen=True)
+class FineSkill:
+    """A fine skill of the library.
+
+    Attributes:
+        name: the skill's name (``fine(<name>)``).
+        dmp: the DMP.
+        target: ``"block"`` or ``"slot"``: what its goal is relative to.
+        gripper_events: (time s, ctrl) pairs from the demonstration, applied during the run
+            when the DMP's phase reaches the demonstration's phase at that time (so they slow
+            down with phase stopping); empty for skills without gripper actions.
+        align: move horizontally over the target before the DMP runs (see
+            :class:`~hybrid_env.options.fine.FineOption`).
+    """
+
+    name: str
+    dmp: CartesianDMP
+    target: str
+    gripper_events: tuple[tuple[float, float], ...] = ()
+    align: bool = False
+
+
+@dataclass(frozen=True)
+class ReferenceBlock:
+    """The block that a library's block configurations and demonstrations were made with.
+
+    Attributes:
+        block_seed: seed of its patch (:func:`hybrid_env.blocks.make_patch`).
+        block: its index among the patch's placed blocks.
+        configurations: the stored configurations that hold the TCP above its grasp, gripper
+            pointing down (turned for other blocks; see
+            :func:`~hybrid_env.options.configurations.block_configuration`).
+    """
+
+    block_seed: int = 0
+    block: int = 0
+    configurations: tuple[str, ...] = ()
+
+    @property
+    def spec(self) -> Block:
+        """The block's geometry and grasp."""
+        patch = make_patch(self.block_seed, self.block + 1)
+        return patch.blocks[patch.targets[self.block]]
+
+
+@dataclass(frozen=True)
+class OptionLibrary:
+    """Configurations, fine skills, planner settings and the reference block of one robot.
+
+    Attributes:
+        robot: the robot's name (``iiwa7`` or ``iiwa14``).
+        store: its stored joint configurations (rad).
+        fine: its fine skills by name.
+        planner: the settings of its joint-space planner.
+        tick: simulated time (s) of one option step.
+        reference: the block its configurations and demonstrations were made with.
+    """
+
+    robot: str
+    store: ConfigurationStore
+    fine: dict[str, FineSkill]
+    planner: PlannerSettings
+    tick: float
+    reference: ReferenceBlock = ReferenceBlock()
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> OptionLibrary:
+        """Read a library file (see the module documentation).
+
+        Raises:
+            FileFormatError: unreadable, or a wrong kind, version or field.
+        """
+        path = Path(path)
+        try:
+            spec = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except (OSError, yaml.YAMLError) as exc:
+            raise FileFormatError(f"{path}: cannot read the option library ({exc})") from exc
+        check_version(spec, path, LIBRARY_VERSION, LIBRARY_KIND)
+        robot = require_field(spec, "robot", path, "iiwa7 or iiwa14")
+        limits = Robot(robot).limits
+        base = path.parent
+        store = ConfigurationStore(
+            base / require_field(spec, "configurations", path, "a configurations file"),
+            robot,
+            ARM_JOINTS,
+            limits.lower,
+            limits.upper,
+        )
+        fine: dict[str, FineSkill] = {}
+        for name, entry in dict(require_field(spec, "fine", path, "a mapping of skills")).items():
+            target = require_field(entry, "target", path, "block or slot")
+            if target not in TARGETS:
+                raise FileFormatError(
+                    f"{path}: field 'fine.{name}.target' is {target!r}, expected block or slot"
+                )
+            dmp = CartesianDMP.load(base / require_field(entry, "dmp", path, "a DMP file"))
+            events: tuple[tuple[float, float], ...] = ()
+            if "demonstration" in entry:
+                events = gripper_events(Demonstration.load(base / entry["demonstration"]))
+            align = entry.get("align", False)
+            if not isinstance(align, bool):
+                raise FileFormatError(
+                    f"{path}: field 'fine.{name}.align' is {align!r}, expected true or false"
+                )
+            fine[name] = FineSkill(name, dmp, target, events, align)
+        planner = PlannerSettings(**dict(spec.get("planner", {})))
+        tick = float(spec.get("tick", DEFAULT_TICK))
+        reference = _reference_block(spec.get("reference_block", {}), path, store)
+        return cls(robot, store, fine, planner, tick, reference)
+
+
+def _reference_block(entry: Any, path: Path, store: ConfigurationStore) -> ReferenceBlock:
+    """The ``reference_block`` entry of a library file, checked."""
+    expected = "{block_seed: N, block: K, configurations: [names]}"
+    if not isinstance(entry, dict) or set(entry) - {"block_seed", "block", "configurations"}:
+        raise FileFormatError(f"{path}: field 'reference_block' is {entry!r}, expected {expected}")
+    seed, block = entry.get("block_seed", 0), entry.get("block", 0)
+    names = entry.get("configurations", [])
+    integers = all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in (seed, block))
+    if not integers or not isinstance(names, list):
+        raise FileFormatError(f"{path}: field 'reference_block' is {entry!r}, expected {expected}")
+    for name in names:
+        if name not in store:
+            raise FileFormatError(
+                f"{path}: reference_block configuration {name!r} is not stored; "
+                f"stored: {', '.join(store.names())}"
+            )
+    try:
+        reference = ReferenceBlock(seed, block, tuple(names))
+        reference.spec  # noqa: B018  (checks that the patch has the block)
+    except HybridEnvError as exc:
+        raise FileFormatError(f"{path}: field 'reference_block': {exc}") from exc
+    return reference
+
+
+def gripper_events(demo: Demonstration) -> tuple[tuple[float, float], ...]:
+    """Times (s from the demonstration's start) where its gripper state changes, and the new
+    actuator command (1 open, 0 closed); the demonstration's gripper is 1 when open."""
+    if demo.gripper is None:
+        return ()
+    state = np.asarray(demo.gripper) > GRIPPER_OPEN_ABOVE
+    changes = np.flatnonzero(state[1:] != state[:-1]) + 1
+    start = float(demo.t[0])
+    return tuple(
+        (float(demo.t[i]) - start, GRIPPER_OPEN if state[i] else GRIPPER_CLOSED) for i in changes
+    )
+
+
+def default_library_path(robot: str) -> Path:
+    """``configs/options/<robot>.yaml`` of the repository."""
+    return Path(__file__).resolve().parents[2] / "configs" / "options" / f"{robot}.yaml"
