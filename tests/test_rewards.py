@@ -19,9 +19,9 @@ import pytest
 from simtools import rotation_of, solve_ik
 
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
-from hybrid_env.envs.options import OptionLibrary, SimulatedRobot, default_library_path
 from hybrid_env.envs.rewards import compute_reward, is_success, pose_errors
 from hybrid_env.grasping import grasp_tcp_in_block
+from hybrid_env.options import OptionLibrary, SimulatedRobot, default_library_path
 from hybrid_env.scene import HOME_Q
 from skills import spatial
 
