@@ -70,7 +70,9 @@ class GaussianDistribution:
             symmetric positive definite.
     """
 
-    def __init__(self, mean: torch.Tensor | ArrayLike, covariance: torch.Tensor | ArrayLike):
+    def __init__(
+        self, mean: torch.Tensor | ArrayLike, covariance: torch.Tensor | ArrayLike
+    ) -> None:
         self._mean = as_tensor("mean", mean, (-1,))
         size = self._mean.shape[0]
         if size < 1:

@@ -136,6 +136,7 @@ def _required_or_not(hint: Any) -> Any:
 
 
 def is_union(tp: Any) -> bool:
+    """Whether the type ``tp`` is a union (``X | Y`` or ``Union[X, Y]``)."""
     return get_origin(tp) in (Union, types.UnionType)
 
 
@@ -209,4 +210,5 @@ def _grouped(text: str) -> str:
 
 
 def listed(values: Sequence[Any]) -> str:
+    """``values`` as a comma-separated list for a message."""
     return ", ".join(str(v) for v in values)
