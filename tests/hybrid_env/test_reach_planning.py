@@ -27,7 +27,7 @@ from skills.planning import (
     TimingSettings,
 )
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "configurations"
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs" / "configurations"
 GOALS = ("grasp", "assembly")
 MARGIN = 0.015
 DENSE_STEP = 0.005

@@ -48,7 +48,7 @@ from skills import spatial as quat
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 DOWN = np.array([0.0, 1.0, 0.0, 0.0])
 """The gripper pointing down (a half turn about x)."""
 

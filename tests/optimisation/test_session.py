@@ -42,7 +42,7 @@ from skills.dmp import CartesianDMP
 from skills.errors import FileFormatError
 
 F64 = torch.float64
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def via_point_evaluator() -> tuple[KinematicEvaluator, torch.Tensor]:

@@ -27,7 +27,7 @@ from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
 
 F64 = torch.float64
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

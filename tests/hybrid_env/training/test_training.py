@@ -19,7 +19,7 @@ from hybrid_env.training.curves import LearningCurve
 from hybrid_env.training.session import train
 from hybrid_env.training.strategy import LEARNED_OPTIONS, run_learned_episode
 
-CONFIGS = sorted((Path(__file__).resolve().parents[1] / "configs" / "train").glob("*.yaml"))
+CONFIGS = sorted((Path(__file__).resolve().parents[3] / "configs" / "train").glob("*.yaml"))
 QUICK = {
     "hybrid_env/IiwaBlockAssemblyOptions-v0": {
         "env_kwargs": {"options": ["gripper(open)", "gripper(close)"], "corrected_options": []},

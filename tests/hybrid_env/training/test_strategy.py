@@ -11,7 +11,7 @@ import pytest
 from benchmarks.compare_strategies import GridError, main, run_grid
 from hybrid_env.training.config import load_config
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 POLICY = ROOT / "configs" / "policies" / "ppo_options.zip"
 TRAINING_BIAS = (0.04, -0.032, 0.0)
 """The perception bias (m) the committed policy was trained under (its sidecar's config)."""

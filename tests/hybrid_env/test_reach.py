@@ -32,7 +32,7 @@ from skills.planning import IKSolver, JointSpacePlanner, PlannerSettings, PlanSt
 
 pytestmark = pytest.mark.slow
 
-CONFIG_FILE = Path(__file__).resolve().parents[1] / "configs" / "configurations" / "iiwa14.yaml"
+CONFIG_FILE = Path(__file__).resolve().parents[2] / "configs" / "configurations" / "iiwa14.yaml"
 GOALS = ("grasp", "assembly")
 START_COUNT = 50
 START_MARGIN = 0.02

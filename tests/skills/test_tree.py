@@ -9,7 +9,7 @@ from skills.errors import FileFormatError
 from skills.options import OptionResult
 from skills.tree import TreeSpecError, build_tree, load_tree, run_tree, write_dot
 
-TREES = Path(__file__).resolve().parents[1] / "configs" / "trees"
+TREES = Path(__file__).resolve().parents[2] / "configs" / "trees"
 
 
 @dataclass

@@ -22,7 +22,7 @@ from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
 from skills.planning import IKSolver
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DT = 1e-3
 SHIFTS = (0.16, 0.40, -0.40)
 """Goal shifts (m) along x; the published experiments moved the goal by 16 and 40 cm."""
