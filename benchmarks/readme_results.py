@@ -12,17 +12,17 @@ Usage: ``python -m benchmarks.readme_results --json OUT.json [--readme README.md
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import re
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from benchmarks.compare_strategies import training_text
+from benchmarks.compare_strategies.report import training_text
+from hybrid_env.evaluation import episode_key, finite_median
+from skills.cli import CommandError, make_parser, run_main
 from skills.fileio import atomic_write_text
 
 BEGIN = "<!-- results:begin -->"
@@ -36,14 +36,8 @@ CONDITION_TITLES = {
 }
 
 
-class ReadmeError(ValueError):
+class ReadmeError(CommandError):
     """A README without the results markers, or a JSON that is not a strategy comparison."""
-
-
-def _finite_median(values: Sequence[float]) -> float:
-    """Median of the finite ``values`` (NaN for none)."""
-    finite = [value for value in values if math.isfinite(value)]
-    return float(np.median(finite)) if finite else math.nan
 
 
 def results_table(document: dict[str, Any]) -> str:
@@ -59,7 +53,7 @@ def results_table(document: dict[str, Any]) -> str:
     header = ["strategy", "robot", "perception", *titles]
     header += ["position error (mm)", "orientation error (°)", "peak force (N)", "setup"]
     lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
-    episodes = {record_key(r): r for r in document["episodes"]}
+    episodes = {episode_key(r): r for r in document["episodes"]}
     for (strategy, robot, perception), cells in rows.items():
         counts = []
         for name in conditions:
@@ -67,8 +61,8 @@ def results_table(document: dict[str, Any]) -> str:
             low, high = c["success_ci95"]
             counts.append(f"{c['successes']}/{c['episodes']} ({100 * low:.0f}–{100 * high:.0f} %)")
         members = [r for k, r in episodes.items() if k[:3] == (strategy, robot, perception)]
-        position = _finite_median([1000.0 * r["position_error"] for r in members])
-        orientation = _finite_median([math.degrees(r["orientation_error"]) for r in members])
+        position = finite_median([1000.0 * r["position_error"] for r in members])
+        orientation = finite_median([math.degrees(r["orientation_error"]) for r in members])
         forces = [
             r["peak_contact_force"] for r in members if math.isfinite(r["peak_contact_force"])
         ]
@@ -108,17 +102,6 @@ def results_table(document: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def record_key(record: dict[str, Any]) -> tuple[str, str, str, str, int]:
-    """(strategy, robot, perception, condition, seed) of an episode record."""
-    return (
-        record["strategy"],
-        record["robot"],
-        record["perception"],
-        record["condition"],
-        int(record["seed"]),
-    )
-
-
 def _relative(command: Sequence[str]) -> list[str]:
     """The stored command with the interpreter shown as ``python``."""
     if not command:
@@ -145,9 +128,11 @@ def update_readme(readme: Path, table: str) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     """Parse the command line and update the README."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = make_parser("benchmarks.readme_results", __doc__)
     parser.add_argument("--json", type=Path, required=True, help="a compare_strategies output")
-    parser.add_argument("--readme", type=Path, default=Path("README.md"))
+    parser.add_argument(
+        "--readme", type=Path, default=Path("README.md"), help="the README to update"
+    )
     args = parser.parse_args(argv)
     document = json.loads(args.json.read_text(encoding="utf-8"))
     update_readme(args.readme, results_table(document))
@@ -155,4 +140,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

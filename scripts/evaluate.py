@@ -15,11 +15,11 @@ perception, perception bias, feeder and assembly-site offsets); the flags replac
 with the episode's seed, as ``benchmarks.compare_strategies`` does, so the results do not
 depend on ``--workers``.
 
-Prints, per strategy, the figures of ``benchmarks.compare_strategies``: success rate with its
-95 % Wilson interval, final block position error (mm) and orientation error (deg), execution
-time (simulated s), peak robot contact force (N) and compute time per decision (ms, the
-episode's wall-clock time over its decisions: options, or low-level actions); ``--json`` writes
-them with the episode records.
+Prints, per strategy, the figures of ``benchmarks.compare_strategies``
+(:func:`hybrid_env.evaluation.aggregate`): success rate with its 95 % Wilson interval, final
+block position error (mm) and orientation error (deg), execution time (simulated s), peak robot
+contact force (N) and compute time per decision (ms, the episode's wall-clock time over its
+decisions: options, or low-level actions); ``--json`` writes them with the episode records.
 """
 
 from __future__ import annotations
@@ -34,19 +34,18 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.compare_strategies import SAMPLE_PERIOD, aggregate, episode_metrics
-from hybrid_env.errors import HybridEnvError
+from hybrid_env.evaluation import SAMPLE_PERIOD, aggregate, episode_metrics
 from hybrid_env.training.checkpoints import read_sidecar
 from hybrid_env.training.config import LOW_LEVEL_ENV
-from skills.errors import FileFormatError
+from skills.cli import make_parser, run_main
 from skills.fileio import atomic_write_text
 
 BASELINES: tuple[str, ...] = ("hybrid",)
 
 
 def run_one(task: dict[str, Any]) -> dict[str, Any]:
-    """One episode in a worker process, as a plain record (the fields of
-    ``benchmarks.compare_strategies.run_one``)."""
+    """One episode in a worker process, as a plain record: its strategy, robot, perception and
+    seed and the figures of :func:`hybrid_env.evaluation.episode_metrics`."""
     from hybrid_env.strategies import run_episode
     from hybrid_env.training.strategy import run_learned_episode
     from skills.planning import seed_ompl
@@ -111,30 +110,43 @@ def table(cells: dict[str, dict[str, Any]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    """Run the command line; returns the exit status (2 for a rejected checkpoint or flag)."""
+    return run_main(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
+    """Parse the command line, run the episodes and print (and write) the figures."""
+    parser = make_parser("scripts.evaluate", __doc__)
     parser.add_argument("checkpoint", help="a checkpoint .zip (with its .json sidecar)")
-    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--episodes", type=int, default=20, help="episodes per strategy")
     parser.add_argument("--seed", type=int, default=0, help="the first episode's seed")
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--robot", choices=("iiwa14", "iiwa7"))
-    parser.add_argument("--perception", choices=("exact", "position_only"))
+    parser.add_argument("--workers", type=int, default=2, help="parallel worker processes")
+    parser.add_argument(
+        "--robot", choices=("iiwa14", "iiwa7"), help="the robot (default: the training config's)"
+    )
+    parser.add_argument(
+        "--perception",
+        choices=("exact", "position_only"),
+        help="the perception (default: the training config's)",
+    )
     parser.add_argument("--offset", type=float, help="± m of both layout offsets")
     parser.add_argument(
         "--bias",
         type=lambda text: tuple(float(v) for v in text.split(",")),
         help="perception bias x,y,z (m), position-only perception",
     )
-    parser.add_argument("--baseline", action="append", default=[], choices=BASELINES)
+    parser.add_argument(
+        "--baseline",
+        action="append",
+        default=[],
+        choices=BASELINES,
+        help="also run this strategy on the same episodes",
+    )
     parser.add_argument("--json", type=Path, help="write the figures and episodes here")
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.workers < 1:
         parser.error("--episodes and --workers must be >= 1")
-    try:
-        conditions = conditions_of(args.checkpoint, args)
-    except (HybridEnvError, FileFormatError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    conditions = conditions_of(args.checkpoint, args)
     tasks = [
         {
             "strategy": strategy,

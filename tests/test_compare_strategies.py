@@ -4,24 +4,18 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 
-from benchmarks.compare_strategies import (
-    aggregate,
-    episode_key,
-    failed_record,
-    journal_path,
-    main,
-    mean_squared_jerk,
-    path_length,
-    run_grid,
-    wilson_interval,
-)
+from benchmarks.compare_strategies.cli import main
+from benchmarks.compare_strategies.grid import failed_record, run_grid
+from benchmarks.compare_strategies.journal import journal_path
+from benchmarks.compare_strategies.report import bar_chart
 from benchmarks.readme_results import BEGIN, END, ReadmeError, results_table, update_readme
+from hybrid_env.evaluation import EpisodeRecord, aggregate, episode_key
 
 GRID: dict[str, Any] = {
     "strategies": ("planning_only", "hybrid"),
@@ -44,22 +38,58 @@ DETERMINISTIC = (
 )
 
 
-def test_wilson_interval_matches_the_published_figures() -> None:
-    low, high = wilson_interval(100, 100)
-    assert low == pytest.approx(0.963, abs=5e-4)
-    assert high == 1.0
-    low, high = wilson_interval(5, 10)
-    assert low == pytest.approx(0.2366, abs=1e-4)
-    assert high == pytest.approx(0.7634, abs=1e-4)
+def _journaled(strategy: str, seed: int, success: bool) -> EpisodeRecord:
+    """A finished episode of the grid cell iiwa14 / position_only / none."""
+    return EpisodeRecord(
+        strategy=strategy,
+        robot="iiwa14",
+        perception="position_only",
+        condition="none",
+        seed=seed,
+        success=success,
+        position_error=0.001 if success else 0.05,
+        orientation_error=0.01 if success else 0.6,
+        duration=20.0,
+        compute_time=5.0,
+        peak_contact_force=40.0,
+        path_length=3.0,
+        mean_squared_jerk=1.0,
+        decisions=10,
+        tree_status="success" if success else "failure",
+        tree_reason="done",
+        ticks=12,
+        blocks_placed=int(success),
+    )
 
 
-def test_path_length_and_jerk_of_known_paths() -> None:
-    t = np.arange(0.0, 1.0, 0.01)
-    line = np.stack([t, 0 * t, 0 * t], axis=1)
-    assert path_length(line) == pytest.approx(t[-1])
-    cubic = np.stack([t**3, 0 * t, 0 * t], axis=1)
-    assert mean_squared_jerk(cubic) == pytest.approx(36.0)
-    assert mean_squared_jerk(line) == pytest.approx(0.0, abs=1e-12)
+def test_the_outputs_of_cells_of_all_and_no_successes_are_written(tmp_path: Path) -> None:
+    output = tmp_path / "out.json"
+    records = [_journaled("hybrid", seed, True) for seed in range(10)]
+    records += [_journaled("planning_only", seed, False) for seed in range(10)]
+    journal_path(output).write_text("".join(json.dumps(r.to_json()) + "\n" for r in records))
+    grid = {key: value for key, value in GRID.items() if key != "figures"}
+    document = run_grid(output, workers=1, **grid | {"seeds": range(10)})
+    assert document["executed"] == 0
+    cells = {cell["strategy"]: cell for cell in json.loads(output.read_text())["cells"]}
+    assert cells["hybrid"]["successes"] == 10 and cells["hybrid"]["success_ci95"][1] == 1.0
+    assert cells["planning_only"]["successes"] == 0
+    assert cells["planning_only"]["success_ci95"][0] == 0.0
+    bars = output.with_name("out.bars_none.png")
+    assert str(bars) in document["outputs"] and bars.stat().st_size > 0
+    assert output.with_suffix(".csv").exists() and output.with_suffix(".md").exists()
+
+
+def test_the_bar_chart_clips_error_bars_at_zero_length(tmp_path: Path) -> None:
+    # the bounds the hand-written Wilson formula gave for 10/10 and 0/100
+    cells = [
+        {"strategy": "hybrid", "success_rate": 1.0, "success_ci95": [0.72, 0.9999999999999999]},
+        {"strategy": "planning_only", "success_rate": 0.0, "success_ci95": [3.5e-18, 0.037]},
+    ]
+    for cell in cells:
+        cell |= {"robot": "iiwa14", "perception": "exact", "condition": "none"}
+        cell["orientation_error_deg_median"] = 1.0
+    path = bar_chart(tmp_path / "out.json", "none", cells)
+    assert path == tmp_path / "out.bars_none.png" and path.stat().st_size > 0
 
 
 def _episodes(document: dict[str, Any]) -> list[tuple[Any, ...]]:
@@ -149,12 +179,11 @@ def test_a_crashed_episode_is_a_failure_with_its_error() -> None:
     task |= {"condition": "none", "seed": 3, "blocks": 1}
     task |= {"perception_bias": [0.0, 0.0, 0.0], "checkpoint": None}
     record = failed_record(task, RuntimeError("simulator exploded"))
-    assert record["success"] is False and "simulator exploded" in record["error"]
-    good = dict(record, success=True, position_error=0.001, orientation_error=0.01)
-    good |= {"duration": 20.0, "compute_time": 5.0, "peak_contact_force": 40.0}
-    good |= {"path_length": 3.0, "mean_squared_jerk": 1.0, "decisions": 10}
-    del good["error"]
-    cell = aggregate([good, record], setup={})
+    assert record.success is False and "simulator exploded" in str(record.error)
+    good = replace(record, success=True, position_error=0.001, orientation_error=0.01)
+    good = replace(good, duration=20.0, compute_time=5.0, peak_contact_force=40.0)
+    good = replace(good, path_length=3.0, mean_squared_jerk=1.0, decisions=10, error=None)
+    cell = aggregate([good.to_json(), record.to_json()], setup={})
     assert cell["successes"] == 1 and cell["episodes"] == 2 and cell["errors"] == 1
     assert cell["position_error_mm_median"] == pytest.approx(1.0)
     assert cell["peak_contact_force_n_max"] == pytest.approx(40.0)

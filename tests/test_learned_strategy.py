@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.compare_strategies import GridError, main, run_grid
+from benchmarks.compare_strategies.cli import main
+from benchmarks.compare_strategies.grid import GridError, run_grid
 from hybrid_env.training.config import load_config
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,0 +1,117 @@
+"""The command line of the strategy benchmark (see :mod:`benchmarks.compare_strategies`)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from benchmarks.compare_strategies.grid import DEFAULT_CONDITIONS, ROBOTS, run_grid
+from benchmarks.compare_strategies.report import markdown_table
+from hybrid_env.evaluation import NO_BIAS
+from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
+from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
+from skills.cli import make_parser
+
+QUICK_SKIPPED = "dmp_only"
+"""The strategy ``--quick`` leaves out."""
+QUICK_NOTE = (
+    "--quick skips dmp_only: its long whole-assembly DMP runs into the tick limit, "
+    "about 85 s of compute per episode"
+)
+PROG_MODULE = "benchmarks.compare_strategies"
+"""The module ``python -m`` runs; its docstring is the help's description."""
+
+
+def _bias(text: str) -> tuple[float, ...]:
+    """A comma-separated bias X,Y,Z (m)."""
+    try:
+        values = tuple(float(value) for value in text.split(","))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z in m, got {text!r}") from exc
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z in m, got {text!r}")
+    return values
+
+
+def _names(text: str) -> list[str]:
+    """A comma-separated list of names."""
+    return [name.strip() for name in text.split(",") if name.strip()]
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    """Parse the command line, run the grid, print the table; return the JSON document.
+
+    Raises:
+        GridError: a grid that cannot run (see :func:`.grid.run_grid`).
+    """
+    parser = make_parser(PROG_MODULE, sys.modules[PROG_MODULE].__doc__)
+    parser.add_argument("--json", type=Path, required=True, help="the JSON output file")
+    parser.add_argument("--quick", action="store_true", help="small grid (see the module doc)")
+    parser.add_argument("--episodes", type=int, help="episodes per cell (default 10, quick 2)")
+    parser.add_argument("--seeds", type=int, default=0, help="first seed")
+    parser.add_argument(
+        "--workers", type=int, default=os.cpu_count() or 1, help="parallel worker processes"
+    )
+    parser.add_argument("--robots", type=_names, help="comma-separated (default all)")
+    parser.add_argument("--strategies", type=_names, help="comma-separated (default all)")
+    parser.add_argument("--perceptions", type=_names, help="comma-separated (default both)")
+    parser.add_argument("--conditions", type=_names, help="comma-separated (default all)")
+    parser.add_argument("--blocks", type=int, default=1, help="blocks per patch")
+    parser.add_argument(
+        "--checkpoint", help=f"the {LEARNED_OPTIONS} policy (a scripts.train checkpoint .zip)"
+    )
+    parser.add_argument(
+        "--bias",
+        type=_bias,
+        default=NO_BIAS,
+        help="perception bias X,Y,Z (m, world) of position-only perception",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    args = parser.parse_args(argv)
+    notes: list[str] = []
+    multi = args.blocks > 1
+    if args.quick:
+        robots = args.robots or ["iiwa14"]
+        conditions: Sequence[str] = args.conditions or ("none", "uniform16")
+        strategies = args.strategies or [s for s in STRATEGIES if s != QUICK_SKIPPED]
+        if QUICK_SKIPPED not in strategies and not multi:
+            notes.append(QUICK_NOTE)
+        episodes = args.episodes or 2
+    else:
+        robots = args.robots or list(ROBOTS)
+        conditions = args.conditions or DEFAULT_CONDITIONS
+        strategies = args.strategies or [s for s in STRATEGIES if not multi or s != "dmp_only"]
+        episodes = args.episodes or 10
+    if args.checkpoint is not None and not args.strategies and not multi:
+        strategies = [*strategies, LEARNED_OPTIONS]
+    if multi:
+        notes.append(f"{args.blocks}-block patches; errors are the worst block's")
+    command = [sys.executable, "-m", PROG_MODULE]
+    command += sys.argv[1:] if argv is None else list(argv)
+    document = run_grid(
+        args.json,
+        strategies=strategies,
+        robots=robots,
+        perceptions=args.perceptions or PERCEPTIONS,
+        conditions=conditions,
+        seeds=range(args.seeds, args.seeds + episodes),
+        blocks=args.blocks,
+        perception_bias=args.bias,
+        checkpoint=args.checkpoint,
+        workers=args.workers,
+        progress=not args.no_progress,
+        notes=notes,
+        command=command,
+    )
+    print(markdown_table(document["cells"]))
+    for note in document["notes"]:
+        print(f"- {note}")
+    print(
+        f"{document['executed']} episodes run in {document['wall_time_s']:.1f} s "
+        f"({len(document['episodes'])} in the tables); outputs next to {args.json}"
+    )
+    return document

@@ -1,0 +1,393 @@
+"""The grid of the strategy benchmark: its cells, the episodes they run and the run itself.
+
+:func:`run_grid` checks the grid, skips the episodes its journal already holds, runs the others
+in spawned worker processes (:func:`run_one`, one fresh process per episode), aggregates every
+cell and writes the JSON document and the tables and figures beside it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import os
+import platform
+import time
+from collections.abc import Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from tqdm import tqdm
+
+from benchmarks.compare_strategies.journal import (
+    append_record,
+    journal_path,
+    other_conditions,
+    read_journal,
+)
+from benchmarks.compare_strategies.report import COLLISION_NOTE, write_outputs
+from hybrid_env.evaluation import (
+    KEY_FIELDS,
+    NO_BIAS,
+    EpisodeRecord,
+    aggregate,
+    episode_key,
+    episode_metrics,
+)
+from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
+from hybrid_env.robot import ROBOT_NAMES
+from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
+from skills.cli import CommandError
+from skills.demonstrations import Demonstration
+from skills.fileio import atomic_write_text
+
+ROOT = Path(__file__).resolve().parents[2]
+ROBOTS: tuple[str, ...] = ROBOT_NAMES[::-1]
+"""The robots, the iiwa 14 first."""
+Offset = float | tuple[tuple[float, float], tuple[float, float]]
+CONDITIONS: dict[str, Offset] = {
+    "none": 0.0,
+    "x16": ((0.16, 0.16), (0.0, 0.0)),
+    "x40": ((0.4, 0.4), (0.0, 0.0)),
+    "uniform16": 0.16,
+    "uniform8": 0.08,
+}
+"""The goal-offset conditions: the feeder's and the assembly site's offset (m) by name."""
+DEFAULT_CONDITIONS: tuple[str, ...] = ("none", "x16", "x40", "uniform16")
+BENCHMARK_STRATEGIES: tuple[str, ...] = (*STRATEGIES, LEARNED_OPTIONS)
+"""Every strategy this benchmark runs; ``learned_options`` needs a checkpoint."""
+SETUP: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "planning_only": ((), ()),
+    "dmp_only": ((), ("assembly",)),
+    "hybrid": (("grasp", "assembly"), ("grasp", "place")),
+    LEARNED_OPTIONS: (("grasp", "assembly"), ("grasp", "place")),
+}
+"""What each strategy was taught: stored joint configurations and demonstrations (file stems)."""
+
+
+class GridError(CommandError):
+    """A grid that cannot run: an unknown name, a bad seed, block count, bias or checkpoint, or
+    a journal of other conditions. The message names what was wrong and what is accepted."""
+
+
+def run_one(task: dict[str, Any]) -> EpisodeRecord:
+    """Run one episode in a worker process and return its record.
+
+    Args:
+        task: the episode key fields plus ``keep_trajectory`` (return the TCP path),
+            ``blocks``, ``perception_bias`` ((3,) m, position-only perception) and
+            ``checkpoint`` (the policy of ``learned_options``, else None).
+
+    Returns:
+        The record, with its ``trajectory`` if asked (``positions``: list of [x, y, z] in m
+        every 10 ms; ``kinds``; ``quaternions``, w-x-y-z).
+    """
+    from hybrid_env.strategies import run_episode
+    from skills.planning import seed_ompl
+
+    seed_ompl(int(task["seed"]) + 1)  # OMPL turns a seed of 0 into 1
+    offset = CONDITIONS[task["condition"]]
+    bias = tuple(task["perception_bias"]) if task["perception"] == "position_only" else NO_BIAS
+    episode: dict[str, Any] = {
+        "robot": task["robot"],
+        "perception": task["perception"],
+        "pick_offset": offset,
+        "place_offset": offset,
+        "seed": int(task["seed"]),
+        "perception_bias": bias,
+    }
+    if task["strategy"] == LEARNED_OPTIONS:
+        from hybrid_env.training.strategy import run_learned_episode
+
+        result = run_learned_episode(task["checkpoint"], **episode)
+    else:
+        result = run_episode(task["strategy"], n_blocks=int(task["blocks"]), **episode)
+    trajectory = None
+    if task["keep_trajectory"]:
+        trajectory = {
+            "positions": np.asarray(result.trajectory.positions).reshape(-1, 3).tolist(),
+            "kinds": list(result.trajectory.kinds),
+            "quaternions": np.asarray(result.trajectory.quaternions).tolist(),
+        }
+    return EpisodeRecord(
+        **{name: task[name] for name in KEY_FIELDS},
+        **episode_metrics(result),
+        blocks=int(task["blocks"]),
+        perception_bias=tuple(task["perception_bias"]),
+        checkpoint=task["checkpoint"],
+        trajectory=trajectory,
+    )
+
+
+def failed_record(task: dict[str, Any], error: BaseException) -> EpisodeRecord:
+    """The record of an episode that raised ``error``: a failure, metrics NaN."""
+    nan = math.nan
+    return EpisodeRecord(
+        **{name: task[name] for name in KEY_FIELDS},
+        success=False,
+        position_error=nan,
+        orientation_error=nan,
+        duration=nan,
+        compute_time=nan,
+        peak_contact_force=nan,
+        path_length=nan,
+        mean_squared_jerk=nan,
+        decisions=0,
+        tree_status="error",
+        tree_reason=f"{type(error).__name__}: {error}",
+        ticks=0,
+        blocks=int(task["blocks"]),
+        blocks_placed=0,
+        perception_bias=tuple(task["perception_bias"]),
+        checkpoint=task["checkpoint"],
+        error=f"{type(error).__name__}: {error}",
+    )
+
+
+def setup_effort(strategy: str, robot: str, checkpoint: str | None = None) -> dict[str, Any]:
+    """What ``strategy`` was taught on ``robot``: stored configurations and demonstrations, and
+    for ``learned_options`` the training of its ``checkpoint``.
+
+    Returns:
+        ``configurations`` (names), ``demonstrations`` (names), ``demonstration_count``,
+        ``demonstration_duration_s`` (total, s) and ``demonstration_path_length_m`` (total, m);
+        for ``learned_options`` also ``checkpoint``, ``training_env_steps``,
+        ``training_sim_s`` (simulated s of every training env) and ``training_wall_s``.
+    """
+    configurations, demonstrations = SETUP[strategy]
+    stored = yaml.safe_load((ROOT / "configs" / "configurations" / f"{robot}.yaml").read_text())
+    missing = [name for name in configurations if name not in stored["configurations"]]
+    if missing:
+        raise ValueError(f"configs/configurations/{robot}.yaml lacks configurations {missing}")
+    demos = [
+        Demonstration.load(ROOT / "configs" / "demonstrations" / robot / f"{name}.npz")
+        for name in demonstrations
+    ]
+    effort: dict[str, Any] = {
+        "configurations": list(configurations),
+        "demonstrations": list(demonstrations),
+        "demonstration_count": len(demos),
+        "demonstration_duration_s": float(sum(demo.duration for demo in demos)),
+        "demonstration_path_length_m": float(sum(demo.path_length for demo in demos)),
+    }
+    if strategy == LEARNED_OPTIONS:
+        from hybrid_env.training.checkpoints import read_sidecar
+
+        if checkpoint is None:
+            raise ValueError(f"{LEARNED_OPTIONS} needs a checkpoint")
+        _, state = read_sidecar(checkpoint)
+        effort.update(
+            checkpoint=str(checkpoint),
+            training_env_steps=state.num_timesteps,
+            training_sim_s=state.sim_seconds,
+            training_wall_s=state.wall_seconds,
+        )
+    return effort
+
+
+def _tasks(
+    strategies: Sequence[str],
+    robots: Sequence[str],
+    perceptions: Sequence[str],
+    conditions: Sequence[str],
+    seeds: Sequence[int],
+    blocks: int,
+    perception_bias: tuple[float, float, float],
+    checkpoint: str | None,
+) -> list[dict[str, Any]]:
+    """Every episode of the grid as a task for :func:`run_one`, in key order."""
+    return [
+        {
+            "strategy": strategy,
+            "robot": robot,
+            "perception": perception,
+            "condition": condition,
+            "seed": seed,
+            "keep_trajectory": seed == seeds[0],
+            "blocks": blocks,
+            "perception_bias": list(perception_bias),
+            "checkpoint": checkpoint if strategy == LEARNED_OPTIONS else None,
+        }
+        for strategy in strategies
+        for robot in robots
+        for perception in perceptions
+        for condition in conditions
+        for seed in seeds
+    ]
+
+
+def _execute(
+    todo: list[dict[str, Any]], journal: Path, workers: int, progress: bool
+) -> Iterable[EpisodeRecord]:
+    """Run ``todo`` in fresh spawned processes, journaling each finished episode (flushed)."""
+    if not todo:
+        return
+    context = multiprocessing.get_context("spawn")
+    journal.parent.mkdir(parents=True, exist_ok=True)
+    with (
+        ProcessPoolExecutor(max_workers=workers, mp_context=context, max_tasks_per_child=1) as pool,
+        journal.open("a", encoding="utf-8") as handle,
+        tqdm(total=len(todo), desc="episodes", unit="ep", disable=not progress) as bar,
+    ):
+        futures = {pool.submit(run_one, task): task for task in todo}
+        for future in as_completed(futures):
+            try:
+                record = future.result()
+            except Exception as exc:  # an episode's crash is a result, not the run's end
+                record = failed_record(futures[future], exc)
+            append_record(handle, record)
+            bar.update(1)
+            yield record
+
+
+def _check_bias(bias: Sequence[float]) -> tuple[float, float, float]:
+    """``bias`` as three finite floats (m), else :class:`GridError`."""
+    values = np.asarray(bias, dtype=float)
+    if values.shape != (3,) or not np.all(np.isfinite(values)):
+        raise GridError(f"perception bias must be three finite numbers x, y, z (m), got {bias}")
+    x, y, z = (float(v) for v in values)
+    return (x, y, z)
+
+
+def _check_checkpoint(
+    checkpoint: str | os.PathLike[str] | None, strategies: Sequence[str]
+) -> str | None:
+    """The ``learned_options`` checkpoint as a string (None when the strategy is not run),
+    checked to be a policy of the options env."""
+    if LEARNED_OPTIONS not in strategies:
+        return None
+    if checkpoint is None:
+        raise GridError(
+            f"{LEARNED_OPTIONS} needs --checkpoint PATH.zip: a policy trained on the options env "
+            f"by scripts.train (e.g. configs/policies/ppo_options.zip)"
+        )
+    from hybrid_env.training.checkpoints import read_sidecar
+    from hybrid_env.training.config import OPTIONS_ENV
+
+    config, _ = read_sidecar(checkpoint)
+    if config.env != OPTIONS_ENV:
+        raise GridError(
+            f"{checkpoint}: a policy of {config.env}; {LEARNED_OPTIONS} runs one of {OPTIONS_ENV}"
+        )
+    return str(checkpoint)
+
+
+def run_grid(
+    output: str | os.PathLike[str],
+    *,
+    strategies: Sequence[str] = STRATEGIES,
+    robots: Sequence[str] = ROBOTS,
+    perceptions: Sequence[str] = PERCEPTIONS,
+    conditions: Sequence[str] = DEFAULT_CONDITIONS,
+    seeds: Sequence[int] = tuple(range(10)),
+    blocks: int = 1,
+    perception_bias: Sequence[float] = NO_BIAS,
+    checkpoint: str | os.PathLike[str] | None = None,
+    workers: int = 2,
+    progress: bool = True,
+    notes: Sequence[str] = (),
+    command: Sequence[str] = (),
+    figures: bool = True,
+) -> dict[str, Any]:
+    """Run (or resume) a grid of episodes and write every output next to ``output``.
+
+    Args:
+        output: the JSON file; the journal, CSV, Markdown and figures go next to it.
+        strategies, robots, perceptions, conditions: the grid (names from the module constants).
+        seeds: the episode seeds, the same for every cell; the first keeps its trajectory.
+        blocks: blocks per patch (``dmp_only`` and ``learned_options`` only with 1).
+        perception_bias: (3,) m, world, added to every position-only perception (all
+            strategies).
+        checkpoint: the policy of ``learned_options`` (a ``scripts.train`` checkpoint of the
+            options env); needed when it is among ``strategies``.
+        workers: parallel worker processes.
+        progress: show a tqdm progress bar.
+        notes: extra lines for the report (e.g. what was skipped).
+        command: the command line, stored in the JSON.
+        figures: write the PNG figures.
+
+    Returns:
+        The JSON document: ``cells``, ``episodes`` (sorted by key, without trajectories),
+        ``executed`` (episodes run by this call), ``notes``, ``machine``, ``command``,
+        ``grid`` and ``outputs``.
+    """
+    for name, given, accepted in (
+        ("strategy", strategies, BENCHMARK_STRATEGIES),
+        ("robot", robots, ROBOTS),
+        ("perception", perceptions, PERCEPTIONS),
+        ("condition", conditions, tuple(CONDITIONS)),
+    ):
+        unknown = [value for value in given if value not in accepted]
+        if unknown:
+            raise GridError(f"unknown {name} {unknown}; accepted: {', '.join(accepted)}")
+    if not seeds:
+        raise GridError("at least one seed is needed")
+    if not 1 <= blocks <= 4:
+        raise GridError(f"blocks must be from 1 to 4, got {blocks}")
+    for single in ("dmp_only", LEARNED_OPTIONS):
+        if blocks > 1 and single in strategies:
+            raise GridError(f"{single} places one block; leave it out of a run with blocks > 1")
+    bias = _check_bias(perception_bias)
+    policy = _check_checkpoint(checkpoint, strategies)
+    output = Path(output)
+    journal = journal_path(output)
+    tasks = _tasks(strategies, robots, perceptions, conditions, seeds, blocks, bias, policy)
+    done = read_journal(journal)
+    mismatch = other_conditions(done.values(), blocks, bias, policy)
+    if mismatch is not None:
+        raise GridError(
+            f"{journal} holds episodes of other conditions: {mismatch}; give another --json"
+        )
+    todo = [task for task in tasks if episode_key(task) not in done]
+    start = time.perf_counter()
+    for record in _execute(todo, journal, workers, progress):
+        done.setdefault(record.key, record)
+    wall = time.perf_counter() - start
+    records = sorted((done[episode_key(task)] for task in tasks), key=lambda rec: rec.key)
+    setups = {(s, r): setup_effort(s, r, policy) for s in strategies for r in robots}
+    cells = []
+    for strategy in strategies:
+        for robot in robots:
+            for perception in perceptions:
+                for condition in conditions:
+                    cell_key = (strategy, robot, perception, condition)
+                    members = [rec.to_json() for rec in records if rec.key[:4] == cell_key]
+                    cells.append(
+                        dict(zip(KEY_FIELDS[:4], cell_key, strict=True))
+                        | aggregate(members, setups[(strategy, robot)])
+                    )
+    document: dict[str, Any] = {
+        "benchmark": "compare_strategies",
+        "grid": {
+            "strategies": list(strategies),
+            "robots": list(robots),
+            "perceptions": list(perceptions),
+            "conditions": {name: CONDITIONS[name] for name in conditions},
+            "seeds": list(seeds),
+            "blocks": blocks,
+            "perception_bias": list(bias),
+            "checkpoint": policy,
+        },
+        "notes": [COLLISION_NOTE, *notes],
+        "executed": len(todo),
+        "wall_time_s": wall,
+        "cells": cells,
+        "episodes": [
+            {k: v for k, v in record.to_json().items() if k != "trajectory"} for record in records
+        ],
+        "machine": {
+            "platform": platform.platform(),
+            "python": platform.python_version(),
+            "processor": platform.machine(),
+            "cpu_count": os.cpu_count(),
+            "workers": workers,
+        },
+        "command": list(command),
+    }
+    outputs = write_outputs(output, document, records, figures)
+    document["outputs"] = [str(path) for path in outputs]
+    atomic_write_text(output, json.dumps(document, indent=2) + "\n")
+    return document

@@ -1,0 +1,198 @@
+"""The tables and figures of a run: CSV, Markdown, the trajectory plots and the bar charts.
+
+Every file is written atomically next to the JSON output (``OUT.json`` → ``OUT.csv``,
+``OUT.md``, ``OUT.trajectory_<robot>_<strategy>.png``, ``OUT.bars_<condition>.png``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from hybrid_env.evaluation import COLLISION_FORCE, EpisodeRecord
+from skills.fileio import atomic_write, atomic_write_text
+
+FIGURE_CELL = ("position_only", "uniform16")
+"""(perception, condition) of the cell whose first episode per strategy gets a TCP path plot."""
+COLLISION_NOTE = f"collisions: episodes whose peak robot contact force exceeds {COLLISION_FORCE} N"
+
+
+def training_text(setup: dict[str, Any]) -> str:
+    """The training part of a setup effort as text (empty for the hand-written strategies)."""
+    if "training_env_steps" not in setup:
+        return ""
+    return (
+        f" + training: {setup['training_env_steps']} env steps, "
+        f"{setup['training_sim_s'] / 3600.0:.2f} simulated h, "
+        f"{setup['training_wall_s'] / 60.0:.0f} min"
+    )
+
+
+CSV_FIELDS: tuple[str, ...] = (
+    "strategy",
+    "robot",
+    "perception",
+    "condition",
+    "episodes",
+    "successes",
+    "success_rate",
+    "success_ci95_low",
+    "success_ci95_high",
+    "position_error_mm_median",
+    "position_error_mm_mean",
+    "orientation_error_deg_median",
+    "orientation_error_deg_mean",
+    "duration_s_median",
+    "duration_s_mean",
+    "path_length_m_median",
+    "path_length_m_mean",
+    "mean_squared_jerk_m2_s6_median",
+    "mean_squared_jerk_m2_s6_mean",
+    "peak_contact_force_n_median",
+    "peak_contact_force_n_max",
+    "collisions",
+    "compute_per_decision_ms_median",
+    "compute_per_decision_ms_mean",
+    "setup_configurations",
+    "setup_demonstrations",
+    "setup_demonstration_duration_s",
+    "setup_demonstration_path_length_m",
+)
+
+
+def _csv_row(cell: dict[str, Any]) -> dict[str, Any]:
+    """A cell flattened to the :data:`CSV_FIELDS`."""
+    setup = cell["setup"]
+    row = {name: cell[name] for name in CSV_FIELDS if name in cell}
+    row.update(
+        success_ci95_low=cell["success_ci95"][0],
+        success_ci95_high=cell["success_ci95"][1],
+        setup_configurations=len(setup["configurations"]),
+        setup_demonstrations=setup["demonstration_count"],
+        setup_demonstration_duration_s=setup["demonstration_duration_s"],
+        setup_demonstration_path_length_m=setup["demonstration_path_length_m"],
+    )
+    return row
+
+
+def markdown_table(cells: Sequence[dict[str, Any]]) -> str:
+    """The cells as a Markdown table (one row per cell)."""
+    header = (
+        "| strategy | robot | perception | offsets | assembled (95 % Wilson) | position error "
+        "median / mean (mm) | orientation error median (°) | simulated time (s) | TCP path (m) "
+        "| mean sq. jerk (m²/s⁶) | peak force max (N) | collisions | setup: configs / demos "
+        "(s, m) | compute per decision (ms) |"
+    )
+    lines = [header, "|" + " --- |" * 14]
+    for c in cells:
+        low, high = c["success_ci95"]
+        setup = c["setup"]
+        lines.append(
+            f"| {c['strategy']} | {c['robot']} | {c['perception']} | {c['condition']} "
+            f"| {c['successes']} / {c['episodes']} ({100 * low:.1f}–{100 * high:.1f} %) "
+            f"| {c['position_error_mm_median']:.2f} / {c['position_error_mm_mean']:.2f} "
+            f"| {c['orientation_error_deg_median']:.2f} | {c['duration_s_median']:.1f} "
+            f"| {c['path_length_m_median']:.2f} | {c['mean_squared_jerk_m2_s6_median']:.3g} "
+            f"| {c['peak_contact_force_n_max']:.1f} | {c['collisions']} "
+            f"| {len(setup['configurations'])} / {setup['demonstration_count']} "
+            f"({setup['demonstration_duration_s']:.1f} s, "
+            f"{setup['demonstration_path_length_m']:.2f} m){training_text(setup)} "
+            f"| {c['compute_per_decision_ms_median']:.1f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_outputs(
+    output: Path, document: dict[str, Any], records: Sequence[EpisodeRecord], figures: bool
+) -> list[Path]:
+    """Write the CSV, the Markdown table and (if ``figures``) the figures next to ``output``.
+
+    Args:
+        output: the JSON output file.
+        document: the run's JSON document (its ``cells``, ``notes`` and ``grid``).
+        records: the run's episodes; those of :data:`FIGURE_CELL` at the first seed that kept
+            their trajectory get a TCP path plot.
+        figures: write the PNG figures.
+
+    Returns:
+        The paths written.
+    """
+    cells = document["cells"]
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=CSV_FIELDS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(_csv_row(cell) for cell in cells)
+    written = [atomic_write_text(output.with_suffix(".csv"), buffer.getvalue())]
+    notes = "".join(f"- {note}\n" for note in document["notes"])
+    written.append(
+        atomic_write_text(output.with_suffix(".md"), markdown_table(cells) + "\n" + notes)
+    )
+    if not figures:
+        return written
+    from hybrid_env.envs.options import TrajectoryLog
+    from hybrid_env.plots import plot_trajectory
+
+    seeds = document["grid"]["seeds"]
+    for record in records:
+        if (
+            (record.perception, record.condition) == FIGURE_CELL
+            and record.seed == seeds[0]
+            and record.trajectory is not None
+        ):
+            log = TrajectoryLog(
+                positions=[np.asarray(p) for p in record.trajectory["positions"]],
+                kinds=list(record.trajectory["kinds"]),
+                quaternions=[np.asarray(q) for q in record.trajectory.get("quaternions", [])],
+            )
+            name = f"{output.stem}.trajectory_{record.robot}_{record.strategy}.png"
+            title = f"{record.strategy}, {record.robot}, position only, ±16 cm, seed {record.seed}"
+            written.append(plot_trajectory(log, output.with_name(name), title))
+    for condition in document["grid"]["conditions"]:
+        written.append(bar_chart(output, condition, cells))
+    return written
+
+
+def bar_chart(output: Path, condition: str, cells: Sequence[dict[str, Any]]) -> Path:
+    """A PNG of success rate (with Wilson interval) and median orientation error per cell of
+    ``condition``: ``OUT.bars_<condition>.png`` next to ``output``; returns its path.
+
+    The error bars reach from the interval's low to its high bound, clipped at zero length
+    (a bound a rounding error beyond the rate would make a negative one)."""
+    chosen = [cell for cell in cells if cell["condition"] == condition]
+    strategies = list(dict.fromkeys(cell["strategy"] for cell in chosen))
+    groups = list(dict.fromkeys((cell["robot"], cell["perception"]) for cell in chosen))
+    figure = Figure(figsize=(10, 4))
+    success_axes, orientation_axes = figure.subplots(1, 2)
+    width = 0.8 / max(len(strategies), 1)
+    x = np.arange(len(groups))
+    for index, strategy in enumerate(strategies):
+        row = {(c["robot"], c["perception"]): c for c in chosen if c["strategy"] == strategy}
+        rates = np.array([100 * row[g]["success_rate"] for g in groups])
+        low = np.array([100 * row[g]["success_ci95"][0] for g in groups])
+        high = np.array([100 * row[g]["success_ci95"][1] for g in groups])
+        offset = x + (index - (len(strategies) - 1) / 2) * width
+        below, above = np.clip(rates - low, 0.0, None), np.clip(high - rates, 0.0, None)
+        success_axes.bar(offset, rates, width, yerr=[below, above], capsize=3, label=strategy)
+        orientation_axes.bar(
+            offset, [row[g]["orientation_error_deg_median"] for g in groups], width, label=strategy
+        )
+    labels = [f"{robot}\n{perception}" for robot, perception in groups]
+    for axes, ylabel in (
+        (success_axes, "assembled (%), 95 % Wilson interval"),
+        (orientation_axes, "orientation error, median (°)"),
+    ):
+        axes.set_xticks(x, labels)
+        axes.set_ylabel(ylabel)
+        axes.legend(fontsize=8)
+    success_axes.set_ylim(0, 105)
+    figure.suptitle(f"goal offsets: {condition}")
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
+    path = output.with_name(f"{output.stem}.bars_{condition}.png")
+    return atomic_write(path, lambda handle: handle.write(buffer.getvalue()))

@@ -1,0 +1,109 @@
+"""The figures of a cell of episodes: success rate with its Wilson interval, medians, means.
+
+A cell is a set of episodes run under the same conditions (strategy, robot, perception, goal
+offsets); :func:`aggregate` takes their records in JSON form (:meth:`EpisodeRecord.to_json
+<hybrid_env.evaluation.records.EpisodeRecord.to_json>`, or any mapping with the fields of
+:func:`hybrid_env.evaluation.metrics.episode_metrics`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from scipy.stats import binomtest
+
+COLLISION_FORCE = 150.0
+"""Peak robot contact force (N) above which an episode counts as a collision."""
+CONFIDENCE_LEVEL = 0.95
+"""Confidence level of the success rate's Wilson score interval."""
+
+
+def wilson_interval(
+    successes: int, n: int, confidence_level: float = CONFIDENCE_LEVEL
+) -> tuple[float, float]:
+    """The Wilson score interval of ``successes`` out of ``n`` trials (fractions in [0, 1]).
+
+    Computed by :meth:`scipy.stats.binomtest(successes, n).proportion_ci
+    <scipy.stats._result_classes.BinomTestResult.proportion_ci>` (``method="wilson"``), whose
+    bounds are exactly 0 for no success and exactly 1 for all; (0, 1) when ``n`` is 0.
+    """
+    if n == 0:
+        return (0.0, 1.0)
+    interval = binomtest(successes, n).proportion_ci(
+        confidence_level=confidence_level, method="wilson"
+    )
+    return (float(interval.low), float(interval.high))
+
+
+def _finite(values: Sequence[float]) -> list[float]:
+    """The finite ``values``."""
+    return [value for value in values if math.isfinite(value)]
+
+
+def finite_median(values: Sequence[float]) -> float:
+    """Median of the finite ``values`` (NaN for none)."""
+    finite = _finite(values)
+    return float(np.median(finite)) if finite else math.nan
+
+
+def median_mean(values: Sequence[float]) -> tuple[float, float]:
+    """Median and mean of the finite ``values`` (NaN for none)."""
+    finite = _finite(values)
+    if not finite:
+        return (math.nan, math.nan)
+    return (float(np.median(finite)), float(np.mean(finite)))
+
+
+def aggregate(records: Sequence[Mapping[str, Any]], setup: dict[str, Any]) -> dict[str, Any]:
+    """The figures of one cell from its episode records (units in the field names).
+
+    Args:
+        records: the cell's episodes in JSON form; an episode that raised has an ``error``.
+        setup: what the strategy was taught, stored as the cell's ``setup``.
+
+    Returns:
+        ``episodes``, ``successes``, ``success_rate``, ``success_ci95`` ([low, high], the
+        :data:`CONFIDENCE_LEVEL` Wilson interval), ``errors`` (episodes that raised), the
+        median and mean of ``position_error_mm``, ``orientation_error_deg``, ``duration_s``,
+        ``path_length_m``, ``mean_squared_jerk_m2_s6``, ``peak_contact_force_n`` and
+        ``compute_per_decision_ms`` (as ``<name>_median``, ``<name>_mean``),
+        ``peak_contact_force_n_max``, ``collisions`` (peak force above
+        :data:`COLLISION_FORCE`) and ``setup``.
+    """
+    n = len(records)
+    successes = sum(record["success"] for record in records)
+    low, high = wilson_interval(successes, n)
+    position = [1000.0 * record["position_error"] for record in records]
+    orientation = [math.degrees(record["orientation_error"]) for record in records]
+    per_decision = [
+        1000.0 * record["compute_time"] / max(record["decisions"], 1) for record in records
+    ]
+    forces = [
+        record["peak_contact_force"]
+        for record in records
+        if math.isfinite(record["peak_contact_force"])
+    ]
+    cell: dict[str, Any] = {
+        "episodes": n,
+        "successes": successes,
+        "success_rate": successes / n if n else math.nan,
+        "success_ci95": [low, high],
+        "errors": sum("error" in record for record in records),
+    }
+    for name, values in (
+        ("position_error_mm", position),
+        ("orientation_error_deg", orientation),
+        ("duration_s", [record["duration"] for record in records]),
+        ("path_length_m", [record["path_length"] for record in records]),
+        ("mean_squared_jerk_m2_s6", [record["mean_squared_jerk"] for record in records]),
+        ("peak_contact_force_n", forces),
+        ("compute_per_decision_ms", per_decision),
+    ):
+        cell[f"{name}_median"], cell[f"{name}_mean"] = median_mean(values)
+    cell["peak_contact_force_n_max"] = float(max(forces)) if forces else math.nan
+    cell["collisions"] = sum(force > COLLISION_FORCE for force in forces)
+    cell["setup"] = setup
+    return cell

@@ -1,0 +1,128 @@
+"""One episode of the strategy comparison as its journal stores it, and the key of an episode.
+
+:class:`EpisodeRecord` is the typed record; its JSON form (:meth:`EpisodeRecord.to_json`) is the
+line the journal of ``benchmarks.compare_strategies`` holds per episode and the entry of the
+``episodes`` list of its JSON output. Records of earlier runs, written before the journal held
+``blocks``, ``perception_bias`` and ``checkpoint``, read with those fields' defaults.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import MISSING, dataclass, fields
+from typing import Any
+
+from hybrid_env.errors import HybridEnvError
+
+KEY_FIELDS: tuple[str, ...] = ("strategy", "robot", "perception", "condition", "seed")
+"""The fields that identify an episode."""
+Key = tuple[str, str, str, str, int]
+"""(strategy, robot, perception, condition, seed)."""
+NO_BIAS: tuple[float, float, float] = (0.0, 0.0, 0.0)
+"""A perception bias (m, world) of none."""
+OPTIONAL_FIELDS: tuple[str, ...] = ("error", "trajectory")
+"""The fields :meth:`EpisodeRecord.to_json` leaves out when they are None."""
+
+
+class EpisodeRecordError(HybridEnvError, ValueError):
+    """An episode record with a missing or unknown field."""
+
+
+def episode_key(record: Mapping[str, Any]) -> Key:
+    """The key that identifies an episode: (strategy, robot, perception, condition, seed).
+
+    Args:
+        record: a mapping with the :data:`KEY_FIELDS` (a record's JSON form, a task).
+    """
+    return (
+        str(record["strategy"]),
+        str(record["robot"]),
+        str(record["perception"]),
+        str(record["condition"]),
+        int(record["seed"]),
+    )
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """One episode of one strategy in one cell of the comparison grid.
+
+    Attributes:
+        strategy, robot, perception, condition, seed: the episode's key (:data:`KEY_FIELDS`).
+        success: every block ended in its slot.
+        position_error: final block position error (m), the worst block's; NaN if it raised.
+        orientation_error: final block orientation error (rad), the worst block's.
+        duration: simulated time of the episode (s).
+        compute_time: wall-clock time of the episode (s).
+        peak_contact_force: largest robot contact force (N).
+        path_length: length of the TCP path (m).
+        mean_squared_jerk: mean squared jerk of the TCP path (m²/s⁶).
+        decisions: behaviour-tree leaf results (or policy decisions).
+        tree_status, tree_reason, ticks: how the tree run ended (``"error"`` if it raised).
+        blocks_placed: blocks in their slots at the end.
+        blocks: blocks in the patch.
+        perception_bias: (3,) m, world, added to every position-only perception.
+        checkpoint: the policy of ``learned_options``, else None.
+        error: ``"<class>: <message>"`` of the exception the episode raised, else None.
+        trajectory: the TCP path (``positions``: [x, y, z] in m, world, every 10 ms;
+            ``kinds``: the option kind per point; ``quaternions``: w-x-y-z), when kept.
+    """
+
+    strategy: str
+    robot: str
+    perception: str
+    condition: str
+    seed: int
+    success: bool
+    position_error: float
+    orientation_error: float
+    duration: float
+    compute_time: float
+    peak_contact_force: float
+    path_length: float
+    mean_squared_jerk: float
+    decisions: int
+    tree_status: str
+    tree_reason: str
+    ticks: int
+    blocks_placed: int
+    blocks: int = 1
+    perception_bias: tuple[float, float, float] = NO_BIAS
+    checkpoint: str | None = None
+    error: str | None = None
+    trajectory: dict[str, Any] | None = None
+
+    @property
+    def key(self) -> Key:
+        """The episode's key (see :func:`episode_key`)."""
+        return episode_key(self.__dict__)
+
+    def to_json(self) -> dict[str, Any]:
+        """The record as plain JSON data, the fields in their declared order (``error`` and
+        ``trajectory`` only when set; ``perception_bias`` as a list)."""
+        data = {field.name: getattr(self, field.name) for field in fields(self)}
+        data["perception_bias"] = list(self.perception_bias)
+        for name in OPTIONAL_FIELDS:
+            if data[name] is None:
+                del data[name]
+        return data
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> EpisodeRecord:
+        """The record of its JSON form (:meth:`to_json`; fields with a default may be missing).
+
+        Raises:
+            EpisodeRecordError: a field missing or not a field of the record.
+        """
+        declared = fields(cls)
+        names = {field.name for field in declared}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise EpisodeRecordError(f"unknown episode record fields {unknown}")
+        missing = [f.name for f in declared if f.default is MISSING and f.name not in data]
+        if missing:
+            raise EpisodeRecordError(f"episode record lacks the fields {missing}")
+        values = dict(data)
+        if "perception_bias" in values:
+            values["perception_bias"] = tuple(values["perception_bias"])
+        return cls(**values)

@@ -1,0 +1,162 @@
+"""hybrid_env.evaluation: Wilson intervals, path metrics, episode metrics and episode records."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+
+from hybrid_env.evaluation import (
+    NO_BIAS,
+    EpisodeRecord,
+    EpisodeRecordError,
+    aggregate,
+    episode_metrics,
+    finite_median,
+    mean_squared_jerk,
+    median_mean,
+    path_length,
+    wilson_interval,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+RECORD: dict[str, Any] = {
+    "strategy": "hybrid",
+    "robot": "iiwa14",
+    "perception": "position_only",
+    "condition": "uniform16",
+    "seed": 3,
+    "success": True,
+    "position_error": 0.0012,
+    "orientation_error": 0.004,
+    "duration": 21.5,
+    "compute_time": 6.25,
+    "peak_contact_force": 41.0,
+    "path_length": 3.1,
+    "mean_squared_jerk": 12.5,
+    "decisions": 9,
+    "tree_status": "success",
+    "tree_reason": "assembled",
+    "ticks": 12,
+    "blocks_placed": 1,
+    "blocks": 1,
+    "perception_bias": [0.04, -0.032, 0.0],
+    "checkpoint": None,
+    "trajectory": {"positions": [[0.0, 0.1, 0.2]], "kinds": ["reach"], "quaternions": []},
+}
+"""A journal line of a successful episode that kept its trajectory, as the benchmark writes it."""
+
+
+@pytest.mark.parametrize(
+    ("successes", "n", "low", "high"),
+    [(5, 10, 0.2366, 0.7634), (1, 20, 0.0089, 0.2361), (19, 20, 0.7639, 0.9911)],
+)
+def test_wilson_interval_matches_published_values(
+    successes: int, n: int, low: float, high: float
+) -> None:
+    interval = wilson_interval(successes, n)
+    assert interval == pytest.approx((low, high), abs=1e-4)
+    assert all(type(bound) is float for bound in interval)
+
+
+def test_wilson_bounds_are_exact_at_none_and_all() -> None:
+    assert wilson_interval(10, 10) == (pytest.approx(0.7225, abs=1e-4), 1.0)
+    assert wilson_interval(10, 10)[1] == 1.0  # the hand-written formula gave 0.9999999999999999
+    assert wilson_interval(60, 60)[1] == 1.0
+    assert wilson_interval(100, 100) == (pytest.approx(0.963, abs=5e-4), 1.0)
+    assert wilson_interval(0, 10) == (0.0, pytest.approx(0.2775, abs=1e-4))
+    assert wilson_interval(0, 100)[0] == 0.0
+    assert wilson_interval(0, 0) == (0.0, 1.0)
+
+
+def test_path_length_and_jerk_of_known_paths() -> None:
+    t = np.arange(0.0, 1.0, 0.01)
+    line = np.stack([t, 0 * t, 0 * t], axis=1)
+    assert path_length(line) == pytest.approx(t[-1])
+    cubic = np.stack([t**3, 0 * t, 0 * t], axis=1)
+    assert mean_squared_jerk(cubic) == pytest.approx(36.0)
+    assert mean_squared_jerk(line) == pytest.approx(0.0, abs=1e-12)
+    assert path_length(line[:1]) == 0.0 and mean_squared_jerk(line[:3]) == 0.0
+
+
+def test_episode_metrics_of_a_result() -> None:
+    t = np.arange(0.0, 1.0, 0.01)
+    positions = [np.array([value, 0.0, 0.0]) for value in t]
+    run = SimpleNamespace(status="success", reason="done", ticks=7, log=("a", "b", "c"))
+    result = SimpleNamespace(
+        success=np.True_,
+        position_error=0.002,
+        orientation_error=0.01,
+        duration=20.0,
+        compute_time=4.0,
+        peak_contact_force=np.float64(55.0),
+        run=run,
+        trajectory=SimpleNamespace(positions=positions),
+        blocks_placed=1,
+    )
+    metrics = episode_metrics(result)  # type: ignore[arg-type]
+    assert list(metrics) == list(RECORD)[5:18]
+    assert metrics["success"] is True and metrics["decisions"] == 3 and metrics["ticks"] == 7
+    assert metrics["path_length"] == pytest.approx(t[-1])
+    assert type(metrics["peak_contact_force"]) is float
+
+
+def test_medians_and_means_skip_non_finite_values() -> None:
+    assert median_mean([1.0, math.nan, 3.0, math.inf]) == (2.0, 2.0)
+    assert finite_median([1.0, math.nan, 5.0, 6.0]) == 5.0
+    assert all(math.isnan(value) for value in median_mean([math.nan]))
+    assert math.isnan(finite_median([]))
+
+
+def test_a_record_round_trips_its_json_exactly() -> None:
+    record = EpisodeRecord.from_json(RECORD)
+    assert record.perception_bias == (0.04, -0.032, 0.0)
+    assert record.key == ("hybrid", "iiwa14", "position_only", "uniform16", 3)
+    data = record.to_json()
+    assert data == RECORD and list(data) == list(RECORD)
+    assert json.dumps(data) == json.dumps(RECORD)
+    failed = {k: v for k, v in RECORD.items() if k != "trajectory"}
+    failed |= {"success": False, "position_error": math.nan, "error": "RuntimeError: boom"}
+    again = EpisodeRecord.from_json(failed).to_json()
+    assert json.dumps(again) == json.dumps(failed)
+
+
+def test_the_committed_results_read_as_records() -> None:
+    current = json.loads((ROOT / "docs" / "results" / "learned_bias.json").read_text())
+    for episode in current["episodes"]:
+        assert json.dumps(EpisodeRecord.from_json(episode).to_json()) == json.dumps(episode)
+    # written before the journal held the perception bias and the checkpoint
+    earlier = json.loads((ROOT / "docs" / "results" / "patch3.json").read_text())
+    for episode in earlier["episodes"]:
+        record = EpisodeRecord.from_json(episode)
+        assert record.perception_bias == NO_BIAS and record.checkpoint is None
+        assert record.to_json() == episode | {
+            "perception_bias": [0.0, 0.0, 0.0],
+            "checkpoint": None,
+        }
+
+
+def test_a_record_with_a_missing_or_unknown_field_is_refused() -> None:
+    with pytest.raises(EpisodeRecordError, match=r"lacks the fields \['ticks'\]"):
+        EpisodeRecord.from_json({k: v for k, v in RECORD.items() if k != "ticks"})
+    with pytest.raises(EpisodeRecordError, match=r"unknown episode record fields \['colour'\]"):
+        EpisodeRecord.from_json(RECORD | {"colour": "red"})
+
+
+def test_a_cell_aggregates_its_records() -> None:
+    failed = EpisodeRecord.from_json(RECORD | {"success": False, "peak_contact_force": 200.0})
+    records = [RECORD, failed.to_json(), RECORD | {"position_error": math.nan, "error": "E: x"}]
+    cell = aggregate(records, setup={"configurations": []})
+    assert cell["episodes"] == 3 and cell["successes"] == 2 and cell["errors"] == 1
+    assert cell["success_ci95"] == list(wilson_interval(2, 3))
+    assert cell["position_error_mm_median"] == pytest.approx(1.2)
+    assert cell["collisions"] == 1 and cell["peak_contact_force_n_max"] == 200.0
+    assert cell["compute_per_decision_ms_median"] == pytest.approx(1000.0 * 6.25 / 9)
+    empty = aggregate([], setup={})
+    assert empty["episodes"] == 0 and math.isnan(empty["success_rate"])
+    assert empty["success_ci95"] == [0.0, 1.0]
