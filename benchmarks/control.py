@@ -15,9 +15,9 @@ Usage::
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -39,6 +39,7 @@ from hybrid_env.control import (
 )
 from hybrid_env.robot import ARM_JOINTS, FINGER_JOINT, Robot
 from hybrid_env.scene import HOME_Q, ROBOT_PREFIX, TABLE_TOP, Scene, build_scene
+from skills.cli import make_parser, run_main
 
 ROBOTS = ("iiwa14", "iiwa7")
 SPEED = 0.25
@@ -344,7 +345,8 @@ def step_response(scene: Scene, damping: str) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> dict[str, object]:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """Run the benchmark, print the figures and write the JSON file if asked; returns them."""
+    parser = make_parser("benchmarks.control", __doc__)
     parser.add_argument("--json", type=Path, help="write the figures to this JSON file")
     parser.add_argument("--quick", action="store_true", help="iiwa14 only, shorter timing")
     args = parser.parse_args(argv)
@@ -404,4 +406,4 @@ def print_figures(name: str, figures: dict) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

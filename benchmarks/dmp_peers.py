@@ -20,10 +20,10 @@ Usage: ``python -m benchmarks.dmp_peers [--quick] --json OUT.json``
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -34,6 +34,7 @@ import torch
 from matplotlib.figure import Figure
 
 from skills import spatial as quat
+from skills.cli import make_parser, run_main
 from skills.dmp import CartesianDMP
 from skills.dmp.batch import batch_rollout
 from skills.fileio import atomic_write, atomic_write_text
@@ -252,7 +253,7 @@ def print_table(report: dict[str, Any]) -> None:
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     """Run the benchmark, print a table and write the JSON file (and the PNG beside it)."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = make_parser("benchmarks.dmp_peers", __doc__)
     parser.add_argument("--quick", action="store_true", help="fewer repeats and basis counts")
     parser.add_argument("--json", type=Path, required=True, help="output JSON file")
     args = parser.parse_args(argv)
@@ -338,4 +339,4 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

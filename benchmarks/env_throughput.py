@@ -15,9 +15,9 @@ Usage: ``python -m benchmarks.env_throughput [--quick] --json OUT.json``
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -26,6 +26,7 @@ import numpy as np
 
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.scene import build_scene
+from skills.cli import make_parser, run_main
 from skills.fileio import atomic_write_text
 
 
@@ -90,7 +91,7 @@ def env_rates(robot: str, env_steps: int, repeats: int) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> dict[str, object]:
     """Run the benchmark, print a table and write the JSON file."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = make_parser("benchmarks.env_throughput", __doc__)
     parser.add_argument("--quick", action="store_true", help="fewer steps and repeats")
     parser.add_argument("--json", type=Path, required=True, help="output JSON file")
     args = parser.parse_args(argv)
@@ -128,4 +129,4 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

@@ -19,9 +19,9 @@ Usage: ``python -m benchmarks.planning [--quick] --json OUT.json``
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -31,6 +31,7 @@ import numpy as np
 from hybrid_env.collision import WorkCellChecker, sample_free_configurations
 from hybrid_env.robot import ARM_JOINTS
 from hybrid_env.scene import build_scene
+from skills.cli import make_parser, run_main
 from skills.configurations import ConfigurationStore
 from skills.fileio import atomic_write_text
 from skills.planning import (
@@ -161,7 +162,7 @@ def _print_table(report: dict[str, object]) -> None:
 
 def main(argv: list[str] | None = None) -> dict[str, object]:
     """Run the benchmark, print a table and write the JSON file; returns the report."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = make_parser("benchmarks.planning", __doc__)
     parser.add_argument("--quick", action="store_true", help="few starts, for a smoke test")
     parser.add_argument("--json", type=Path, required=True, help="output JSON file")
     args = parser.parse_args(argv)
@@ -210,4 +211,4 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

@@ -60,10 +60,10 @@ Usage: ``python -m benchmarks.policy_search [--quick] --json OUT.json`` (``--qui
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import platform
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -80,6 +80,7 @@ from optimisation.evaluation import KinematicEvaluator, PositionRollout
 from optimisation.gradient import Adam
 from optimisation.session import optimise
 from optimisation.updaters import CMAES, PIBB, CovarianceRule, PoWER, Updater
+from skills.cli import make_parser, run_main
 from skills.fileio import atomic_write_text
 
 DURATION = 0.5
@@ -253,7 +254,7 @@ def table(report: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     """Run the benchmark, print the table and write the JSON file."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = make_parser("benchmarks.policy_search", __doc__)
     parser.add_argument("--quick", action="store_true", help="3 seeds instead of 10")
     parser.add_argument("--json", type=Path, required=True, help="output JSON file")
     args = parser.parse_args(argv)
@@ -278,4 +279,4 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

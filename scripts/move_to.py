@@ -52,6 +52,7 @@ from hybrid_env.reach import ReachOutcome, TrajectoryFollower
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q
 from scripts.store_configuration import has_display
+from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.errors import FileFormatError
 from skills.planning import JointSpacePlanner, PlannerSettings, PlanResult, TimedPath, seed_ompl
@@ -71,10 +72,6 @@ VIEWER_FPS = 60
 FrameCallback = Callable[[], None]
 
 
-class CommandError(Exception):
-    """A rejected name, file or option, or a failed plan or execution; the message says why."""
-
-
 def default_file(robot: str) -> Path:
     """The configuration file of ``robot``: ``configs/configurations/<robot>.yaml``."""
     return CONFIG_DIR / f"{robot}.yaml"
@@ -92,17 +89,17 @@ def open_store(env: IiwaBlockAssemblyEnv, path: Path) -> ConfigurationStore:
     """The configuration store of the env's robot in ``path``.
 
     Raises:
-        CommandError: the file is missing, invalid or for another robot.
+        CommandFailedError: the file is missing, invalid or for another robot.
     """
     robot = env.scene.robot
     if not path.is_file():
-        raise CommandError(f"no configuration file {path}")
+        raise CommandFailedError(f"no configuration file {path}")
     try:
         return ConfigurationStore(
             path, robot.name, ARM_JOINTS, robot.limits.lower, robot.limits.upper
         )
     except (ConfigurationError, FileFormatError) as exc:
-        raise CommandError(str(exc)) from exc
+        raise CommandFailedError(str(exc)) from exc
 
 
 def valid_names(store: ConfigurationStore) -> str:
@@ -114,7 +111,7 @@ def ask_name(store: ConfigurationStore, stdin: TextIO) -> str:
     """Read a stored configuration's name from ``stdin``, asking again while it is unknown.
 
     Raises:
-        CommandError: ``stdin`` ended before a valid name was given.
+        CommandFailedError: ``stdin`` ended before a valid name was given.
     """
     print(f"configurations: {valid_names(store)}")
     while True:
@@ -122,7 +119,7 @@ def ask_name(store: ConfigurationStore, stdin: TextIO) -> str:
         line = stdin.readline()
         if not line:
             print()
-            raise CommandError("no configuration name given (end of input)")
+            raise CommandFailedError("no configuration name given (end of input)")
         name = line.strip()
         if name in store:
             return name
@@ -133,10 +130,10 @@ def configuration(store: ConfigurationStore, name: str, what: str) -> np.ndarray
     """Joint positions (rad) stored under ``name``.
 
     Raises:
-        CommandError: ``name`` is not stored.
+        CommandFailedError: ``name`` is not stored.
     """
     if name not in store:
-        raise CommandError(
+        raise CommandFailedError(
             f"unknown {what} configuration {name!r} in {store.path}; "
             f"valid names: {valid_names(store)}"
         )
@@ -303,12 +300,14 @@ def run(args: argparse.Namespace, stdin: TextIO) -> None:
     """Carry out the parsed command.
 
     Raises:
-        CommandError: a rejected name, file or option, a failed plan or a failed execution.
+        CommandFailedError: a rejected name, file or option, a failed plan or a failed execution.
     """
     if args.viewer and not has_display():
-        raise CommandError("--viewer needs a display (DISPLAY is not set); use --video PATH.mp4")
+        raise CommandFailedError(
+            "--viewer needs a display (DISPLAY is not set); use --video PATH.mp4"
+        )
     if args.video is not None and args.video.suffix.lower() != ".mp4":
-        raise CommandError(f"--video must name an .mp4 file, got {args.video}")
+        raise CommandFailedError(f"--video must name an .mp4 file, got {args.video}")
     if args.seed is not None:
         seed_ompl(args.seed)
     env = make_env(args.robot, args.seed)
@@ -322,24 +321,20 @@ def run(args: argparse.Namespace, stdin: TextIO) -> None:
         result = plan(env, start, goal)
         report_plan(result)
         if result.trajectory is None:
-            raise CommandError(f"planning failed: {result.status.value}: {result.reason}")
+            raise CommandFailedError(f"planning failed: {result.status.value}: {result.reason}")
         outcome = run_execution(env, result.trajectory, args)
         if not outcome.success:
-            raise CommandError(f"execution failed: {outcome.reason}")
+            raise CommandFailedError(f"execution failed: {outcome.reason}")
     finally:
         env.close()
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m scripts.move_to",
-        description=__doc__.splitlines()[0],
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    parser = make_parser("scripts.move_to", __doc__)
     parser.add_argument("name", nargs="?", help="the goal configuration (asked for if omitted)")
-    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14")
+    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14", help="the robot")
     parser.add_argument("--file", type=Path, help="configuration file (default per robot)")
-    parser.add_argument("--start", default="home", help="start configuration (default home)")
+    parser.add_argument("--start", default="home", help="start configuration")
     output = parser.add_mutually_exclusive_group()
     output.add_argument("--viewer", action="store_true", help="show the execution in the viewer")
     output.add_argument("--video", type=Path, metavar="PATH.mp4", help="render it to an mp4")
@@ -349,13 +344,12 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (see the module docstring)."""
-    args = _parser().parse_args(argv)
-    try:
-        run(args, sys.stdin)
-    except CommandError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    return 0
+    return run_main(_main, argv)
+
+
+def _main(argv: list[str] | None) -> None:
+    """Parse the command line and carry it out."""
+    run(_parser().parse_args(argv), sys.stdin)
 
 
 if __name__ == "__main__":

@@ -31,7 +31,6 @@ each σ (in the config's unit) around the initial DMP, plots them side by side i
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -65,6 +64,7 @@ from optimisation.evaluation import (
 )
 from optimisation.plots import plot_learning_curve, plot_rollouts, plot_trajectories
 from optimisation.session import LearningSession, UpdateRecord
+from skills.cli import CommandFailedError, make_parser, run_main
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
 from skills.errors import SkillsError
@@ -378,8 +378,19 @@ def run(config: OptimisationConfig, updates: int) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command-line entry point; returns the exit status."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """Command-line entry point; returns the exit status (2 for an invalid config or flag, 1 for
+    a run that failed)."""
+    return run_main(_main, argv)
+
+
+def _main(argv: list[str] | None) -> None:
+    """Parse the command line, then explore or run the learning session.
+
+    Raises:
+        ConfigError: an invalid config or flag.
+        CommandFailedError: the run failed (an error of the optimisation or the skills).
+    """
+    parser = make_parser("scripts.optimise_dmp", __doc__)
     parser.add_argument("config", type=Path, help="optimisation config (YAML)")
     parser.add_argument("--updates", type=int, help="run to this many updates (default: config)")
     parser.add_argument(
@@ -387,32 +398,26 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    try:
-        config = load_config(args.config)
-        sigmas = None
-        if args.explore is not None:
-            try:
-                sigmas = [float(s) for s in args.explore.split(",")]
-            except ValueError as exc:
-                raise ConfigError(f"--explore must list numbers, got {args.explore!r}") from exc
-            if not sigmas or any(not s > 0 for s in sigmas):
-                raise ConfigError(f"--explore values must be > 0, got {args.explore!r}")
-        if args.updates is not None and args.updates < 0:
-            raise ConfigError(f"--updates must be >= 0, got {args.updates}")
-    except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    config = load_config(args.config)
+    sigmas = None
+    if args.explore is not None:
+        try:
+            sigmas = [float(s) for s in args.explore.split(",")]
+        except ValueError as exc:
+            raise ConfigError(f"--explore must list numbers, got {args.explore!r}") from exc
+        if not sigmas or any(not s > 0 for s in sigmas):
+            raise ConfigError(f"--explore values must be > 0, got {args.explore!r}")
+    if args.updates is not None and args.updates < 0:
+        raise ConfigError(f"--updates must be >= 0, got {args.updates}")
     try:
         if sigmas is not None:
             dmp, reference, _ = load_source(config)
             path = explore(config, dmp, WeightLayout(dmp.weights, config.dims), reference, sigmas)
             print(f"exploration rollouts in {path}")
-            return 0
+            return
         run(config, config.updates if args.updates is None else args.updates)
     except (OptimisationError, SkillsError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    return 0
+        raise CommandFailedError(str(exc)) from exc
 
 
 if __name__ == "__main__":

@@ -12,30 +12,28 @@ as ``<out>/<name>.json``.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
-from hybrid_env.errors import HybridEnvError
 from hybrid_env.training.curves import LearningCurve, plot_curves
-from skills.errors import FileFormatError
+from skills.cli import make_parser, run_main
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    """Run the command line; returns the exit status (2 for an unreadable curve)."""
+    return run_main(_main, argv)
+
+
+def _main(argv: list[str] | None) -> None:
+    """Parse the command line, copy the curves and plot them."""
+    parser = make_parser("scripts.plot_learning_curves", __doc__)
     parser.add_argument("curves", nargs="+", type=Path, help="curve.json files of runs")
     parser.add_argument("--out", type=Path, required=True, help="the output folder")
     args = parser.parse_args(argv)
-    try:
-        curves = [LearningCurve.load(path) for path in args.curves]
-    except (HybridEnvError, FileFormatError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    curves = [LearningCurve.load(path) for path in args.curves]
     for curve in curves:
         curve.save(args.out / f"{curve.name}.json")
     print(plot_curves(curves, args.out / "learning_curves.png"))
-    return 0
 
 
 if __name__ == "__main__":

@@ -49,6 +49,7 @@ from hybrid_env.demonstrator import (
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import Scene
+from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.demonstrations import Demonstration
 from skills.errors import FileFormatError
@@ -56,10 +57,6 @@ from skills.errors import FileFormatError
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG_DIR = ROOT / "configs" / "configurations"
 DEMONSTRATION_DIR = ROOT / "configs" / "demonstrations"
-
-
-class CommandError(Exception):
-    """A failed recording or a rejected file; the message says why."""
 
 
 def default_out(robot: str, kind: str) -> Path:
@@ -75,18 +72,18 @@ def load_configurations(scene: Scene, path: Path | None = None) -> dict[str, np.
         path: the configuration file; default ``configs/configurations/<robot>.yaml``.
 
     Raises:
-        CommandError: the file is missing, corrupt or of another robot.
+        CommandFailedError: the file is missing, corrupt or of another robot.
     """
     robot = scene.robot
     path = CONFIG_DIR / f"{robot.name}.yaml" if path is None else path
     if not path.is_file():
-        raise CommandError(f"configuration file {path} does not exist")
+        raise CommandFailedError(f"configuration file {path} does not exist")
     limits = robot.limits
     try:
         store = ConfigurationStore(path, robot.name, ARM_JOINTS, limits.lower, limits.upper)
         return {name: store.get(name) for name in store.names()}
     except (ConfigurationError, FileFormatError) as exc:
-        raise CommandError(str(exc)) from exc
+        raise CommandFailedError(str(exc)) from exc
 
 
 def summary(demonstration: Demonstration) -> str:
@@ -110,12 +107,8 @@ def _seed(text: str) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m scripts.record_demonstration",
-        description=__doc__.splitlines()[0],
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14")
+    parser = make_parser("scripts.record_demonstration", __doc__)
+    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14", help="the robot")
     parser.add_argument("--kind", choices=KINDS, required=True, help="what is demonstrated")
     parser.add_argument("--seed", type=_seed, default=0, help="seed of the simulated operator")
     parser.add_argument("--out", type=Path, help="demonstration file (default per robot, kind)")
@@ -138,7 +131,7 @@ def run(args: argparse.Namespace) -> None:
     """Record as the parsed arguments say.
 
     Raises:
-        CommandError: a failed recording or a rejected file.
+        CommandFailedError: a failed recording or a rejected file.
     """
     out = args.out or default_out(args.robot, args.kind)
     env = IiwaBlockAssemblyEnv(robot=args.robot)
@@ -146,7 +139,7 @@ def run(args: argparse.Namespace) -> None:
         configurations = load_configurations(env.scene, args.configurations)
         start = START_CONFIGURATIONS[args.kind]
         if start not in configurations:
-            raise CommandError(f"the configuration file of {args.robot} lacks {start!r}")
+            raise CommandFailedError(f"the configuration file of {args.robot} lacks {start!r}")
         env.reset(seed=args.seed)
         if args.interactive:
             demonstration = teach_interactive(
@@ -159,7 +152,7 @@ def run(args: argparse.Namespace) -> None:
             args.kind, env, configurations, args.seed, sample_rate=args.sample_rate
         )
     except (DemonstratorError, TeachingError, NoDisplayError) as exc:
-        raise CommandError(str(exc)) from exc
+        raise CommandFailedError(str(exc)) from exc
     finally:
         env.close()
     result.demonstration.save(out)
@@ -170,13 +163,12 @@ def run(args: argparse.Namespace) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (see the module docstring)."""
-    args = _parser().parse_args(argv)
-    try:
-        run(args)
-    except (CommandError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    return 0
+    return run_main(_main, argv, failures=(OSError,))
+
+
+def _main(argv: list[str] | None) -> None:
+    """Parse the command line and record."""
+    run(_parser().parse_args(argv))
 
 
 if __name__ == "__main__":

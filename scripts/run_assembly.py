@@ -20,9 +20,9 @@ It prints a success summary. Usage::
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -38,6 +38,7 @@ from hybrid_env.plots import plot_trajectory
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.scene import Scene, build_scene
 from hybrid_env.strategies import STRATEGIES, EpisodeResult, run_episode
+from skills.cli import make_parser, run_main
 from skills.fileio import atomic_write, atomic_write_text
 
 VIDEO_FPS = 20
@@ -152,18 +153,25 @@ def episode_summary(result: EpisodeResult) -> dict[str, object]:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the assembly, write the outputs, print the summary; 0 if every episode succeeded."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14")
-    parser.add_argument("--strategy", choices=STRATEGIES, default="hybrid")
-    parser.add_argument("--perception", choices=PERCEPTION_MODES, default="position_only")
+    return run_main(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
+    """Parse the command line and run the episodes; 0 if every one succeeded, else 1."""
+    parser = make_parser("scripts.run_assembly", __doc__)
+    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14", help="the robot")
+    parser.add_argument("--strategy", choices=STRATEGIES, default="hybrid", help="the strategy")
+    parser.add_argument(
+        "--perception", choices=PERCEPTION_MODES, default="position_only", help="the perception"
+    )
     parser.add_argument("--offset", type=float, default=0.16, help="± feeder/site offset (m)")
     parser.add_argument("--blocks", type=int, default=1, help="blocks of the patch (1 to 4)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--episodes", type=int, default=1)
-    parser.add_argument("--no-video", action="store_true")
-    parser.add_argument("--width", type=int, default=480)
-    parser.add_argument("--height", type=int, default=360)
-    parser.add_argument("--out", type=Path, default=Path("outputs"))
+    parser.add_argument("--seed", type=int, default=0, help="the first episode's seed")
+    parser.add_argument("--episodes", type=int, default=1, help="episodes, seeds SEED, SEED+1...")
+    parser.add_argument("--no-video", action="store_true", help="write no video")
+    parser.add_argument("--width", type=int, default=480, help="image width (pixels)")
+    parser.add_argument("--height", type=int, default=360, help="image height (pixels)")
+    parser.add_argument("--out", type=Path, default=Path("outputs"), help="the output folder")
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.offset < 0 or not 1 <= args.blocks <= 4:
         parser.error("--episodes must be >= 1, --offset >= 0 and --blocks from 1 to 4")
@@ -218,4 +226,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

@@ -57,6 +57,7 @@ from hybrid_env.collision import JointInputError, WorkCellChecker
 from hybrid_env.grasping import grasp_tcp_in_block
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q, Scene, build_scene
+from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.errors import FileFormatError
 from skills.planning import IKSolver
@@ -74,10 +75,6 @@ DEFAULT_DAMPING = 3.0
 """Joint damping (N·m·s/rad) added by gravity-compensation mode to the model's own."""
 
 
-class CommandError(Exception):
-    """A rejected value or file; the message says why and nothing was written."""
-
-
 def default_file(robot: str) -> Path:
     """The configuration file of ``robot``: ``configs/configurations/<robot>.yaml``."""
     return CONFIG_DIR / f"{robot}.yaml"
@@ -89,7 +86,7 @@ def open_store(scene: Scene, path: Path) -> ConfigurationStore:
     try:
         return ConfigurationStore(path, scene.robot.name, ARM_JOINTS, limits.lower, limits.upper)
     except (ConfigurationError, FileFormatError) as exc:
-        raise CommandError(str(exc)) from exc
+        raise CommandFailedError(str(exc)) from exc
 
 
 def solve_tcp_pose(scene: Scene, position: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
@@ -101,16 +98,16 @@ def solve_tcp_pose(scene: Scene, position: np.ndarray, quaternion: np.ndarray) -
         quaternion: TCP orientation (w, x, y, z).
 
     Raises:
-        CommandError: the IK did not converge (out of reach or blocked by joint limits) or the
+        CommandFailedError: the IK did not converge (out of reach or blocked by joint limits) or the
             target is not a finite pose.
     """
     solver = IKSolver(scene.robot.model, scene.robot.tcp_frame, rest=HOME_Q)
     try:
         result = solver.solve_pose(position, quaternion, HOME_Q)
     except ValueError as exc:
-        raise CommandError(f"invalid TCP pose: {exc}") from exc
+        raise CommandFailedError(f"invalid TCP pose: {exc}") from exc
     if not result.success:
-        raise CommandError(
+        raise CommandFailedError(
             f"no configuration reaches the TCP pose {list(position)}, {list(quaternion)}: "
             f"{result.reason}"
         )
@@ -131,7 +128,7 @@ def preset_configuration(scene: Scene, name: str) -> np.ndarray:
     """Joint positions (rad) of preset ``name`` (see the module docstring).
 
     Raises:
-        CommandError: the IK failed or the configuration lacks :data:`PRESET_MARGIN` from the
+        CommandFailedError: the IK failed or the configuration lacks :data:`PRESET_MARGIN` from the
             work cell with the gripper closed or open.
     """
     q = HOME_Q.copy() if name == "home" else solve_tcp_pose(scene, *preset_tcp_pose(scene, name))
@@ -142,7 +139,7 @@ def preset_configuration(scene: Scene, name: str) -> np.ndarray:
         contacts = checker.contacts(q, margin=PRESET_MARGIN)
         if contacts:
             pairs = "; ".join(str(contact) for contact in contacts)
-            raise CommandError(
+            raise CommandFailedError(
                 f"preset {name!r} lacks {PRESET_MARGIN} m clearance with the finger at "
                 f"{opening} m: {pairs}"
             )
@@ -155,22 +152,22 @@ def store(
     """Store ``q`` under ``name`` after checking it against the work cell; print what was stored.
 
     Raises:
-        CommandError: an invalid name or value, or ``q`` in collision without ``force``.
+        CommandFailedError: an invalid name or value, or ``q`` in collision without ``force``.
     """
     try:
         contacts = WorkCellChecker(scene).contacts(q)
     except JointInputError as exc:
-        raise CommandError(str(exc)) from exc
+        raise CommandFailedError(str(exc)) from exc
     if contacts and not force:
         pairs = "; ".join(str(contact) for contact in contacts)
-        raise CommandError(
+        raise CommandFailedError(
             f"configuration {name!r} collides with the work cell ({pairs}); "
             "use --allow-collision to store it anyway"
         )
     try:
         entry = configurations.store(name, q)
     except (ConfigurationError, FileFormatError) as exc:
-        raise CommandError(str(exc)) from exc
+        raise CommandFailedError(str(exc)) from exc
     position, quaternion = scene.robot.tcp_pose(entry.joints)
     print(f"stored {name!r} in {configurations.path}")
     print(f"  joints (rad): {_format(entry.joints)}")
@@ -247,7 +244,7 @@ def interactive(
                 requested.clear()
                 try:
                     store(scene, configurations, name, q, force=force)
-                except CommandError as exc:
+                except CommandFailedError as exc:
                     print(f"not stored: {exc}", file=sys.stderr)
             viewer.sync()
             remaining = frame_steps * model.opt.timestep - (time.perf_counter() - began)
@@ -256,13 +253,9 @@ def interactive(
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m scripts.store_configuration",
-        description=__doc__.splitlines()[0],
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    parser = make_parser("scripts.store_configuration", __doc__)
     parser.add_argument("name", nargs="?", help="the configuration's name (a Python identifier)")
-    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14")
+    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14", help="the robot")
     parser.add_argument("--file", type=Path, help="configuration file (default per robot)")
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--joints", type=float, nargs=7, metavar="Q", help="joint positions (rad)")
@@ -292,7 +285,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     """Carry out the parsed command.
 
     Raises:
-        CommandError: a rejected value or file.
+        CommandFailedError: a rejected value or file.
     """
     scene = build_scene(robot=args.robot, n_blocks=1, block_seed=0)
     configurations = open_store(scene, args.file or default_file(args.robot))
@@ -305,7 +298,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
         try:
             configurations.remove(args.remove)
         except (ConfigurationError, FileFormatError) as exc:
-            raise CommandError(str(exc)) from exc
+            raise CommandFailedError(str(exc)) from exc
         print(f"removed {args.remove!r} from {configurations.path}")
         return
     name = args.name or args.preset
@@ -329,14 +322,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (see the module docstring)."""
+    return run_main(_main, argv)
+
+
+def _main(argv: list[str] | None) -> None:
+    """Parse the command line and carry it out."""
     parser = _parser()
-    args = parser.parse_args(argv)
-    try:
-        run(args, parser)
-    except CommandError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    return 0
+    run(parser.parse_args(argv), parser)
 
 
 if __name__ == "__main__":

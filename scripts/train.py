@@ -22,25 +22,27 @@ last checkpoint and the last evaluation's success rate.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from typing import Any
 
 import yaml
 
-from hybrid_env.errors import HybridEnvError
 from hybrid_env.training.config import load_config
 from hybrid_env.training.session import train
-from skills.errors import FileFormatError
+from skills.cli import CommandError, make_parser, run_main
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
-    """``["a.b=1", "c=x"]`` as the nested mapping ``{"a": {"b": 1}, "c": "x"}``."""
+    """``["a.b=1", "c=x"]`` as the nested mapping ``{"a": {"b": 1}, "c": "x"}``.
+
+    Raises:
+        CommandError: an item that is not ``KEY=VALUE``.
+    """
     overrides: dict[str, Any] = {}
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key:
-            raise argparse.ArgumentTypeError(f"--set expects KEY=VALUE, got {item!r}")
+            raise CommandError(f"--set expects KEY=VALUE, got {item!r}")
         node = overrides
         *parents, leaf = key.split(".")
         for part in parents:
@@ -50,19 +52,26 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    """Run the command line; returns the exit status (2 for an invalid config or flag)."""
+    return run_main(_main, argv)
+
+
+def _main(argv: list[str] | None) -> None:
+    """Parse the command line, train and print the last checkpoint and evaluation."""
+    parser = make_parser("scripts.train", __doc__)
     parser.add_argument("--config", required=True, help="a training config (YAML)")
     parser.add_argument("--resume", help="'latest' or a checkpoint .zip to continue from")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config entry (dotted KEY, VALUE read as YAML); repeatable",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
-    try:
-        config = load_config(args.config, parse_overrides(args.set))
-        result = train(config, resume=args.resume, progress=not args.no_progress)
-    except (HybridEnvError, FileFormatError, argparse.ArgumentTypeError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    config = load_config(args.config, parse_overrides(args.set))
+    result = train(config, resume=args.resume, progress=not args.no_progress)
     last = result.curve.points[-1] if result.curve.points else None
     print(f"checkpoint: {result.checkpoint} ({result.num_timesteps} env steps)")
     if last is not None:
@@ -71,7 +80,6 @@ def main(argv: list[str] | None = None) -> int:
             f"({last.success_rate:.0%}) at {last.env_steps} env steps, "
             f"{last.sim_seconds / 3600:.2f} simulated h, {last.wall_seconds / 60:.1f} min"
         )
-    return 0
 
 
 if __name__ == "__main__":

@@ -42,6 +42,7 @@ import numpy as np
 from hybrid_env.demonstrator import KINDS
 from hybrid_env.robot import ROBOT_NAMES
 from skills import spatial as quat
+from skills.cli import CommandFailedError, make_parser, run_main
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP, DMPError
 from skills.errors import FileFormatError
@@ -52,10 +53,6 @@ DMP_DIR = ROOT / "configs" / "dmps"
 DEFAULT_N_BASIS = 15
 DEFAULT_DT = 1e-3
 """Resampling step (s) of the fit: the 1 kHz control period at which the DMP is executed."""
-
-
-class CommandError(Exception):
-    """A missing or rejected file or a failed fit; the message says why."""
 
 
 @dataclass(frozen=True)
@@ -110,7 +107,7 @@ def train(
     ``end_hold`` s of its last pose at rest appended).
 
     Raises:
-        CommandError: the fit rejected an argument.
+        CommandFailedError: the fit rejected an argument.
     """
     try:
         return CartesianDMP.fit(
@@ -123,27 +120,25 @@ def train(
             end_hold=end_hold,
         )
     except DMPError as exc:
-        raise CommandError(f"fit failed: {exc}") from exc
+        raise CommandFailedError(f"fit failed: {exc}") from exc
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m scripts.train_dmp",
-        description=__doc__.splitlines()[0],
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14")
+    parser = make_parser("scripts.train_dmp", __doc__)
+    parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14", help="the robot")
     parser.add_argument("--kind", choices=KINDS, help="the skill; sets the default file names")
     parser.add_argument("--demonstration", type=Path, help="demonstration file (npz)")
     parser.add_argument("--out", type=Path, help="DMP file to write (npz)")
-    parser.add_argument("--n-basis", type=int, default=DEFAULT_N_BASIS)
+    parser.add_argument(
+        "--n-basis", type=int, default=DEFAULT_N_BASIS, help="basis functions per dimension"
+    )
     parser.add_argument("--dt", type=float, default=DEFAULT_DT, help="resampling step (s)")
     parser.add_argument("--cutoff-hz", type=float, help="low-pass cut-off (Hz); default none")
     parser.add_argument(
         "--end-hold",
         type=float,
         default=0.0,
-        help="seconds of the last pose at rest appended before the fit (default 0)",
+        help="seconds of the last pose at rest appended before the fit",
     )
     return parser
 
@@ -152,18 +147,18 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     """Train as the parsed arguments say.
 
     Raises:
-        CommandError: a missing or rejected file or a failed fit.
+        CommandFailedError: a missing or rejected file or a failed fit.
     """
     if args.kind is None and (args.demonstration is None or args.out is None):
         parser.error("give --kind, or both --demonstration and --out")
     source = args.demonstration or DEMONSTRATION_DIR / args.robot / f"{args.kind}.npz"
     out = args.out or DMP_DIR / args.robot / f"{args.kind}.npz"
     if not source.is_file():
-        raise CommandError(f"demonstration file {source} does not exist")
+        raise CommandFailedError(f"demonstration file {source} does not exist")
     try:
         demonstration = Demonstration.load(source)
     except FileFormatError as exc:
-        raise CommandError(str(exc)) from exc
+        raise CommandFailedError(str(exc)) from exc
     dmp = train(demonstration, args.n_basis, args.dt, args.cutoff_hz, args.end_hold)
     dmp.save(out)
     error = reproduction_error(dmp, demonstration, args.dt)
@@ -185,14 +180,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (see the module docstring)."""
+    return run_main(_main, argv, failures=(OSError,))
+
+
+def _main(argv: list[str] | None) -> None:
+    """Parse the command line and train."""
     parser = _parser()
-    args = parser.parse_args(argv)
-    try:
-        run(args, parser)
-    except (CommandError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    return 0
+    run(parser.parse_args(argv), parser)
 
 
 if __name__ == "__main__":

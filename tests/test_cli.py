@@ -1,0 +1,122 @@
+"""skills.cli: the parser factory, the main wrapper and every command's ``--help``."""
+
+from __future__ import annotations
+
+import importlib
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from hybrid_env.errors import UnknownRobotError
+from optimisation.errors import ConfigValueError
+from skills.cli import (
+    EXIT_FAILED,
+    EXIT_OK,
+    EXIT_USAGE,
+    CommandError,
+    CommandFailedError,
+    library_errors,
+    make_parser,
+    run_main,
+)
+from skills.errors import FileFormatError, SkillsError
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = """Do a thing.
+
+Longer text
+    kept indented.
+"""
+COMMANDS = [
+    *(f"scripts.{path.stem}" for path in sorted((ROOT / "scripts").glob("[!_]*.py"))),
+    *(f"benchmarks.{path.stem}" for path in sorted((ROOT / "benchmarks").glob("[!_]*.py"))),
+    "benchmarks.compare_strategies",
+]
+
+
+def test_the_parser_shows_the_module_and_its_docstring_and_the_defaults(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    parser = make_parser("scripts.demo", DOC)
+    parser.add_argument("--count", type=int, default=3, help="how many")
+    parser.add_argument("--name", help="a name (default: the robot's)")
+    parser.add_argument("--quiet", action="store_true", help="print less")
+    with pytest.raises(SystemExit) as stopped:
+        parser.parse_args(["--help"])
+    assert stopped.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: python -m scripts.demo [-h]")
+    assert DOC in out  # the whole docstring, its line breaks kept
+    assert "how many (default: 3)" in out
+    assert "(default: None)" not in out and "(default: False)" not in out
+
+
+def _raising(error: BaseException) -> Callable[[list[str] | None], int]:
+    """A main that raises ``error``."""
+
+    def main(argv: list[str] | None) -> int:
+        raise error
+
+    return main
+
+
+@pytest.mark.parametrize(
+    ("error", "status"),
+    [
+        (CommandError("no such configuration 'x'; valid names: a, b"), EXIT_USAGE),
+        (CommandFailedError("planning failed: timeout"), EXIT_FAILED),
+        (FileFormatError("f.npz: field 'version' must be 1"), EXIT_USAGE),
+        (UnknownRobotError("unknown robot 'ur5'"), EXIT_USAGE),
+        (ConfigValueError("c.yaml: 'sigma' must be > 0"), EXIT_USAGE),
+    ],
+)
+def test_a_command_error_is_one_line_on_stderr_and_an_exit_status(
+    error: Exception, status: int, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert run_main(_raising(error), []) == status
+    captured = capsys.readouterr()
+    assert captured.err == f"error: {error}\n" and captured.out == ""
+
+
+def test_failures_other_errors_and_statuses(capsys: pytest.CaptureFixture[str]) -> None:
+    assert run_main(_raising(OSError("disk full")), [], failures=(OSError,)) == EXIT_FAILED
+    assert capsys.readouterr().err == "error: disk full\n"
+    with pytest.raises(OSError):
+        run_main(_raising(OSError("disk full")), [])
+    with pytest.raises(RuntimeError):
+        run_main(_raising(RuntimeError("a bug")), [])
+    with pytest.raises(SystemExit):
+        run_main(_raising(SystemExit(2)), [])
+    assert run_main(lambda argv: 3, []) == 3
+    assert run_main(lambda argv: {"report": argv}, ["x"]) == EXIT_OK
+    assert issubclass(CommandError, SkillsError)
+
+
+def test_only_imported_libraries_are_caught(monkeypatch: pytest.MonkeyPatch) -> None:
+    names = {error.__name__ for error in library_errors()}
+    assert names == {"SkillsError", "HybridEnvError", "OptimisationError"}
+    monkeypatch.delitem(sys.modules, "optimisation.errors")
+    assert "OptimisationError" not in {error.__name__ for error in library_errors()}
+
+
+def test_a_refused_grid_exits_2_with_one_line_and_no_traceback(tmp_path: Path) -> None:
+    command = [sys.executable, "-m", "benchmarks.compare_strategies"]
+    command += ["--json", str(tmp_path / "out.json"), "--robots", "ur5", "--no-progress"]
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == EXIT_USAGE
+    assert done.stderr == "error: unknown robot ['ur5']; accepted: iiwa14, iiwa7\n"
+    assert not (tmp_path / "out.json").exists()
+
+
+@pytest.mark.parametrize("module", COMMANDS)
+def test_every_command_has_help(module: str, capsys: pytest.CaptureFixture[str]) -> None:
+    main = importlib.import_module(module).main
+    with pytest.raises(SystemExit) as stopped:
+        main(["--help"])
+    assert stopped.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"usage: python -m {module} ")
+    assert "options:" in out
