@@ -63,7 +63,8 @@ from optimisation.evaluation import (
     forcing_sigma_scale,
 )
 from optimisation.plots import plot_learning_curve, plot_rollouts, plot_trajectories
-from optimisation.session import LearningSession, UpdateRecord
+from optimisation.records import UpdateRecord
+from optimisation.session import LearningSession
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
@@ -337,19 +338,7 @@ def run(config: OptimisationConfig, updates: int) -> dict[str, Any]:
             records = session.run(updates, progress)
         records = records[: updates + 1]
         final = records[-1].distribution.mean
-        optimised = CartesianDMP(
-            layout.weights(final),
-            dmp.start_position,
-            dmp.start_quaternion,
-            dmp.goal_position,
-            dmp.goal_quaternion,
-            dmp.tau,
-            alpha=dmp.alpha,
-            beta=dmp.beta,
-            alpha_x=dmp.alpha_x,
-            formulation=dmp.formulation,
-            basis_overlap=dmp.basis_overlap,
-        )
+        optimised = dmp.with_weights(layout.weights(final))
         optimised.save(config.output / "optimised_dmp.npz")
         figures(config, dmp, layout, records, reference, evaluator)
         summary: dict[str, Any] = {

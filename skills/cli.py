@@ -102,14 +102,16 @@ def run_main(
     """Run ``main(argv)`` and return the command's exit status.
 
     A :class:`CommandError` prints ``error: <message>`` on stderr and returns its
-    :attr:`~CommandError.exit_status`; an error of a library (:func:`library_errors`) does the
-    same with :data:`EXIT_USAGE`, and one of ``failures`` with :data:`EXIT_FAILED`. Any other
-    exception propagates with its traceback, and so does argparse's ``SystemExit``.
+    :attr:`~CommandError.exit_status`; one of ``failures`` does the same with
+    :data:`EXIT_FAILED`, and then any other error of a library (:func:`library_errors`) with
+    :data:`EXIT_USAGE`. Any other exception propagates with its traceback, and so does
+    argparse's ``SystemExit``.
 
     Args:
         main: the command's entry point.
         argv: its arguments (None: ``sys.argv[1:]``).
-        failures: further exception classes that mean the run failed (e.g. ``OSError``).
+        failures: exception classes that mean the run failed (e.g. ``OSError``), checked
+            before the library errors (so a library error class given here exits with 1).
 
     Returns:
         ``main``'s own status if it returned an int, else :data:`EXIT_OK`; or the error's.
@@ -119,12 +121,12 @@ def run_main(
     except CommandError as exc:
         _report(exc)
         return exc.exit_status
-    except library_errors() as exc:
-        _report(exc)
-        return EXIT_USAGE
     except tuple(failures) as exc:
         _report(exc)
         return EXIT_FAILED
+    except library_errors() as exc:
+        _report(exc)
+        return EXIT_USAGE
     return status if isinstance(status, int) else EXIT_OK
 
 

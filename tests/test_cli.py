@@ -84,6 +84,9 @@ def test_a_command_error_is_one_line_on_stderr_and_an_exit_status(
 def test_failures_other_errors_and_statuses(capsys: pytest.CaptureFixture[str]) -> None:
     assert run_main(_raising(OSError("disk full")), [], failures=(OSError,)) == EXIT_FAILED
     assert capsys.readouterr().err == "error: disk full\n"
+    robot = UnknownRobotError("unknown robot 'ur5'")  # a library error, here a failed run
+    assert run_main(_raising(robot), [], failures=(UnknownRobotError,)) == EXIT_FAILED
+    assert capsys.readouterr().err == "error: unknown robot 'ur5'\n"
     with pytest.raises(OSError):
         run_main(_raising(OSError("disk full")), [])
     with pytest.raises(RuntimeError):
