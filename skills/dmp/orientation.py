@@ -15,8 +15,9 @@ sequence, one product per step fewer), and returns ``q = r̄ ⊗ g``.
 The formulation of Koutras & Doulgeri (2019) is not implemented: its advantage, a sensible
 generalisation to new goal attitudes, matters for the classic Ijspeert scaling of the forcing
 term by ``diag(2 log(g ⊗ q̄₀))``. With the default offset formulation (``HOFFMANN2009``) this
-system reaches a changed goal attitude without overshoot (``tests/test_dmp.py``), and a change
-of the goal *position* leaves the orientation profile untouched.
+system reaches a changed goal attitude without overshoot
+(``tests/skills/dmp/test_cartesian.py``), and a change of the goal *position* leaves the
+orientation profile untouched.
 """
 
 from __future__ import annotations

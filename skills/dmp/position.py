@@ -67,7 +67,7 @@ class Formulation(enum.StrEnum):
 
     The default is ``HOFFMANN2009``: a fine skill taught once is re-targeted to goals that
     perception reports tens of centimetres away from the demonstrated one, where the classic
-    scaling distorts the approach (see ``tests/test_dmp.py``).
+    scaling distorts the approach (see ``tests/skills/dmp/test_cartesian.py``).
     """
 
     HOFFMANN2009 = "hoffmann2009"
