@@ -12,8 +12,9 @@
 
 Each record is written into a hidden temporary folder that is then renamed (atomic on POSIX), so a
 run killed at any moment leaves only complete updates. ``record.npz`` carries a JSON header with
-``kind`` and ``version``, validated on load; ``session.json`` carries them too and must match the
-session that opens the folder.
+``kind``, ``version`` and the names of its arrays (:class:`RecordHeader`), validated on load;
+``session.json`` (:class:`SessionFile`) carries them too and must match the session that opens
+the folder.
 """
 
 from __future__ import annotations
@@ -24,10 +25,11 @@ import shutil
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import torch
+from pydantic import Field
 
 from optimisation.costs import CostBreakdown
 from optimisation.distributions import GaussianDistribution
@@ -35,20 +37,48 @@ from optimisation.errors import SessionError
 from optimisation.records import UpdateRecord
 from optimisation.updaters.base import Updater
 from skills.errors import FileFormatError
-from skills.fileio import (
-    atomic_write_text,
-    check_version,
-    read_header,
-    read_npz,
-    require_field,
-    write_npz,
-)
+from skills.fileio import atomic_write_text, read_header, read_npz, write_npz
+from skills.schema import StrictModel, validate
+from skills.schema_types import Accepts
 
 SESSION_FILE = "session.json"
 RECORD_FILE = "record.npz"
 SESSION_KIND = "optimisation_session"
 RECORD_KIND = "optimisation_update"
 FILE_VERSION = 1
+
+NumpyRngState = Annotated[dict[str, Any], Accepts("a numpy bit-generator state (a mapping)")]
+"""``numpy.random.Generator.bit_generator.state``, as JSON data."""
+
+
+class SessionFile(StrictModel, frozen=True):
+    """The schema of ``session.json`` (what :func:`session_identity` writes)."""
+
+    kind: Literal[SESSION_KIND]
+    version: Literal[FILE_VERSION]
+    updater: str
+    parameters: dict[str, Any]
+    samples_per_update: int = Field(ge=1)
+    seed: int = Field(ge=0)
+    size: int = Field(ge=1)
+    initial: list[float]
+    initial_covariance: float | list[list[float]]
+    description: dict[str, Any]
+
+
+class RecordHeader(StrictModel, frozen=True):
+    """The schema of a record's header: its update index, the names of its state, cost and
+    metric arrays (``state_<name>``, ``cost_<name>``, ...) and the numpy RNG state after it."""
+
+    kind: Literal[RECORD_KIND]
+    version: Literal[FILE_VERSION]
+    index: int = Field(ge=0)
+    state: list[str]
+    costs: list[str]
+    metrics: list[str]
+    mean_costs: list[str]
+    mean_metrics: list[str]
+    numpy_rng: NumpyRngState
 
 
 def session_identity(
@@ -81,7 +111,8 @@ def check_session_file(folder: Path, identity: Mapping[str, Any]) -> None:
     """Write ``folder/session.json`` if it is missing, else check that it holds ``identity``.
 
     Raises:
-        FileFormatError: an unreadable ``session.json``.
+        FileFormatError: an unreadable ``session.json``, or one that is no session description
+            (another kind or version, a missing, unknown or malformed field).
         SessionError: a ``session.json`` of another session, naming the fields that differ.
     """
     path = folder / SESSION_FILE
@@ -92,6 +123,7 @@ def check_session_file(folder: Path, identity: Mapping[str, Any]) -> None:
         stored = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, json.JSONDecodeError) as exc:
         raise FileFormatError(f"{path}: unreadable session description ({exc})") from exc
+    validate(SessionFile, stored, path, FileFormatError)
     if stored != identity:
         differing = sorted(
             key for key in set(stored) | set(identity) if stored.get(key) != identity.get(key)
@@ -155,18 +187,14 @@ def load_record(path: Path) -> UpdateRecord:
         FileFormatError: a corrupt or foreign file, naming the file and the field.
     """
     arrays = read_npz(path, RECORD_KIND)
-    header = read_header(arrays, path)
-    check_version(header, path, FILE_VERSION, RECORD_KIND)
+    header = validate(RecordHeader, read_header(arrays, path), path, FileFormatError)
 
     def array(name: str) -> np.ndarray:
         if name not in arrays:
             raise FileFormatError(f"{path}: missing array {name!r}")
         return arrays[name]
 
-    def tensors(prefix: str, field_name: str) -> dict[str, torch.Tensor]:
-        names = header.get(field_name)
-        if not isinstance(names, list):
-            raise FileFormatError(f"{path}: field {field_name!r} is missing (expected a list)")
+    def tensors(prefix: str, names: list[str]) -> dict[str, torch.Tensor]:
         return {name: torch.from_numpy(array(f"{prefix}_{name}")) for name in names}
 
     try:
@@ -175,23 +203,19 @@ def load_record(path: Path) -> UpdateRecord:
         )
     except (ValueError, TypeError) as exc:
         raise FileFormatError(f"{path}: invalid distribution ({exc})") from exc
-    index = require_field(header, "index", path, "an integer >= 0")
-    numpy_rng = require_field(header, "numpy_rng", path, "a numpy bit-generator state")
-    if not isinstance(index, int) or index < 0 or not isinstance(numpy_rng, dict):
-        raise FileFormatError(f"{path}: fields 'index' and 'numpy_rng' are malformed")
     return UpdateRecord(
-        index=index,
+        index=header.index,
         distribution=distribution,
-        state=tensors("state", "state"),
+        state=tensors("state", header.state),
         samples=torch.from_numpy(array("samples")),
         seeds=array("seeds"),
-        costs=CostBreakdown(tensors("cost", "costs")),
-        metrics=tensors("metric", "metrics"),
+        costs=CostBreakdown(tensors("cost", header.costs)),
+        metrics=tensors("metric", header.metrics),
         weights=torch.from_numpy(array("weights")),
-        mean_costs=CostBreakdown(tensors("mean_cost", "mean_costs")),
-        mean_metrics=tensors("mean_metric", "mean_metrics"),
+        mean_costs=CostBreakdown(tensors("mean_cost", header.mean_costs)),
+        mean_metrics=tensors("mean_metric", header.mean_metrics),
         torch_rng=torch.from_numpy(array("torch_rng")),
-        numpy_rng=numpy_rng,
+        numpy_rng=header.numpy_rng,
     )
 
 

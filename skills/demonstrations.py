@@ -8,21 +8,22 @@ continuity, so that downstream code (DMP fitting, plots) can rely on it.
 File format (npz, written atomically): the arrays ``t``, ``position``, ``quaternion`` and, when
 present, ``joint_positions`` and ``gripper``, plus the 0-d string array ``header`` holding a JSON
 object ``{"kind": "demonstration", "version": 1, "units": {...}, "frame": "world",
-"quaternion_order": "wxyz"}``.
+"quaternion_order": "wxyz"}`` (its schema: :class:`DemonstrationHeader`).
 """
 
 from __future__ import annotations
 
 import os
 from dataclasses import InitVar, dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from skills import spatial as quat
 from skills.errors import FileFormatError, SkillsError
-from skills.fileio import check_version, read_header, read_npz, require_field, write_npz
+from skills.fileio import read_header, read_npz, write_npz
+from skills.schema import StrictModel, exactly, validate
 
 FloatArray = NDArray[np.float64]
 
@@ -38,6 +39,17 @@ FILE_VERSION = 1
 UNITS = {"t": "s", "position": "m", "joint_positions": "rad"}
 FRAME = "world"
 QUATERNION_ORDER = "wxyz"
+
+
+class DemonstrationHeader(StrictModel, frozen=True):
+    """The schema of a file's header: its kind and version, and the units, frame and quaternion
+    order of its arrays, which are this module's."""
+
+    kind: Literal[FILE_KIND]
+    version: Literal[FILE_VERSION]
+    units: exactly(UNITS)
+    frame: Literal[FRAME]
+    quaternion_order: Literal[QUATERNION_ORDER]
 
 
 class DemonstrationError(SkillsError, ValueError):
@@ -173,13 +185,7 @@ class Demonstration:
                 the field and the expected value.
         """
         arrays = read_npz(path, FILE_KIND)
-        header = read_header(arrays, path)
-        check_version(header, path, FILE_VERSION, FILE_KIND)
-        expected = {"units": UNITS, "frame": FRAME, "quaternion_order": QUATERNION_ORDER}
-        for name, value in expected.items():
-            found = require_field(header, name, path, repr(value))
-            if found != value:
-                raise FileFormatError(f"{path}: field {name!r} is {found!r}, expected {value!r}")
+        validate(DemonstrationHeader, read_header(arrays, path), path, FileFormatError)
         for name in ("t", "position", "quaternion"):
             if name not in arrays:
                 raise FileFormatError(f"{path}: missing array {name!r}")

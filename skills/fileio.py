@@ -1,4 +1,5 @@
-"""Atomic file writes and versioned-header validation shared by every skill file format."""
+"""Atomic file writes, npz files with a JSON header, and JSON files of a kind and version, for
+every file format of the project (their schemas are in the modules of the formats)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from skills.errors import FileFormatError
+from skills.schema import validate, versioned
 
 
 def _umask() -> int:
@@ -56,36 +58,9 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     return atomic_write(path, lambda handle: handle.write(text.encode("utf-8")))
 
 
-def require_field(
-    header: Mapping[str, Any], field: str, path: str | os.PathLike[str], expected: str
-) -> Any:
-    """Return ``header[field]``, else raise :class:`FileFormatError` (file, field, expected)."""
-    if not isinstance(header, Mapping) or field not in header:
-        raise FileFormatError(f"{path}: missing field {field!r} (expected {expected})")
-    return header[field]
-
-
-def check_version(
-    header: Mapping[str, Any], path: str | os.PathLike[str], supported: int, kind: str
-) -> None:
-    """Check the ``version`` field of a file header.
-
-    Args:
-        header: the parsed header.
-        path: the file, for the message.
-        supported: the version this code reads.
-        kind: the file kind (e.g. ``"dmp"``), compared with the header's ``kind`` field.
-    """
-    found_kind = require_field(header, "kind", path, repr(kind))
-    if found_kind != kind:
-        raise FileFormatError(f"{path}: field 'kind' is {found_kind!r}, expected {kind!r}")
-    version = require_field(header, "version", path, str(supported))
-    if version != supported:
-        raise FileFormatError(f"{path}: field 'version' is {version!r}, expected {supported}")
-
-
 def read_json(path: str | os.PathLike[str], supported: int, kind: str) -> dict[str, Any]:
-    """A JSON file's object, checked to be of ``kind`` and version ``supported``.
+    """A JSON file's object, checked to be of ``kind`` and version ``supported`` (its other
+    fields are the caller's to check).
 
     Raises:
         FileFormatError: the file cannot be read, is not a JSON object, or is of another kind
@@ -95,9 +70,7 @@ def read_json(path: str | os.PathLike[str], supported: int, kind: str) -> dict[s
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise FileFormatError(f"{path}: cannot read it as JSON ({exc})") from exc
-    if not isinstance(data, dict):
-        raise FileFormatError(f"{path}: expected a JSON object, got {type(data).__name__}")
-    check_version(data, path, supported, kind)
+    validate(versioned(kind, supported), data, path, FileFormatError)
     return data
 
 

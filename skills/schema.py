@@ -15,7 +15,12 @@ whose message names the file, the field (a dotted path such as ``budget.timestep
 
 What is accepted is read from the field's type and bounds; the metadata
 :class:`~skills.schema_types.Accepts` states it where the type cannot
-(``Annotated[datetime, BeforeValidator(...), Accepts("an ISO-8601 time")]``).
+(``Annotated[datetime, BeforeValidator(...), Accepts("an ISO-8601 time")]``). An enum field
+takes its members' values with the metadata :data:`BY_VALUE`; a field that takes one fixed
+value that no ``Literal`` can spell (a mapping of units) is :func:`exactly` that value. A file
+whose ``kind`` or ``version`` is wrong or missing is reported by those fields alone (its other
+fields follow another format), as is the header of a format whose reader checks its other fields
+itself (:func:`versioned`).
 A validator that merely rejects a value raises a plain ``ValueError`` (the message then says
 what the field accepts); a rule that explains itself raises one of the project's exceptions
 (a ``ValueError`` subclass), which :func:`validate` raises again with the file and the field.
@@ -23,12 +28,21 @@ what the field accepts); a rule that explains itself raises one of the project's
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal, TypeVar, get_args, get_origin
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Strict,
+    ValidationError,
+    create_model,
+)
 
 from skills.schema_types import (
     Accepts,
@@ -57,6 +71,7 @@ _VALUE_ERRORS = frozenset(
         "finite_number",
         "multiple_of",
         "literal_error",
+        "enum",
         "union_tag_invalid",
         "string_too_short",
         "string_too_long",
@@ -65,6 +80,9 @@ _VALUE_ERRORS = frozenset(
     }
 )
 """Pydantic error types of a value of the right type but out of what is accepted."""
+
+HEADER_FIELDS = ("kind", "version")
+"""The fields that say which format a file is in (a file wrong in one is reported by them alone)."""
 
 _ABSENT = object()
 
@@ -94,6 +112,34 @@ def _path(value: object) -> Path:
 
 PathText = Annotated[Path, BeforeValidator(_path), Accepts("a non-empty path")]
 """A file or folder path, given as a non-empty string."""
+
+BY_VALUE = Strict(False)
+"""Metadata of an enum field given as one of its members' values
+(``Annotated[Formulation, BY_VALUE]``); a strict enum field takes only the members."""
+
+
+def exactly(value: object) -> Any:
+    """The annotation of a field that takes ``value`` alone (compared with ``==``), such as a
+    header's mapping of units; a message shows ``value`` as what is accepted."""
+
+    def check(given: object) -> object:
+        if given != value:
+            raise ValueError("not the fixed value")
+        return given
+
+    return Annotated[type(value), AfterValidator(check), Accepts(repr(value))]
+
+
+@functools.cache
+def versioned(kind: str, version: int) -> type[BaseModel]:
+    """The schema of a file's ``kind`` and ``version`` fields alone, its other fields let through
+    (for a format whose reader checks those itself)."""
+    return create_model(
+        f"Versioned_{kind}_{version}",
+        __config__=ConfigDict(extra="allow", strict=True),
+        kind=(Literal[kind], ...),
+        version=(Literal[version], ...),
+    )
 
 
 @dataclass(frozen=True)
@@ -150,14 +196,15 @@ def validate(
 def issues(model: type[BaseModel], data: object, exc: ValidationError) -> list[Issue]:
     """The problems of ``exc`` (raised validating ``data`` as ``model``), without repeats and
     without those of a field that follow from a problem inside it (a list too short once its
-    bad items are dropped)."""
+    bad items are dropped); those of :data:`HEADER_FIELDS` alone where there are any."""
     found: dict[str, Issue] = {}
     for error in exc.errors():
         issue = _issue(model, data, error)
         found.setdefault(issue.message, issue)
     paths = [issue.path for issue in found.values()]
     kept = [issue for issue in found.values() if not any(_inside(p, issue.path) for p in paths)]
-    return _items_merged(kept)
+    header = [i for i in kept if i.path in HEADER_FIELDS and i.kind != "unknown"]
+    return _items_merged(header or kept)
 
 
 def _items_merged(found: list[Issue]) -> list[Issue]:
@@ -216,8 +263,8 @@ def _issue(model: type[BaseModel], data: object, error: Mapping[str, Any]) -> Is
             return Issue(path, "missing", f"missing field {path!r} (expected one of {accepted})")
         tag = error["ctx"]["tag"]
         return Issue(path, "value", f"field {path!r} is {tag!r}; accepted: {accepted}")
-    if kind == "literal_error" and get_origin(nav) is Literal:
-        values = get_args(nav)
+    if kind == "enum" or (kind == "literal_error" and get_origin(nav) is Literal):
+        values = [m.value for m in nav] if kind == "enum" else get_args(nav)
         if len(values) == 1:
             return Issue(spot.path, "value", f"{subject} is {value!r}, expected {values[0]!r}")
         return Issue(spot.path, "value", f"{subject} is {value!r}; accepted: {listed(values)}")

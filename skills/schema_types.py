@@ -4,6 +4,7 @@ in words (``"an integer >= 1"``, ``"a non-empty list, each one of x, y"``), for 
 
 from __future__ import annotations
 
+import enum
 import types
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -72,8 +73,8 @@ def describe(annotation: Any, metadata: Sequence[Any] = ()) -> str:
             return text
         return text + (", or null" if "," in text else " or null")
     origin = get_origin(tp)
-    if origin is Literal:
-        values = get_args(tp)
+    if origin is Literal or (isinstance(tp, type) and issubclass(tp, enum.Enum)):
+        values = [m.value for m in tp] if origin is None else get_args(tp)
         return repr(values[0]) if len(values) == 1 else f"one of {listed(values)}"
     fields = fields_of(tp)
     if fields is not None:

@@ -17,8 +17,8 @@ planner settings, the tick length and the reference block::
       assembly: {dmp: ../dmps/iiwa14/assembly.npz, target: slot,
                  demonstration: ../demonstrations/iiwa14/assembly.npz}  # gripper events
 
-The configurations and the demonstrations were made with one block, the library's
-``reference_block`` (a block of a patch seed, at the default layout);
+The file's schema is :class:`LibraryFile`. The configurations and the demonstrations were made
+with one block, the library's ``reference_block`` (a block of a patch seed, at the default layout);
 :mod:`hybrid_env.options.goals` and :mod:`hybrid_env.options.configurations` carry them over to
 other blocks.
 """
@@ -28,30 +28,97 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Literal, get_args
 
 import numpy as np
 import yaml
+from pydantic import AfterValidator, Field, with_config
+from typing_extensions import TypedDict
 
 from hybrid_env.blocks import Block, make_patch
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.options.conditions import GRIPPER_CLOSED, GRIPPER_OPEN, GRIPPER_OPEN_ABOVE
-from hybrid_env.robot import ARM_JOINTS, Robot
+from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES, Robot, check_robot_name
 from skills.configurations import ConfigurationStore
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
 from skills.errors import FileFormatError
-from skills.fileio import check_version, require_field
 from skills.planning import PlannerSettings
+from skills.schema import STRICT, PathText, StrictModel, validate
+from skills.schema_types import Accepts, listed
 
 LIBRARY_KIND = "option_library"
 """The ``kind`` field of a library file."""
 LIBRARY_VERSION = 1
 """The ``version`` field of a library file."""
-TARGETS = ("block", "slot")
+Target = Literal["block", "slot"]
 """What a fine skill's goal may be relative to."""
+TARGETS: tuple[str, ...] = get_args(Target)
+"""The values of :data:`Target`."""
 DEFAULT_TICK = 0.02
 """Simulated time (s) of one option step when the library names no ``tick``."""
+
+
+RobotName = Annotated[
+    str, AfterValidator(check_robot_name), Accepts(f"one of {listed(ROBOT_NAMES)}")
+]
+"""The name of a robot of :data:`hybrid_env.robot.ROBOT_NAMES` (another name raises
+:class:`~hybrid_env.errors.UnknownRobotError`)."""
+
+
+class FineEntry(StrictModel, frozen=True):
+    """A fine skill of the file: its DMP file, what its goal is relative to, the demonstration
+    whose gripper events it replays and whether it aligns first (see :class:`FineSkill`)."""
+
+    dmp: PathText
+    target: Target
+    demonstration: PathText | None = None
+    align: bool = False
+
+
+@with_config(STRICT)
+class PlannerEntry(TypedDict, total=False):
+    """The planner settings a file may set, passed on to :class:`PlannerSettings` as given
+    (its defaults otherwise); times in seconds, lengths in metres and radians."""
+
+    planner: str
+    time_limit: float
+    planning_margin: float
+    simplify_time: float
+    edge_resolution: float
+    interpolation_step: float
+    dense_check_step: float
+
+
+def _planner_settings(entry: PlannerEntry) -> PlannerEntry:
+    """``entry``, once :class:`PlannerSettings` accepts it (its errors name what is wrong)."""
+    PlannerSettings(**entry)
+    return entry
+
+
+class ReferenceBlockEntry(StrictModel, frozen=True):
+    """The file's ``reference_block`` (see :class:`ReferenceBlock`); its configurations are
+    checked against the library's store once that is read."""
+
+    block_seed: int = Field(0, ge=0)
+    block: int = Field(0, ge=0)
+    configurations: list[str] = Field(default_factory=list)
+
+
+class LibraryFile(StrictModel, frozen=True):
+    """The schema of a library file (see the module documentation); paths are relative to the
+    file, ``tick`` is in simulated seconds."""
+
+    kind: Literal[LIBRARY_KIND]
+    version: Literal[LIBRARY_VERSION]
+    robot: RobotName
+    configurations: PathText
+    planner: Annotated[PlannerEntry, AfterValidator(_planner_settings)] = Field(
+        default_factory=PlannerEntry
+    )
+    tick: float = Field(DEFAULT_TICK, gt=0, allow_inf_nan=False)
+    reference_block: ReferenceBlockEntry = ReferenceBlockEntry()
+    fine: dict[str, FineEntry]
 
 
 @dataclass(frozen=True)
@@ -125,64 +192,44 @@ class OptionLibrary:
 
         Raises:
             FileFormatError: unreadable, or a wrong kind, version or field.
+            UnknownRobotError: a robot that is none of :data:`~hybrid_env.robot.ROBOT_NAMES`.
+            PlanningError: planner settings that :class:`PlannerSettings` refuses.
         """
         path = Path(path)
         try:
             spec = yaml.safe_load(path.read_text(encoding="utf-8"))
         except (OSError, yaml.YAMLError) as exc:
             raise FileFormatError(f"{path}: cannot read the option library ({exc})") from exc
-        check_version(spec, path, LIBRARY_VERSION, LIBRARY_KIND)
-        robot = require_field(spec, "robot", path, "iiwa7 or iiwa14")
-        limits = Robot(robot).limits
+        spec = validate(LibraryFile, spec, path, FileFormatError)
+        limits = Robot(spec.robot).limits
         base = path.parent
         store = ConfigurationStore(
-            base / require_field(spec, "configurations", path, "a configurations file"),
-            robot,
-            ARM_JOINTS,
-            limits.lower,
-            limits.upper,
+            base / spec.configurations, spec.robot, ARM_JOINTS, limits.lower, limits.upper
         )
         fine: dict[str, FineSkill] = {}
-        for name, entry in dict(require_field(spec, "fine", path, "a mapping of skills")).items():
-            target = require_field(entry, "target", path, "block or slot")
-            if target not in TARGETS:
-                raise FileFormatError(
-                    f"{path}: field 'fine.{name}.target' is {target!r}, expected block or slot"
-                )
-            dmp = CartesianDMP.load(base / require_field(entry, "dmp", path, "a DMP file"))
+        for name, entry in spec.fine.items():
+            dmp = CartesianDMP.load(base / entry.dmp)
             events: tuple[tuple[float, float], ...] = ()
-            if "demonstration" in entry:
-                events = gripper_events(Demonstration.load(base / entry["demonstration"]))
-            align = entry.get("align", False)
-            if not isinstance(align, bool):
-                raise FileFormatError(
-                    f"{path}: field 'fine.{name}.align' is {align!r}, expected true or false"
-                )
-            fine[name] = FineSkill(name, dmp, target, events, align)
-        planner = PlannerSettings(**dict(spec.get("planner", {})))
-        tick = float(spec.get("tick", DEFAULT_TICK))
-        reference = _reference_block(spec.get("reference_block", {}), path, store)
-        return cls(robot, store, fine, planner, tick, reference)
+            if entry.demonstration is not None:
+                events = gripper_events(Demonstration.load(base / entry.demonstration))
+            fine[name] = FineSkill(name, dmp, entry.target, events, entry.align)
+        planner = PlannerSettings(**spec.planner)
+        reference = _reference_block(spec.reference_block, path, store)
+        return cls(spec.robot, store, fine, planner, spec.tick, reference)
 
 
-def _reference_block(entry: Any, path: Path, store: ConfigurationStore) -> ReferenceBlock:
-    """The ``reference_block`` entry of a library file, checked."""
-    expected = "{block_seed: N, block: K, configurations: [names]}"
-    if not isinstance(entry, dict) or set(entry) - {"block_seed", "block", "configurations"}:
-        raise FileFormatError(f"{path}: field 'reference_block' is {entry!r}, expected {expected}")
-    seed, block = entry.get("block_seed", 0), entry.get("block", 0)
-    names = entry.get("configurations", [])
-    integers = all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in (seed, block))
-    if not integers or not isinstance(names, list):
-        raise FileFormatError(f"{path}: field 'reference_block' is {entry!r}, expected {expected}")
-    for name in names:
+def _reference_block(
+    entry: ReferenceBlockEntry, path: Path, store: ConfigurationStore
+) -> ReferenceBlock:
+    """The ``reference_block`` entry of a library file, checked against its store and patch."""
+    for name in entry.configurations:
         if name not in store:
             raise FileFormatError(
                 f"{path}: reference_block configuration {name!r} is not stored; "
                 f"stored: {', '.join(store.names())}"
             )
     try:
-        reference = ReferenceBlock(seed, block, tuple(names))
+        reference = ReferenceBlock(entry.block_seed, entry.block, tuple(entry.configurations))
         reference.spec  # noqa: B018  (checks that the patch has the block)
     except HybridEnvError as exc:
         raise FileFormatError(f"{path}: field 'reference_block': {exc}") from exc

@@ -1,6 +1,7 @@
 """Reinforcement learning on the work cell's envs with Stable-Baselines3.
 
 - :mod:`~hybrid_env.training.config`: the YAML training config, validated before anything runs;
+- :mod:`~hybrid_env.training.activations`: the activation names a policy config may use;
 - :mod:`~hybrid_env.training.envs`: seeded, wrapped vectorised envs;
 - :mod:`~hybrid_env.training.callbacks`: evaluation success rate, simulated time, wall-clock
   limit, checkpoints, progress bar;

@@ -55,6 +55,7 @@ from hybrid_env.errors import (
     UnknownEnvKwargError,
     UnknownHyperparameterError,
 )
+from hybrid_env.training.activations import ActivationName
 from skills.schema import STRICT, Issue, PathText, StrictModel, validate
 
 OPTIONS_ENV = "hybrid_env/IiwaBlockAssemblyOptions-v0"
@@ -128,7 +129,7 @@ class PolicyKwargs(TypedDict, total=False):
     net_arch: list[int] | dict[str, list[int]]
     log_std_init: float
     ortho_init: bool
-    activation_fn: Literal["tanh", "relu"]
+    activation_fn: ActivationName
 
 
 class HerSettings(StrictModel, frozen=True):

@@ -21,8 +21,8 @@ import torch
 import yaml
 from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.her import HerReplayBuffer
-from torch import nn
 
+from hybrid_env.training.activations import activation_class
 from hybrid_env.training.callbacks import (
     CheckpointCallback,
     ClockCallback,
@@ -44,7 +44,6 @@ from hybrid_env.training.curves import CurvePoint, LearningCurve, plot_curves
 from hybrid_env.training.envs import make_env, make_vec_env
 from skills.fileio import atomic_write_text
 
-ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU}
 RESUME_FIXED: tuple[str, ...] = (
     "algorithm",
     "env",
@@ -180,7 +179,7 @@ def _new_model(config: TrainConfig, envs: Any) -> Any:
     """A fresh SB3 model of ``config`` on ``envs``, logging to the run's TensorBoard folder."""
     policy_kwargs = dict(config.policy)
     if "activation_fn" in policy_kwargs:
-        policy_kwargs["activation_fn"] = ACTIVATIONS[policy_kwargs["activation_fn"]]
+        policy_kwargs["activation_fn"] = activation_class(policy_kwargs["activation_fn"])
     extra: dict[str, Any] = {}
     if config.her is not None:
         extra = {"replay_buffer_class": HerReplayBuffer, "replay_buffer_kwargs": config.her}

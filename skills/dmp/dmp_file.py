@@ -6,23 +6,23 @@
 ``start_position`` (3,) and ``goal_position`` (3,) in metres, ``start_quaternion`` (4,) and
 ``goal_quaternion`` (4,) as w-x-y-z, all in the world frame, and the header (the array
 ``header``) with ``kind``, ``version``, the gains, ``tau`` (s), the formulation, the basis overlap
-and the units, frame and quaternion order. :func:`load` validates every field and names the file,
-the field and the expected value when one is wrong.
+and the units, frame and quaternion order (its schema: :class:`DMPHeader`). :func:`load`
+validates every field and names the file, the field and the expected value when one is wrong.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
-import numpy as np
+from pydantic import Field
 
 from skills.dmp.arguments import N_DIMS
 from skills.dmp.canonical import DMPError
 from skills.dmp.position import Formulation
 from skills.errors import FileFormatError
-from skills.fileio import check_version, read_header, read_npz, require_field, write_npz
+from skills.fileio import read_header, read_npz, write_npz
+from skills.schema import BY_VALUE, StrictModel, exactly, validate
 
 if TYPE_CHECKING:
     from skills.dmp.cartesian import CartesianDMP
@@ -32,6 +32,28 @@ FILE_VERSION = 1
 UNITS = {"position": "m", "time": "s"}
 FRAME = "world"
 QUATERNION_ORDER = "wxyz"
+
+PositiveNumber = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+"""A finite number > 0 (a gain, or a time in seconds)."""
+
+
+class DMPHeader(StrictModel, frozen=True):
+    """The schema of a file's header: kind and version, the gains, ``tau`` (s), the formulation,
+    the basis overlap (in (0, 1)), and the units, frame and quaternion order, which are this
+    module's."""
+
+    kind: Literal[FILE_KIND]
+    version: Literal[FILE_VERSION]
+    n_basis: int = Field(ge=1)
+    alpha: PositiveNumber
+    beta: PositiveNumber
+    alpha_x: PositiveNumber
+    tau: PositiveNumber
+    formulation: Annotated[Formulation, BY_VALUE]
+    basis_overlap: float = Field(gt=0, lt=1, allow_inf_nan=False)
+    units: exactly(UNITS)
+    frame: Literal[FRAME]
+    quaternion_order: Literal[QUATERNION_ORDER]
 
 
 def header(self: CartesianDMP) -> dict[str, Any]:
@@ -72,40 +94,9 @@ def load(cls: type[CartesianDMP], path: str | os.PathLike[str]) -> CartesianDMP:
             expected value.
     """
     arrays = read_npz(path, FILE_KIND)
-    header = read_header(arrays, path)
-    check_version(header, path, FILE_VERSION, FILE_KIND)
-    n_basis = _header_field(
-        header, "n_basis", path, "an integer >= 1", lambda v: type(v) is int and v >= 1
-    )
-    numbers = {
-        name: _header_field(header, name, path, "a number > 0", _is_positive)
-        for name in ("alpha", "beta", "alpha_x", "tau")
-    }
-    overlap = _header_field(
-        header,
-        "basis_overlap",
-        path,
-        "a number in (0, 1)",
-        lambda v: _is_number(v) and 0 < v < 1,
-    )
-    formulation = _header_field(
-        header,
-        "formulation",
-        path,
-        " or ".join(repr(f.value) for f in Formulation),
-        lambda v: v in {f.value for f in Formulation},
-    )
-    _header_field(header, "units", path, repr(UNITS), lambda v: v == UNITS)
-    _header_field(header, "frame", path, repr(FRAME), lambda v: v == FRAME)
-    _header_field(
-        header,
-        "quaternion_order",
-        path,
-        repr(QUATERNION_ORDER),
-        lambda v: v == QUATERNION_ORDER,
-    )
+    header = validate(DMPHeader, read_header(arrays, path), path, FileFormatError)
     shapes = {
-        "weights": (N_DIMS, n_basis),
+        "weights": (N_DIMS, header.n_basis),
         "start_position": (3,),
         "start_quaternion": (4,),
         "goal_position": (3,),
@@ -126,33 +117,12 @@ def load(cls: type[CartesianDMP], path: str | os.PathLike[str]) -> CartesianDMP:
             arrays["start_quaternion"],
             arrays["goal_position"],
             arrays["goal_quaternion"],
-            numbers["tau"],
-            alpha=numbers["alpha"],
-            beta=numbers["beta"],
-            alpha_x=numbers["alpha_x"],
-            formulation=formulation,
-            basis_overlap=overlap,
+            header.tau,
+            alpha=header.alpha,
+            beta=header.beta,
+            alpha_x=header.alpha_x,
+            formulation=header.formulation,
+            basis_overlap=header.basis_overlap,
         )
     except DMPError as exc:
         raise FileFormatError(f"{path}: {exc}") from exc
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value)
-
-
-def _is_positive(value: Any) -> bool:
-    return _is_number(value) and value > 0
-
-
-def _header_field(
-    header: Mapping[str, Any],
-    name: str,
-    path: str | os.PathLike[str],
-    expected: str,
-    accept: Callable[[Any], bool],
-) -> Any:
-    value = require_field(header, name, path, expected)
-    if not accept(value):
-        raise FileFormatError(f"{path}: field {name!r} is {value!r}, expected {expected}")
-    return value

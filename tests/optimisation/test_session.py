@@ -158,6 +158,40 @@ def test_session_folder_layout_and_refusals(tmp_path: Path) -> None:
         LearningSession(folder, start, PIBB(), evaluator, 4, seed=0, description={"a": 1})
 
 
+def _rewrite_header(path: Path, **changes: object) -> None:
+    arrays = dict(np.load(path))
+    header = {**json.loads(str(arrays["header"])), **changes}
+    arrays["header"] = np.array(json.dumps(header))
+    np.savez(path, **arrays)
+
+
+def test_session_and_record_files_are_validated_by_their_schemas(tmp_path: Path) -> None:
+    evaluator, theta = via_point_evaluator()
+    start = GaussianDistribution.isotropic(theta, 1.0)
+    folder = tmp_path / "session"
+    LearningSession(folder, start, PIBB(), evaluator, 4, seed=0).run(1)
+    record = folder / "update_0001" / "record.npz"
+    _rewrite_header(record, index=-1)
+    with pytest.raises(FileFormatError) as raised:
+        load_records(folder)
+    assert str(raised.value) == f"{record}: field 'index' must be an integer >= 0, got -1"
+    _rewrite_header(record, index=1, costs="via_point")
+    with pytest.raises(FileFormatError, match="field 'costs' must be a list, each a string"):
+        load_records(folder)
+    _rewrite_header(record, costs=["via_point", "acceleration"], kind="optimisation_session")
+    with pytest.raises(FileFormatError, match="'optimisation_session', expected 'optimisation_u"):
+        load_records(folder)
+    session_file = folder / "session.json"
+    identity = json.loads(session_file.read_text())
+    session_file.write_text(json.dumps({**identity, "seed": "0"}))
+    with pytest.raises(FileFormatError) as raised:
+        LearningSession(folder, start, PIBB(), evaluator, 4, seed=0)
+    assert str(raised.value) == f"{session_file}: field 'seed' must be an integer >= 0, got '0'"
+    session_file.write_text(json.dumps({**identity, "colour": "red"}))
+    with pytest.raises(FileFormatError, match="unknown field 'colour'; accepted: kind, version"):
+        LearningSession(folder, start, PIBB(), evaluator, 4, seed=0)
+
+
 def config_data(**changes: Any) -> dict[str, Any]:
     data: dict[str, Any] = {
         "version": 1,

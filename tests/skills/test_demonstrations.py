@@ -147,10 +147,12 @@ def test_load_rejects_foreign_corrupt_and_invalid_files(tmp_path: Path) -> None:
     t, position, quaternion = samples()
     dmp_file = tmp_path / "dmp.npz"
     CartesianDMP.fit(t, position, quaternion).save(dmp_file)
-    with pytest.raises(
-        FileFormatError, match="field 'kind' is 'cartesian_dmp', expected 'demonstration'"
-    ):
+    with pytest.raises(FileFormatError) as foreign:
         Demonstration.load(dmp_file)
+    # the kind alone: not every field of the DMP header that a demonstration's lacks
+    assert str(foreign.value) == (
+        f"{dmp_file}: field 'kind' is 'cartesian_dmp', expected 'demonstration'"
+    )
     corrupt = tmp_path / "corrupt.npz"
     corrupt.write_bytes(b"\x00" * 64)
     with pytest.raises(FileFormatError, match=r"corrupt\.npz"):
@@ -169,6 +171,20 @@ def test_load_rejects_foreign_corrupt_and_invalid_files(tmp_path: Path) -> None:
     with pytest.raises(FileFormatError, match="field 'frame' is 'base', expected 'world'"):
         Demonstration.load(invalid)
     header["frame"] = "world"
+    header["units"] = {**header["units"], "t": "ms"}
+    np.savez(invalid, header=np.array(json.dumps(header)), t=t, position=position,
+             quaternion=quaternion)  # fmt: skip
+    with pytest.raises(FileFormatError, match=r"field 'units' must be \{'t': 's', 'position'"):
+        Demonstration.load(invalid)
+    header = {**Demonstration(t, position, quaternion).header(), "note": "x"}
+    np.savez(invalid, header=np.array(json.dumps(header)), t=t, position=position,
+             quaternion=quaternion)  # fmt: skip
+    with pytest.raises(FileFormatError) as unknown:
+        Demonstration.load(invalid)
+    assert str(unknown.value) == (
+        f"{invalid}: unknown field 'note'; accepted: kind, version, units, frame, quaternion_order"
+    )
+    del header["note"]
     header["version"] = 3
     np.savez(invalid, header=np.array(json.dumps(header)), t=t, position=position)
     with pytest.raises(FileFormatError, match="field 'version' is 3, expected 1"):

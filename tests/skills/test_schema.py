@@ -3,6 +3,7 @@ is accepted."""
 
 from __future__ import annotations
 
+import enum
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -10,7 +11,7 @@ import pytest
 from pydantic import AfterValidator, Discriminator, Field, Tag, model_validator
 
 from skills.errors import FileFormatError, SkillsError
-from skills.schema import Issue, PathText, StrictModel, validate
+from skills.schema import BY_VALUE, Issue, PathText, StrictModel, exactly, validate, versioned
 from skills.schema_types import Accepts, describe
 
 
@@ -188,3 +189,74 @@ def test_describe_reads_types_and_bounds() -> None:
     assert describe(Annotated[str, Field(min_length=1)]) == "a non-empty string"
     assert describe(dict[str, int]) == "a mapping, each an integer"
     assert describe(bool | None) == "true or false or null"
+
+
+class Colour(enum.StrEnum):
+    RED = "red"
+    BLUE = "blue"
+
+
+UNITS = {"t": "s", "position": "m"}
+
+
+class Header(StrictModel, frozen=True):
+    kind: Literal["header"]
+    version: Literal[1]
+    colour: Annotated[Colour, BY_VALUE] = Colour.RED
+    units: exactly(UNITS)
+    size: int = Field(1, ge=1)
+
+
+HEADER = {"kind": "header", "version": 1, "units": UNITS}
+
+
+def header_message(data: dict[str, object]) -> str:
+    with pytest.raises(FileFormatError) as raised:
+        validate(Header, {**HEADER, **data}, "h.json", FileFormatError)
+    return str(raised.value)
+
+
+def test_an_enum_field_takes_its_values_and_lists_them() -> None:
+    header = validate(Header, {**HEADER, "colour": "blue"}, None, KeyError)
+    assert header.colour is Colour.BLUE
+    assert header_message({"colour": "green"}) == (
+        "h.json: field 'colour' is 'green'; accepted: red, blue"
+    )
+    assert header_message({"colour": 1}) == "h.json: field 'colour' is 1; accepted: red, blue"
+    assert describe(Colour) == "one of red, blue"
+
+
+def test_an_exact_field_takes_its_value_alone_and_shows_it() -> None:
+    assert validate(Header, HEADER, None, KeyError).units == UNITS
+    expected = "h.json: field 'units' must be {'t': 's', 'position': 'm'}, got "
+    assert header_message({"units": {"t": "ms", "position": "m"}}) == (
+        expected + "{'t': 'ms', 'position': 'm'}"
+    )
+    assert header_message({"units": "si"}) == expected + "'si'"
+
+
+def test_a_file_of_another_kind_or_version_is_reported_by_those_fields_alone() -> None:
+    assert header_message({"kind": "dmp", "size": 0, "colour": "green", "extra": 1}) == (
+        "h.json: field 'kind' is 'dmp', expected 'header'"
+    )
+    with pytest.raises(FileFormatError) as raised:
+        validate(Header, {"units": UNITS, "size": 0, "extra": 1}, "h.json", FileFormatError)
+    assert str(raised.value) == (
+        "h.json: missing field 'kind' (expected 'header')\n"
+        "h.json: missing field 'version' (expected 1)"
+    )
+    # an unknown field next to a right kind and version is reported with the others
+    assert header_message({"size": 0, "extra": 1}) == (
+        "h.json: field 'size' must be an integer >= 1, got 0\n"
+        "h.json: unknown field 'extra'; accepted: kind, version, colour, units, size"
+    )
+
+
+def test_a_versioned_schema_checks_kind_and_version_and_lets_other_fields_through() -> None:
+    schema = versioned("curve", 1)
+    assert schema is versioned("curve", 1)
+    checked = validate(schema, {"kind": "curve", "version": 1, "points": [1]}, None, KeyError)
+    assert checked.model_extra == {"points": [1]}
+    with pytest.raises(FileFormatError) as raised:
+        validate(schema, {"kind": "curve", "version": "1", "points": []}, "c.json", FileFormatError)
+    assert str(raised.value) == "c.json: field 'version' is '1', expected 1"
