@@ -19,8 +19,8 @@ What is accepted is read from the field's type and bounds; the metadata
 takes its members' values with the metadata :data:`BY_VALUE`; a field that takes one fixed
 value that no ``Literal`` can spell (a mapping of units) is :func:`exactly` that value. A file
 whose ``kind`` or ``version`` is wrong or missing is reported by those fields alone (its other
-fields follow another format), as is the header of a format whose reader checks its other fields
-itself (:func:`versioned`).
+fields follow another format); :func:`versioned` is the schema of those two fields alone, for a
+format whose reader checks the others itself.
 A validator that merely rejects a value raises a plain ``ValueError`` (the message then says
 what the field accepts); a rule that explains itself raises one of the project's exceptions
 (a ``ValueError`` subclass), which :func:`validate` raises again with the file and the field.
@@ -46,6 +46,7 @@ from pydantic import (
 
 from skills.schema_types import (
     Accepts,
+    choices,
     describe,
     discriminator,
     fields_of,
@@ -263,8 +264,8 @@ def _issue(model: type[BaseModel], data: object, error: Mapping[str, Any]) -> Is
             return Issue(path, "missing", f"missing field {path!r} (expected one of {accepted})")
         tag = error["ctx"]["tag"]
         return Issue(path, "value", f"field {path!r} is {tag!r}; accepted: {accepted}")
-    if kind == "enum" or (kind == "literal_error" and get_origin(nav) is Literal):
-        values = [m.value for m in nav] if kind == "enum" else get_args(nav)
+    values = choices(nav)
+    if kind in ("enum", "literal_error") and values is not None:
         if len(values) == 1:
             return Issue(spot.path, "value", f"{subject} is {value!r}, expected {values[0]!r}")
         return Issue(spot.path, "value", f"{subject} is {value!r}; accepted: {listed(values)}")

@@ -73,8 +73,8 @@ def describe(annotation: Any, metadata: Sequence[Any] = ()) -> str:
             return text
         return text + (", or null" if "," in text else " or null")
     origin = get_origin(tp)
-    if origin is Literal or (isinstance(tp, type) and issubclass(tp, enum.Enum)):
-        values = [m.value for m in tp] if origin is None else get_args(tp)
+    values = choices(tp)
+    if values is not None:
         return repr(values[0]) if len(values) == 1 else f"one of {listed(values)}"
     fields = fields_of(tp)
     if fields is not None:
@@ -93,6 +93,15 @@ def describe(annotation: Any, metadata: Sequence[Any] = ()) -> str:
     if tp is str and any(isinstance(m, annotated_types.MinLen) and m.min_length >= 1 for m in meta):
         text = "a non-empty string"
     return text + _bounds(meta)
+
+
+def choices(tp: Any) -> tuple[Any, ...] | None:
+    """The values a ``Literal`` or an enum (its members' values) accepts; None for other types."""
+    if get_origin(tp) is Literal:
+        return get_args(tp)
+    if isinstance(tp, type) and issubclass(tp, enum.Enum):
+        return tuple(member.value for member in tp)
+    return None
 
 
 def unwrap(annotation: Any, metadata: Sequence[Any] = ()) -> tuple[Any, tuple[Any, ...]]:
