@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from hybrid_env.collision import WorkCellChecker, sample_free_configurations
+from hybrid_env.resources import config_path
 from hybrid_env.robot import ARM_JOINTS
 from hybrid_env.scene import build_scene
 from skills.cli import make_parser, run_main
@@ -43,7 +44,7 @@ from skills.planning import (
 )
 
 ROBOT = "iiwa14"
-CONFIG_FILE = Path(__file__).resolve().parents[1] / "configs" / "configurations" / f"{ROBOT}.yaml"
+CONFIG_FILE = config_path("configurations", f"{ROBOT}.yaml")
 GOALS: tuple[str, ...] = ("grasp", "assembly")
 PLANNING_MARGIN = 0.015
 DENSE_STEP = 0.005

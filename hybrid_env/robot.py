@@ -15,13 +15,13 @@ from __future__ import annotations
 import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 
 from hybrid_env.errors import ModelFileError, UnknownRobotError
+from hybrid_env.resources import asset_path
 from skills import spatial
 
 ROBOT_NAMES: tuple[str, ...] = ("iiwa7", "iiwa14")
@@ -32,7 +32,7 @@ GRIPPER_ACTUATOR = GRIPPER_PREFIX + "open"
 TCP_SITE = GRIPPER_PREFIX + "tcp"
 FLANGE_SITE = "flange"
 VELOCITY_LIMITS_NUMERIC = "velocity_limits"
-ASSET_DIR = Path(__file__).resolve().parent / "assets"
+ASSET_DIR = asset_path()
 
 
 def check_robot_name(name: str) -> str:

@@ -19,7 +19,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -34,6 +33,7 @@ from hybrid_env.options import (
     TrajectoryLog,
     default_library_path,
 )
+from hybrid_env.resources import config_path
 from skills.tree import TickRecord, TreeRun, load_tree, run_tree
 
 STRATEGIES: tuple[str, ...] = ("planning_only", "dmp_only", "hybrid")
@@ -41,7 +41,7 @@ STRATEGIES: tuple[str, ...] = ("planning_only", "dmp_only", "hybrid")
 LEARNED_OPTIONS = "learned_options"
 """The strategy of a policy trained over the options env: it runs the hybrid's options, in the
 order and with the grasp-goal corrections it learnt (:mod:`hybrid_env.training.strategy`)."""
-TREE_DIR = Path(__file__).resolve().parents[1] / "configs" / "trees"
+TREE_DIR = config_path("trees")
 
 
 class StrategyError(HybridEnvError, ValueError):

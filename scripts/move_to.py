@@ -49,6 +49,7 @@ from hybrid_env.collision import WorkCellChecker
 from hybrid_env.display import NoDisplayError, require_display
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.reach import ReachOutcome, TrajectoryFollower
+from hybrid_env.resources import config_path
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q
 from hybrid_env.teaching import start_at
@@ -57,7 +58,7 @@ from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.errors import FileFormatError
 from skills.planning import JointSpacePlanner, PlannerSettings, PlanResult, TimedPath, seed_ompl
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "configurations"
+CONFIG_DIR = config_path("configurations")
 ENV_ID = "hybrid_env/IiwaBlockAssembly-v0"
 PLANNER_SETTINGS = PlannerSettings(planning_margin=0.015, time_limit=2.0)
 """The planning query: RRTConnect, 0.015 m clearance while searching, 2 s time-out, half the

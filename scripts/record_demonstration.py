@@ -38,6 +38,7 @@ import numpy as np
 
 from hybrid_env.display import NoDisplayError
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
+from hybrid_env.resources import config_path
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import Scene
 from hybrid_env.teaching import (
@@ -54,9 +55,8 @@ from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.demonstrations import Demonstration
 from skills.errors import FileFormatError
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIG_DIR = ROOT / "configs" / "configurations"
-DEMONSTRATION_DIR = ROOT / "configs" / "demonstrations"
+CONFIG_DIR = config_path("configurations")
+DEMONSTRATION_DIR = config_path("demonstrations")
 
 
 def default_out(robot: str, kind: str) -> Path:

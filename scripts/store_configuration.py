@@ -55,6 +55,7 @@ import pinocchio as pin
 from hybrid_env.collision import JointInputError, WorkCellChecker
 from hybrid_env.display import display_available
 from hybrid_env.grasping import grasp_tcp_in_block
+from hybrid_env.resources import config_path
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q, Scene, build_scene
 from skills.cli import CommandFailedError, make_parser, run_main
@@ -62,7 +63,7 @@ from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.errors import FileFormatError
 from skills.planning import IKSolver
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "configurations"
+CONFIG_DIR = config_path("configurations")
 PRESETS: tuple[str, ...] = ("home", "grasp", "assembly")
 PRESET_HEIGHT = 0.10
 """Height (m) of the ``grasp`` and ``assembly`` TCP above the block's grasp pose."""

@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hybrid_env.resources import config_path
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.teaching import KINDS
 from skills import spatial as quat
@@ -47,9 +48,8 @@ from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP, DMPError
 from skills.errors import FileFormatError
 
-ROOT = Path(__file__).resolve().parents[1]
-DEMONSTRATION_DIR = ROOT / "configs" / "demonstrations"
-DMP_DIR = ROOT / "configs" / "dmps"
+DEMONSTRATION_DIR = config_path("demonstrations")
+DMP_DIR = config_path("dmps")
 DEFAULT_N_BASIS = 15
 DEFAULT_DT = 1e-3
 """Resampling step (s) of the fit: the 1 kHz control period at which the DMP is executed."""

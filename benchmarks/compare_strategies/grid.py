@@ -38,13 +38,13 @@ from hybrid_env.evaluation import (
     episode_metrics,
 )
 from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
+from hybrid_env.resources import config_path
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
 from skills.cli import CommandError
 from skills.demonstrations import Demonstration
 from skills.fileio import atomic_write_text
 
-ROOT = Path(__file__).resolve().parents[2]
 ROBOTS: tuple[str, ...] = ROBOT_NAMES[::-1]
 """The robots, the iiwa 14 first."""
 Offset = float | tuple[tuple[float, float], tuple[float, float]]
@@ -158,12 +158,12 @@ def setup_effort(strategy: str, robot: str, checkpoint: str | None = None) -> di
         ``training_sim_s`` (simulated s of every training env) and ``training_wall_s``.
     """
     configurations, demonstrations = SETUP[strategy]
-    stored = yaml.safe_load((ROOT / "configs" / "configurations" / f"{robot}.yaml").read_text())
+    stored = yaml.safe_load(config_path("configurations", f"{robot}.yaml").read_text())
     missing = [name for name in configurations if name not in stored["configurations"]]
     if missing:
         raise ValueError(f"configs/configurations/{robot}.yaml lacks configurations {missing}")
     demos = [
-        Demonstration.load(ROOT / "configs" / "demonstrations" / robot / f"{name}.npz")
+        Demonstration.load(config_path("demonstrations", robot, f"{name}.npz"))
         for name in demonstrations
     ]
     effort: dict[str, Any] = {

@@ -36,6 +36,7 @@ import yaml
 from hybrid_env.blocks import Block, make_patch
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.options.conditions import GRIPPER_CLOSED, GRIPPER_OPEN, GRIPPER_OPEN_ABOVE
+from hybrid_env.resources import config_path
 from hybrid_env.robot import ARM_JOINTS, Robot
 from skills.configurations import ConfigurationStore
 from skills.demonstrations import Demonstration
@@ -203,5 +204,5 @@ def gripper_events(demo: Demonstration) -> tuple[tuple[float, float], ...]:
 
 
 def default_library_path(robot: str) -> Path:
-    """``configs/options/<robot>.yaml`` of the repository."""
-    return Path(__file__).resolve().parents[2] / "configs" / "options" / f"{robot}.yaml"
+    """``configs/options/<robot>.yaml`` of the package data (:mod:`hybrid_env.resources`)."""
+    return config_path("options", f"{robot}.yaml")

@@ -8,9 +8,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from hybrid_env.resources import config_path
 from optimisation.errors import EvaluationError, check_count, check_non_negative, check_positive
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs" / "configurations"
+CONFIG_DIR = config_path("configurations")
 
 
 @dataclass(frozen=True)
