@@ -21,7 +21,6 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -39,7 +38,8 @@ from hybrid_env.control import (
 )
 from hybrid_env.robot import ARM_JOINTS, FINGER_JOINT, Robot
 from hybrid_env.scene import HOME_Q, ROBOT_PREFIX, TABLE_TOP, Scene, build_scene
-from skills.cli import make_parser, run_main
+from skills.arguments import output_file
+from skills.cli import make_parser, run_main, write_output
 
 ROBOTS = ("iiwa14", "iiwa7")
 SPEED = 0.25
@@ -347,7 +347,9 @@ def step_response(scene: Scene, damping: str) -> dict[str, float]:
 def main(argv: list[str] | None = None) -> dict[str, object]:
     """Run the benchmark, print the figures and write the JSON file if asked; returns them."""
     parser = make_parser("benchmarks.control", __doc__)
-    parser.add_argument("--json", type=Path, help="write the figures to this JSON file")
+    parser.add_argument(
+        "--json", type=output_file(".json"), help="write the figures to this JSON file"
+    )
     parser.add_argument("--quick", action="store_true", help="iiwa14 only, shorter timing")
     args = parser.parse_args(argv)
     robots = ROBOTS[:1] if args.quick else ROBOTS
@@ -368,7 +370,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
         report["robots"][name] = figures
         print_figures(name, figures)
     if args.json:
-        args.json.write_text(json.dumps(report, indent=2))
+        write_output(args.json, json.dumps(report, indent=2))
     return report
 
 

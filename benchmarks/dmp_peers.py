@@ -34,10 +34,11 @@ import torch
 from matplotlib.figure import Figure
 
 from skills import spatial as quat
-from skills.cli import make_parser, run_main
+from skills.arguments import output_file
+from skills.cli import make_parser, run_main, write_output
 from skills.dmp import CartesianDMP
 from skills.dmp.batch import batch_rollout
-from skills.fileio import atomic_write, atomic_write_text
+from skills.fileio import atomic_write
 
 N_SAMPLES = 1000
 DURATION = 2.0
@@ -255,7 +256,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     """Run the benchmark, print a table and write the JSON file (and the PNG beside it)."""
     parser = make_parser("benchmarks.dmp_peers", __doc__)
     parser.add_argument("--quick", action="store_true", help="fewer repeats and basis counts")
-    parser.add_argument("--json", type=Path, required=True, help="output JSON file")
+    parser.add_argument("--json", type=output_file(".json"), required=True, help="output JSON file")
     args = parser.parse_args(argv)
     rounds = 3 if args.quick else 9
     counts = [3, 5, 10, 15, 20, 30] if args.quick else list(range(3, 31))
@@ -333,8 +334,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     report["goals"] = goal_rows(report)
     print_table(report)
+    write_output(args.json, json.dumps(report, indent=2) + "\n")
     plot(report["basis_sweep"], args.json.with_suffix(".png"))
-    atomic_write_text(args.json, json.dumps(report, indent=2) + "\n")
     return report
 
 

@@ -19,15 +19,14 @@ import json
 import platform
 import sys
 import time
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.scene import build_scene
-from skills.cli import make_parser, run_main
-from skills.fileio import atomic_write_text
+from skills.arguments import output_file
+from skills.cli import make_parser, run_main, write_output
 
 
 def raw_step_rate(robot: str, steps: int, repeats: int) -> dict[str, float]:
@@ -93,7 +92,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     """Run the benchmark, print a table and write the JSON file."""
     parser = make_parser("benchmarks.env_throughput", __doc__)
     parser.add_argument("--quick", action="store_true", help="fewer steps and repeats")
-    parser.add_argument("--json", type=Path, required=True, help="output JSON file")
+    parser.add_argument("--json", type=output_file(".json"), required=True, help="output JSON file")
     args = parser.parse_args(argv)
     steps, repeats = (2000, 3) if args.quick else (10000, 5)
     results = {name: raw_step_rate(name, steps, repeats) for name in ROBOT_NAMES}
@@ -124,7 +123,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
             f"{row['raw_mj_step_per_second_same_model']:14.0f} "
             f"{row['ratio_env_physics_to_raw']:6.2f}"
         )
-    atomic_write_text(args.json, json.dumps(report, indent=2) + "\n")
+    write_output(args.json, json.dumps(report, indent=2) + "\n")
     return report
 
 

@@ -31,9 +31,9 @@ import numpy as np
 from hybrid_env.collision import WorkCellChecker, sample_free_configurations
 from hybrid_env.robot import ARM_JOINTS
 from hybrid_env.scene import build_scene
-from skills.cli import make_parser, run_main
+from skills.arguments import output_file
+from skills.cli import make_parser, run_main, write_output
 from skills.configurations import ConfigurationStore
-from skills.fileio import atomic_write_text
 from skills.planning import (
     PLANNER_NAMES,
     JointSpacePlanner,
@@ -164,7 +164,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     """Run the benchmark, print a table and write the JSON file; returns the report."""
     parser = make_parser("benchmarks.planning", __doc__)
     parser.add_argument("--quick", action="store_true", help="few starts, for a smoke test")
-    parser.add_argument("--json", type=Path, required=True, help="output JSON file")
+    parser.add_argument("--json", type=output_file(".json"), required=True, help="output JSON file")
     args = parser.parse_args(argv)
     seed_ompl(SEED)
     n_starts, n_timing = (3, 2000) if args.quick else (30, 20000)
@@ -206,7 +206,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
         },
     }
     _print_table(report)
-    atomic_write_text(args.json, json.dumps(report, indent=2) + "\n")
+    write_output(args.json, json.dumps(report, indent=2) + "\n")
     return report
 
 

@@ -67,7 +67,6 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import cma
@@ -81,8 +80,8 @@ from optimisation.gradient import Adam
 from optimisation.loop import optimise
 from optimisation.updaters import CMAES, PIBB, CovarianceRule, PoWER, Updater
 from skills import spatial
-from skills.cli import make_parser, run_main
-from skills.fileio import atomic_write_text
+from skills.arguments import output_file
+from skills.cli import make_parser, run_main, write_output
 
 DURATION = 0.5
 DT = 0.01
@@ -257,7 +256,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     """Run the benchmark, print the table and write the JSON file."""
     parser = make_parser("benchmarks.policy_search", __doc__)
     parser.add_argument("--quick", action="store_true", help="3 seeds instead of 10")
-    parser.add_argument("--json", type=Path, required=True, help="output JSON file")
+    parser.add_argument("--json", type=output_file(".json"), required=True, help="output JSON file")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     seeds = QUICK_SEEDS if args.quick else SEEDS
@@ -275,7 +274,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print(table(report))
     for key, met in output["goals_met"].items():
         print(f"  {key}: {met}")
-    atomic_write_text(args.json, json.dumps(output, indent=2) + "\n")
+    write_output(args.json, json.dumps(output, indent=2) + "\n")
     return output
 
 

@@ -22,6 +22,7 @@ from typing import Any
 
 from benchmarks.compare_strategies.report import training_text
 from hybrid_env.evaluation import episode_key, finite_median
+from skills.arguments import existing_file, loadable
 from skills.cli import CommandError, make_parser, run_main
 from skills.fileio import atomic_write_text
 
@@ -126,16 +127,44 @@ def update_readme(readme: Path, table: str) -> None:
     atomic_write_text(readme, new)
 
 
+def read_document(path: Path) -> dict[str, Any]:
+    """The compare_strategies output in ``path``.
+
+    Raises:
+        ReadmeError: the file is not JSON, or not a complete compare_strategies output.
+    """
+    try:
+        document = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ReadmeError(f"{path} is not JSON ({exc})") from exc
+    if not isinstance(document, dict):
+        raise ReadmeError(f"{path} holds a JSON {type(document).__name__}, not an object")
+    try:
+        results_table(document)
+    except (KeyError, IndexError, TypeError, ValueError) as exc:
+        raise ReadmeError(
+            f"{path} is not a complete compare_strategies output ({type(exc).__name__}: {exc})"
+        ) from exc
+    return document
+
+
 def main(argv: list[str] | None = None) -> None:
     """Parse the command line and update the README."""
     parser = make_parser("benchmarks.readme_results", __doc__)
-    parser.add_argument("--json", type=Path, required=True, help="a compare_strategies output")
     parser.add_argument(
-        "--readme", type=Path, default=Path("README.md"), help="the README to update"
+        "--json",
+        type=loadable(existing_file(".json"), read_document),
+        required=True,
+        help="a compare_strategies output",
+    )
+    parser.add_argument(
+        "--readme",
+        type=existing_file(".md", what="README", writable=True),
+        default="README.md",
+        help="the README to update",
     )
     args = parser.parse_args(argv)
-    document = json.loads(args.json.read_text(encoding="utf-8"))
-    update_readme(args.readme, results_table(document))
+    update_readme(args.readme, results_table(read_document(args.json)))
     print(f"updated the results table of {args.readme} from {args.json}")
 
 

@@ -35,12 +35,50 @@ from typing import Any
 import numpy as np
 
 from hybrid_env.evaluation import SAMPLE_PERIOD, aggregate, episode_metrics
+from hybrid_env.perception import PERCEPTION_MODES
+from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.training.checkpoints import read_sidecar
 from hybrid_env.training.config import LOW_LEVEL_ENV
-from skills.cli import make_parser, run_main
-from skills.fileio import atomic_write_text
+from skills.arguments import (
+    Parse,
+    finite_float,
+    float_list,
+    integer,
+    loadable,
+    output_file,
+    seed_integer,
+    zip_archive,
+)
+from skills.cli import make_parser, run_main, write_output
 
 BASELINES: tuple[str, ...] = ("hybrid",)
+SB3_MEMBERS: tuple[str, ...] = ("data", "policy.pth")
+"""Members every Stable-Baselines3 model zip holds: its parameters (JSON) and policy weights."""
+
+
+def policy_checkpoint(env: str | None = None) -> Parse[str]:
+    """The ``type=`` of a policy checkpoint argument: a complete SB3 zip with its sidecar that
+    loads as :class:`hybrid_env.training.strategy.LoadedPolicy` does, of the env ``env`` (any
+    if None), returned as the text given. Checked before any episode: a corrupt, truncated or
+    foreign file is refused."""
+
+    def load(path: Path) -> None:
+        config, _ = read_sidecar(path)
+        if env is not None and config.env != env:
+            raise argparse.ArgumentTypeError(
+                f"checkpoint {path} is a policy of {config.env}; expected one of {env}"
+            )
+        from hybrid_env.training.strategy import LoadedPolicy
+
+        LoadedPolicy.load(path)
+
+    check = loadable(zip_archive(*SB3_MEMBERS, what="checkpoint"), load, "checkpoint")
+
+    def parse(text: str) -> str:
+        check(text)
+        return text
+
+    return parse
 
 
 def run_one(task: dict[str, Any]) -> dict[str, Any]:
@@ -117,22 +155,26 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     """Parse the command line, run the episodes and print (and write) the figures."""
     parser = make_parser("scripts.evaluate", __doc__)
-    parser.add_argument("checkpoint", help="a checkpoint .zip (with its .json sidecar)")
-    parser.add_argument("--episodes", type=int, default=20, help="episodes per strategy")
-    parser.add_argument("--seed", type=int, default=0, help="the first episode's seed")
-    parser.add_argument("--workers", type=int, default=2, help="parallel worker processes")
     parser.add_argument(
-        "--robot", choices=("iiwa14", "iiwa7"), help="the robot (default: the training config's)"
+        "checkpoint", type=policy_checkpoint(), help="a checkpoint .zip (with its .json sidecar)"
+    )
+    parser.add_argument("--episodes", type=integer(1), default=20, help="episodes per strategy")
+    parser.add_argument("--seed", type=seed_integer(), default=0, help="the first episode's seed")
+    parser.add_argument("--workers", type=integer(1), default=2, help="parallel worker processes")
+    parser.add_argument(
+        "--robot", choices=ROBOT_NAMES, help="the robot (default: the training config's)"
     )
     parser.add_argument(
         "--perception",
-        choices=("exact", "position_only"),
+        choices=PERCEPTION_MODES,
         help="the perception (default: the training config's)",
     )
-    parser.add_argument("--offset", type=float, help="± m of both layout offsets")
+    parser.add_argument(
+        "--offset", type=finite_float(0.0, unit="m"), help="± m of both layout offsets"
+    )
     parser.add_argument(
         "--bias",
-        type=lambda text: tuple(float(v) for v in text.split(",")),
+        type=float_list(3, names="X,Y,Z", unit="m"),
         help="perception bias x,y,z (m), position-only perception",
     )
     parser.add_argument(
@@ -142,10 +184,10 @@ def _main(argv: list[str] | None) -> int:
         choices=BASELINES,
         help="also run this strategy on the same episodes",
     )
-    parser.add_argument("--json", type=Path, help="write the figures and episodes here")
+    parser.add_argument(
+        "--json", type=output_file(".json"), help="write the figures and episodes here"
+    )
     args = parser.parse_args(argv)
-    if args.episodes < 1 or args.workers < 1:
-        parser.error("--episodes and --workers must be >= 1")
     conditions = conditions_of(args.checkpoint, args)
     tasks = [
         {
@@ -170,7 +212,7 @@ def _main(argv: list[str] | None) -> int:
     print(table(cells))
     if args.json is not None:
         report = {"conditions": conditions, "cells": cells, "episodes": records}
-        atomic_write_text(args.json, json.dumps(report, indent=1, default=_plain) + "\n")
+        write_output(args.json, json.dumps(report, indent=1, default=_plain) + "\n")
     return 0
 
 

@@ -21,9 +21,10 @@ Printed: the plan's status and reason, the stage timings (ms, wall clock), the t
 duration (s), the execution outcome, the peak joint speed as a fraction of the velocity limits
 and the final joint error (rad).
 
-Exit status: 0 when the plan succeeded and the arm settled at the goal, 1 when a name, file or
-option is rejected, the plan fails (its status and reason are printed) or the execution fails,
-2 for a usage error.
+Exit status: 0 when the plan succeeded and the arm settled at the goal, 1 when a name or the
+file's contents are rejected, the plan fails (its status and reason are printed) or the
+execution fails, 2 for a usage error or a rejected argument (a missing file, a seed out of
+range, a video path that cannot be written: all checked before anything runs).
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ from hybrid_env.reach import ReachOutcome, TrajectoryFollower
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q
 from hybrid_env.teaching import start_at
+from skills.arguments import existing_file, output_file, seed_integer
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.errors import FileFormatError
@@ -68,6 +70,8 @@ VIDEO_SIZE = (640, 480)
 """Width and height (pixels) of the rendered video."""
 VIEWER_FPS = 60
 """Rate (Hz) at which the viewer is refreshed, in real time."""
+CONFIG_SUFFIXES: tuple[str, ...] = (".yaml", ".yml")
+"""Accepted suffixes of a configuration file."""
 
 FrameCallback = Callable[[], None]
 
@@ -305,8 +309,6 @@ def run(args: argparse.Namespace, stdin: TextIO) -> None:
     """
     if args.viewer:
         require_display("--viewer", "use --video PATH.mp4")
-    if args.video is not None and args.video.suffix.lower() != ".mp4":
-        raise CommandFailedError(f"--video must name an .mp4 file, got {args.video}")
     if args.seed is not None:
         seed_ompl(args.seed)
     env = make_env(args.robot, args.seed)
@@ -332,12 +334,20 @@ def _parser() -> argparse.ArgumentParser:
     parser = make_parser("scripts.move_to", __doc__)
     parser.add_argument("name", nargs="?", help="the goal configuration (asked for if omitted)")
     parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14", help="the robot")
-    parser.add_argument("--file", type=Path, help="configuration file (default per robot)")
+    parser.add_argument(
+        "--file",
+        type=existing_file(*CONFIG_SUFFIXES, what="configuration file"),
+        help="configuration file (default per robot)",
+    )
     parser.add_argument("--start", default="home", help="start configuration")
     output = parser.add_mutually_exclusive_group()
     output.add_argument("--viewer", action="store_true", help="show the execution in the viewer")
-    output.add_argument("--video", type=Path, metavar="PATH.mp4", help="render it to an mp4")
-    parser.add_argument("--seed", type=int, help="seed of the episode and of OMPL's sampler")
+    output.add_argument(
+        "--video", type=output_file(".mp4"), metavar="PATH.mp4", help="render it to an mp4"
+    )
+    parser.add_argument(
+        "--seed", type=seed_integer(), help="seed of the episode and of OMPL's sampler"
+    )
     return parser
 
 

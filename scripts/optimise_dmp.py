@@ -31,6 +31,7 @@ each σ (in the config's unit) around the initial DMP, plots them side by side i
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -65,11 +66,11 @@ from optimisation.evaluation import (
 from optimisation.plots import plot_learning_curve, plot_rollouts, plot_trajectories
 from optimisation.records import UpdateRecord
 from optimisation.session import LearningSession
-from skills.cli import CommandFailedError, make_parser, run_main
+from skills.arguments import check_writable_folder, existing_file, float_list, integer
+from skills.cli import CommandFailedError, make_parser, run_main, write_output
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
 from skills.errors import SkillsError
-from skills.fileio import atomic_write_text
 
 
 def load_source(config: OptimisationConfig) -> tuple[CartesianDMP, np.ndarray, float]:
@@ -358,7 +359,7 @@ def run(config: OptimisationConfig, updates: int) -> dict[str, Any]:
     finally:
         if isinstance(evaluator, physical.PhysicalEvaluator):
             evaluator.close()
-    atomic_write_text(config.output / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_output(config.output / "summary.json", json.dumps(summary, indent=2) + "\n")
     print(
         f"cost of the mean: {summary['initial']['total']:.6g} -> {summary['final']['total']:.6g} "
         f"after {summary['updates']} updates; outputs in {config.output}"
@@ -380,24 +381,27 @@ def _main(argv: list[str] | None) -> None:
         CommandFailedError: the run failed (an error of the optimisation or the skills).
     """
     parser = make_parser("scripts.optimise_dmp", __doc__)
-    parser.add_argument("config", type=Path, help="optimisation config (YAML)")
-    parser.add_argument("--updates", type=int, help="run to this many updates (default: config)")
     parser.add_argument(
-        "--explore", help="comma-separated σ values (config unit): plot rollouts, do not learn"
+        "config",
+        type=existing_file(".yaml", ".yml", what="optimisation config"),
+        help="optimisation config (YAML)",
+    )
+    parser.add_argument(
+        "--updates", type=integer(0), help="run to this many updates (default: config)"
+    )
+    parser.add_argument(
+        "--explore",
+        type=float_list(low=0.0, low_open=True),
+        help="comma-separated σ values (config unit): plot rollouts, do not learn",
     )
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     config = load_config(args.config)
-    sigmas = None
-    if args.explore is not None:
-        try:
-            sigmas = [float(s) for s in args.explore.split(",")]
-        except ValueError as exc:
-            raise ConfigError(f"--explore must list numbers, got {args.explore!r}") from exc
-        if not sigmas or any(not s > 0 for s in sigmas):
-            raise ConfigError(f"--explore values must be > 0, got {args.explore!r}")
-    if args.updates is not None and args.updates < 0:
-        raise ConfigError(f"--updates must be >= 0, got {args.updates}")
+    try:
+        check_writable_folder(config.output)
+    except argparse.ArgumentTypeError as exc:
+        raise ConfigError(f"{args.config}: field 'output': {exc}") from exc
+    sigmas = None if args.explore is None else list(args.explore)
     try:
         if sigmas is not None:
             dmp, reference, _ = load_source(config)

@@ -13,9 +13,9 @@ as ``<out>/<name>.json``.
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from hybrid_env.training.curves import LearningCurve, plot_curves
+from skills.arguments import existing_file, loadable, output_folder
 from skills.cli import make_parser, run_main
 
 
@@ -27,8 +27,13 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> None:
     """Parse the command line, copy the curves and plot them."""
     parser = make_parser("scripts.plot_learning_curves", __doc__)
-    parser.add_argument("curves", nargs="+", type=Path, help="curve.json files of runs")
-    parser.add_argument("--out", type=Path, required=True, help="the output folder")
+    parser.add_argument(
+        "curves",
+        nargs="+",
+        type=loadable(existing_file(".json", what="curve"), LearningCurve.load, "curve"),
+        help="curve.json files of runs",
+    )
+    parser.add_argument("--out", type=output_folder(), required=True, help="the output folder")
     args = parser.parse_args(argv)
     curves = [LearningCurve.load(path) for path in args.curves]
     for curve in curves:

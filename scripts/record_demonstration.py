@@ -24,8 +24,9 @@ The committed demonstrations are reproduced by::
         python -m scripts.record_demonstration --robot $robot --kind $kind --seed 0
     done; done
 
-Exit status: 0 on success, 1 when the recording failed or a file was rejected, 2 for a usage
-error.
+Exit status: 0 on success, 1 when the recording failed or a file's contents were rejected, 2
+for a usage error or a rejected argument (a seed or rate out of range, a missing configuration
+file, a demonstration file that cannot be written: all checked before anything runs).
 """
 
 from __future__ import annotations
@@ -49,6 +50,8 @@ from hybrid_env.teaching import (
     demonstrate,
     teach_interactive,
 )
+from hybrid_env.teaching.recording import MIN_SAMPLE_RATE
+from skills.arguments import check_value, existing_file, finite_float, output_file, seed_integer
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.demonstrations import Demonstration
@@ -95,29 +98,26 @@ def summary(demonstration: Demonstration) -> str:
     )
 
 
-def _seed(text: str) -> int:
-    """A non-negative integer seed, for argparse."""
-    try:
-        seed = int(text)
-    except ValueError:
-        seed = -1
-    if seed < 0:
-        raise argparse.ArgumentTypeError(f"the seed must be an integer >= 0, got {text!r}")
-    return seed
-
-
 def _parser() -> argparse.ArgumentParser:
     parser = make_parser("scripts.record_demonstration", __doc__)
     parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14", help="the robot")
     parser.add_argument("--kind", choices=KINDS, required=True, help="what is demonstrated")
-    parser.add_argument("--seed", type=_seed, default=0, help="seed of the simulated operator")
-    parser.add_argument("--out", type=Path, help="demonstration file (default per robot, kind)")
     parser.add_argument(
-        "--configurations", type=Path, help="configuration file (default per robot)"
+        "--seed", type=seed_integer(), default=0, help="seed of the simulated operator"
+    )
+    parser.add_argument(
+        "--out",
+        type=output_file(".npz", what="demonstration file"),
+        help="demonstration file (default per robot, kind)",
+    )
+    parser.add_argument(
+        "--configurations",
+        type=existing_file(".yaml", ".yml", what="configuration file"),
+        help="configuration file (default per robot)",
     )
     parser.add_argument(
         "--sample-rate",
-        type=float,
+        type=finite_float(MIN_SAMPLE_RATE, unit="Hz"),
         default=DEFAULT_SAMPLE_RATE,
         help="recording rate (Hz), at least 100",
     )
@@ -133,7 +133,11 @@ def run(args: argparse.Namespace) -> None:
     Raises:
         CommandFailedError: a failed recording or a rejected file.
     """
-    out = args.out or default_out(args.robot, args.kind)
+    out = args.out or check_value(
+        "--out",
+        output_file(".npz", what="demonstration file"),
+        str(default_out(args.robot, args.kind)),
+    )
     env = IiwaBlockAssemblyEnv(robot=args.robot)
     try:
         configurations = load_configurations(env.scene, args.configurations)

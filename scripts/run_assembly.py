@@ -38,10 +38,15 @@ from hybrid_env.plots import plot_trajectory
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.scene import Scene, build_scene
 from hybrid_env.strategies import STRATEGIES, EpisodeResult, run_episode
-from skills.cli import make_parser, run_main
+from skills.arguments import finite_float, integer, output_folder, seed_integer
+from skills.cli import make_parser, run_main, write_output
 from skills.fileio import atomic_write, atomic_write_text
 
 VIDEO_FPS = 20
+MAX_BLOCKS = 4
+"""The most blocks a patch has."""
+MIN_IMAGE_SIZE = 16
+"""The smallest image width and height (pixels)."""
 
 
 def render(scene: Scene, camera: str, width: int, height: int) -> np.ndarray:
@@ -164,20 +169,38 @@ def _main(argv: list[str] | None) -> int:
     parser.add_argument(
         "--perception", choices=PERCEPTION_MODES, default="position_only", help="the perception"
     )
-    parser.add_argument("--offset", type=float, default=0.16, help="± feeder/site offset (m)")
-    parser.add_argument("--blocks", type=int, default=1, help="blocks of the patch (1 to 4)")
-    parser.add_argument("--seed", type=int, default=0, help="the first episode's seed")
-    parser.add_argument("--episodes", type=int, default=1, help="episodes, seeds SEED, SEED+1...")
+    parser.add_argument(
+        "--offset", type=finite_float(0.0, unit="m"), default=0.16, help="± feeder/site offset (m)"
+    )
+    parser.add_argument(
+        "--blocks", type=integer(1, MAX_BLOCKS), default=1, help="blocks of the patch (1 to 4)"
+    )
+    parser.add_argument("--seed", type=seed_integer(), default=0, help="the first episode's seed")
+    parser.add_argument(
+        "--episodes", type=integer(1), default=1, help="episodes, seeds SEED, SEED+1..."
+    )
     parser.add_argument("--no-video", action="store_true", help="write no video")
-    parser.add_argument("--width", type=int, default=480, help="image width (pixels)")
-    parser.add_argument("--height", type=int, default=360, help="image height (pixels)")
-    parser.add_argument("--out", type=Path, default=Path("outputs"), help="the output folder")
+    parser.add_argument(
+        "--width", type=integer(MIN_IMAGE_SIZE), default=480, help="image width (pixels)"
+    )
+    parser.add_argument(
+        "--height", type=integer(MIN_IMAGE_SIZE), default=360, help="image height (pixels)"
+    )
+    parser.add_argument("--out", type=output_folder(), default="outputs", help="the output folder")
     args = parser.parse_args(argv)
-    if args.episodes < 1 or args.offset < 0 or not 1 <= args.blocks <= 4:
-        parser.error("--episodes must be >= 1, --offset >= 0 and --blocks from 1 to 4")
     if args.strategy == "dmp_only" and args.blocks > 1:
         parser.error("dmp_only places one block (its demonstration is one whole assembly)")
     scene = build_scene(robot=args.robot, n_blocks=args.blocks)
+    buffer = scene.model.vis.global_
+    for name, size, most in (
+        ("width", args.width, buffer.offwidth),
+        ("height", args.height, buffer.offheight),
+    ):
+        if size > most:
+            parser.error(
+                f"argument --{name}: expected an integer from {MIN_IMAGE_SIZE} to {most} "
+                f"(pixels: the scene's offscreen buffer), got {size}"
+            )
     for camera in ("front", "top"):
         image = render(scene, camera, args.width, args.height)
         atomic_write(
@@ -220,7 +243,7 @@ def _main(argv: list[str] | None) -> int:
         )
     successes = sum(r["success"] for r in records)
     report = {"episodes": records, "successes": successes, "episodes_run": len(records)}
-    atomic_write_text(args.out / "assembly_summary.json", json.dumps(report, indent=2) + "\n")
+    write_output(args.out / "assembly_summary.json", json.dumps(report, indent=2) + "\n")
     print(f"{args.strategy}: {successes}/{len(records)} assembled; summary in {args.out}")
     return 0 if successes == len(records) else 1
 

@@ -36,8 +36,10 @@ files ``configs/configurations/iiwa14.yaml`` and ``iiwa7.yaml`` are reproduced b
         python -m scripts.store_configuration --robot $robot --preset $name
     done; done
 
-Exit status: 0 on success, 1 when a value or file is rejected (the file is then untouched),
-2 for a usage error.
+Exit status: 0 on success, 1 when a value or the file's contents are rejected (the file is then
+untouched), 2 for a usage error or a rejected argument (a joint value that is not a finite
+number, a ``--file`` that cannot be written, or that does not exist for ``--list`` and
+``--remove``: all checked before anything runs).
 """
 
 from __future__ import annotations
@@ -57,6 +59,7 @@ from hybrid_env.display import display_available
 from hybrid_env.grasping import grasp_tcp_in_block
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q, Scene, build_scene
+from skills.arguments import check_value, existing_file, finite_float, output_file
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.errors import FileFormatError
@@ -73,6 +76,8 @@ STORE_KEYS: tuple[int, ...] = (257, 335)
 letter keys already toggle the viewer's rendering flags)."""
 DEFAULT_DAMPING = 3.0
 """Joint damping (N·m·s/rad) added by gravity-compensation mode to the model's own."""
+CONFIG_SUFFIXES: tuple[str, ...] = (".yaml", ".yml")
+"""Accepted suffixes of a configuration file."""
 
 
 def default_file(robot: str) -> Path:
@@ -251,10 +256,16 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14", help="the robot")
     parser.add_argument("--file", type=Path, help="configuration file (default per robot)")
     source = parser.add_mutually_exclusive_group()
-    source.add_argument("--joints", type=float, nargs=7, metavar="Q", help="joint positions (rad)")
+    source.add_argument(
+        "--joints",
+        type=finite_float(unit="rad"),
+        nargs=7,
+        metavar="Q",
+        help="joint positions (rad)",
+    )
     source.add_argument(
         "--tcp-pose",
-        type=float,
+        type=finite_float(),
         nargs=7,
         metavar=("X", "Y", "Z", "QW", "QX", "QY", "QZ"),
         help="TCP pose in the world frame: position (m), quaternion (w, x, y, z)",
@@ -267,7 +278,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--damping",
-        type=float,
+        type=finite_float(0.0, unit="N·m·s/rad"),
         default=DEFAULT_DAMPING,
         help="joint damping (N·m·s/rad) of the interactive gravity-compensation mode",
     )
@@ -280,8 +291,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     Raises:
         CommandFailedError: a rejected value or file.
     """
+    path = args.file or default_file(args.robot)
+    if args.list or args.remove is not None:
+        check_value("--file", existing_file(*CONFIG_SUFFIXES, what="configuration file"), str(path))
+    else:
+        check_value("--file", output_file(*CONFIG_SUFFIXES, what="configuration file"), str(path))
     scene = build_scene(robot=args.robot, n_blocks=1, block_seed=0)
-    configurations = open_store(scene, args.file or default_file(args.robot))
+    configurations = open_store(scene, path)
     if args.list:
         for name in configurations.names():
             entry = configurations.entry(name)
@@ -304,8 +320,6 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     elif args.preset is not None:
         q = preset_configuration(scene, args.preset)
     elif display_available():
-        if not (np.isfinite(args.damping) and args.damping >= 0.0):
-            parser.error(f"--damping must be a finite value >= 0, got {args.damping}")
         interactive(scene, configurations, name, force=args.allow_collision, damping=args.damping)
         return
     else:

@@ -22,6 +22,7 @@ last checkpoint and the last evaluation's success rate.
 
 from __future__ import annotations
 
+import argparse
 import sys
 from typing import Any
 
@@ -29,25 +30,46 @@ import yaml
 
 from hybrid_env.training.config import load_config
 from hybrid_env.training.session import train
+from skills.arguments import check_value, check_writable_folder, existing_file
 from skills.cli import CommandError, make_parser, run_main
+
+
+def override(item: str) -> tuple[str, Any]:
+    """One ``--set`` item ``KEY=VALUE`` as ``(KEY, VALUE read as YAML)``, for argparse.
+
+    Raises:
+        argparse.ArgumentTypeError: not ``KEY=VALUE`` with a dotted key of non-empty names, or
+            a VALUE that is not YAML.
+    """
+    key, sep, text = item.partition("=")
+    if not sep or not all(key.split(".")):
+        raise argparse.ArgumentTypeError(
+            f"expected KEY=VALUE (a dotted KEY such as budget.timesteps), got {item!r}"
+        )
+    try:
+        return key, yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        raise argparse.ArgumentTypeError(f"VALUE of {item!r} is not YAML ({problem})") from exc
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
     """``["a.b=1", "c=x"]`` as the nested mapping ``{"a": {"b": 1}, "c": "x"}``.
 
     Raises:
-        CommandError: an item that is not ``KEY=VALUE``.
+        CommandError: an item that is not ``KEY=VALUE`` (see :func:`override`), or a key that
+            is both a value and a parent of another (``a=1`` and ``a.b=2``).
     """
     overrides: dict[str, Any] = {}
     for item in items:
-        key, sep, text = item.partition("=")
-        if not sep or not key:
-            raise CommandError(f"--set expects KEY=VALUE, got {item!r}")
+        key, value = check_value("--set", override, item)
         node = overrides
         *parents, leaf = key.split(".")
         for part in parents:
             node = node.setdefault(part, {})
-        node[leaf] = yaml.safe_load(text)
+            if not isinstance(node, dict):
+                raise CommandError(f"argument --set: {item!r} sets inside {part!r}, set to a value")
+        node[leaf] = value
     return overrides
 
 
@@ -59,7 +81,12 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> None:
     """Parse the command line, train and print the last checkpoint and evaluation."""
     parser = make_parser("scripts.train", __doc__)
-    parser.add_argument("--config", required=True, help="a training config (YAML)")
+    parser.add_argument(
+        "--config",
+        type=existing_file(".yaml", ".yml", what="training config"),
+        required=True,
+        help="a training config (YAML)",
+    )
     parser.add_argument("--resume", help="'latest' or a checkpoint .zip to continue from")
     parser.add_argument(
         "--set",
@@ -71,6 +98,10 @@ def _main(argv: list[str] | None) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     config = load_config(args.config, parse_overrides(args.set))
+    try:
+        check_writable_folder(config.output)
+    except argparse.ArgumentTypeError as exc:
+        raise CommandError(f"{args.config}: field 'output': {exc}") from exc
     result = train(config, resume=args.resume, progress=not args.no_progress)
     last = result.curve.points[-1] if result.curve.points else None
     print(f"checkpoint: {result.checkpoint} ({result.num_timesteps} env steps)")

@@ -27,7 +27,9 @@ functions follow it within about 6 mm (15 leave 13 cm), and since the operator's
 trembles when the recording ends, 6 s at rest are appended (``--end-hold``): without them the
 slow attractor of so long a DMP lets it drift 0.2–0.7 m from its goal after ``τ``.
 
-Exit status: 0 on success, 1 when a file is missing or rejected, 2 for a usage error.
+Exit status: 0 on success, 1 when the fit fails or the DMP file cannot be written, 2 for a
+usage error or a rejected argument (a missing or unreadable demonstration, a DMP path that
+cannot be written, a value out of range: all checked before anything runs).
 """
 
 from __future__ import annotations
@@ -42,10 +44,17 @@ import numpy as np
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.teaching import KINDS
 from skills import spatial as quat
+from skills.arguments import (
+    check_value,
+    existing_file,
+    finite_float,
+    integer,
+    loadable,
+    output_file,
+)
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP, DMPError
-from skills.errors import FileFormatError
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMONSTRATION_DIR = ROOT / "configs" / "demonstrations"
@@ -53,6 +62,12 @@ DMP_DIR = ROOT / "configs" / "dmps"
 DEFAULT_N_BASIS = 15
 DEFAULT_DT = 1e-3
 """Resampling step (s) of the fit: the 1 kHz control period at which the DMP is executed."""
+DEMONSTRATION_FILE = loadable(
+    existing_file(".npz", what="demonstration file"), Demonstration.load, "demonstration file"
+)
+"""The ``type=`` of the demonstration: an npz file that loads as a demonstration."""
+DMP_FILE = output_file(".npz", what="DMP file")
+"""The ``type=`` of the DMP file to write."""
 
 
 @dataclass(frozen=True)
@@ -127,16 +142,28 @@ def _parser() -> argparse.ArgumentParser:
     parser = make_parser("scripts.train_dmp", __doc__)
     parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14", help="the robot")
     parser.add_argument("--kind", choices=KINDS, help="the skill; sets the default file names")
-    parser.add_argument("--demonstration", type=Path, help="demonstration file (npz)")
-    parser.add_argument("--out", type=Path, help="DMP file to write (npz)")
+    parser.add_argument("--demonstration", type=DEMONSTRATION_FILE, help="demonstration file (npz)")
+    parser.add_argument("--out", type=DMP_FILE, help="DMP file to write (npz)")
     parser.add_argument(
-        "--n-basis", type=int, default=DEFAULT_N_BASIS, help="basis functions per dimension"
+        "--n-basis",
+        type=integer(1),
+        default=DEFAULT_N_BASIS,
+        help="basis functions per dimension",
     )
-    parser.add_argument("--dt", type=float, default=DEFAULT_DT, help="resampling step (s)")
-    parser.add_argument("--cutoff-hz", type=float, help="low-pass cut-off (Hz); default none")
+    parser.add_argument(
+        "--dt",
+        type=finite_float(0.0, unit="s", low_open=True),
+        default=DEFAULT_DT,
+        help="resampling step (s)",
+    )
+    parser.add_argument(
+        "--cutoff-hz",
+        type=finite_float(0.0, unit="Hz", low_open=True),
+        help="low-pass cut-off (Hz); default none",
+    )
     parser.add_argument(
         "--end-hold",
-        type=float,
+        type=finite_float(0.0, unit="s"),
         default=0.0,
         help="seconds of the last pose at rest appended before the fit",
     )
@@ -151,14 +178,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     """
     if args.kind is None and (args.demonstration is None or args.out is None):
         parser.error("give --kind, or both --demonstration and --out")
-    source = args.demonstration or DEMONSTRATION_DIR / args.robot / f"{args.kind}.npz"
-    out = args.out or DMP_DIR / args.robot / f"{args.kind}.npz"
-    if not source.is_file():
-        raise CommandFailedError(f"demonstration file {source} does not exist")
-    try:
-        demonstration = Demonstration.load(source)
-    except FileFormatError as exc:
-        raise CommandFailedError(str(exc)) from exc
+    source = args.demonstration or check_value(
+        "--demonstration",
+        DEMONSTRATION_FILE,
+        str(DEMONSTRATION_DIR / args.robot / f"{args.kind}.npz"),
+    )
+    out = args.out or check_value("--out", DMP_FILE, str(DMP_DIR / args.robot / f"{args.kind}.npz"))
+    demonstration = Demonstration.load(source)
     dmp = train(demonstration, args.n_basis, args.dt, args.cutoff_hz, args.end_hold)
     dmp.save(out)
     error = reproduction_error(dmp, demonstration, args.dt)

@@ -1,9 +1,13 @@
 """The command-line conventions shared by every script and benchmark.
 
 - :func:`make_parser`: an ``argparse`` parser whose ``prog`` is ``python -m <module>``, whose
-  description is the module docstring in full, and whose help shows each option's default;
+  description is the module docstring in full, whose help shows each option's default, and
+  which reports a rejected argument as one line ``error: argument --NAME: ...`` (exit status
+  2; the validators of :mod:`skills.arguments` say what was given and what is accepted);
 - :func:`run_main`: runs a ``main(argv)`` and turns a :class:`CommandError` or an input error of
   the libraries into one line ``error: ...`` on stderr and an exit status, without a traceback;
+- :func:`write_output`: writes a command's result atomically, and where that fails after the
+  work, into a fallback file in the temporary folder, so that the result is never lost;
 - the exit statuses :data:`EXIT_OK`, :data:`EXIT_FAILED` and :data:`EXIT_USAGE`.
 
 Generic: nothing here knows a robot or a simulator. The libraries' base error classes are named,
@@ -13,11 +17,15 @@ not imported (:data:`LIBRARY_ERRORS`), so that this lowest layer imports nothing
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
 from collections.abc import Callable, Sequence
-from typing import Any
+from pathlib import Path
+from typing import Any, NoReturn
 
 from skills.errors import SkillsError
+from skills.fileio import atomic_write_text
 
 EXIT_OK = 0
 """Exit status of a command that did what it was asked."""
@@ -68,6 +76,15 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefau
         return super()._get_help_string(action)
 
 
+class CommandParser(argparse.ArgumentParser):
+    """An argument parser that reports a usage error as one line on stderr:
+    ``error: <message> (see python -m <module> --help)``, exit status :data:`EXIT_USAGE`."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``message`` as one line and exit with :data:`EXIT_USAGE`."""
+        self.exit(EXIT_USAGE, f"error: {message} (see {self.prog} --help)\n")
+
+
 def make_parser(prog_module: str, doc: str | None) -> argparse.ArgumentParser:
     """The argument parser of the command run as ``python -m prog_module``.
 
@@ -76,9 +93,10 @@ def make_parser(prog_module: str, doc: str | None) -> argparse.ArgumentParser:
         doc: the module docstring, shown in full as the description of ``--help``.
 
     Returns:
-        A parser with ``prog="python -m <prog_module>"`` and the :class:`HelpFormatter`.
+        A :class:`CommandParser` with ``prog="python -m <prog_module>"`` and the
+        :class:`HelpFormatter`.
     """
-    return argparse.ArgumentParser(
+    return CommandParser(
         prog=f"python -m {prog_module}", description=doc, formatter_class=HelpFormatter
     )
 
@@ -131,5 +149,33 @@ def run_main(
 
 
 def _report(error: BaseException) -> None:
-    """Print ``error`` as one line ``error: <message>`` on stderr."""
-    print(f"error: {error}", file=sys.stderr)
+    """Print ``error`` as one line ``error: <message>`` on stderr (a message of several lines,
+    such as a YAML parser's, joined into one)."""
+    message = " ".join(line.strip() for line in str(error).splitlines() if line.strip())
+    print(f"error: {message}", file=sys.stderr)
+
+
+def write_output(path: str | os.PathLike[str], text: str) -> Path:
+    """Write a command's result ``text`` (UTF-8) to ``path`` atomically, never losing it.
+
+    Should ``path`` have become unwritable while the command ran (its folder removed, made
+    read-only or full), the text goes to a new file in the temporary folder instead, and the
+    error says where.
+
+    Returns:
+        ``path``.
+
+    Raises:
+        CommandFailedError: ``path`` could not be written; the message names the fallback file
+            that holds the result.
+    """
+    try:
+        return atomic_write_text(path, text)
+    except OSError as exc:
+        target = Path(path)
+        fd, name = tempfile.mkstemp(prefix=f"{target.stem}.", suffix=target.suffix)
+        os.close(fd)
+        fallback = atomic_write_text(name, text)
+        raise CommandFailedError(
+            f"cannot write {target} ({exc.strerror or exc}); the result was saved to {fallback}"
+        ) from exc

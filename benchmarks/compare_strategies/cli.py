@@ -2,18 +2,25 @@
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
-from benchmarks.compare_strategies.grid import DEFAULT_CONDITIONS, ROBOTS, run_grid
+from benchmarks.compare_strategies.grid import (
+    BENCHMARK_STRATEGIES,
+    CONDITIONS,
+    DEFAULT_CONDITIONS,
+    ROBOTS,
+    run_grid,
+)
 from benchmarks.compare_strategies.report import markdown_table
 from hybrid_env.evaluation import NO_BIAS
 from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
 from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
+from hybrid_env.training.config import OPTIONS_ENV
+from scripts.evaluate import policy_checkpoint
+from skills.arguments import float_list, integer, name_list, output_file, seed_integer
 from skills.cli import make_parser
 
 QUICK_SKIPPED = "dmp_only"
@@ -24,22 +31,8 @@ QUICK_NOTE = (
 )
 PROG_MODULE = "benchmarks.compare_strategies"
 """The module ``python -m`` runs; its docstring is the help's description."""
-
-
-def _bias(text: str) -> tuple[float, ...]:
-    """A comma-separated bias X,Y,Z (m)."""
-    try:
-        values = tuple(float(value) for value in text.split(","))
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"expected X,Y,Z in m, got {text!r}") from exc
-    if len(values) != 3:
-        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z in m, got {text!r}")
-    return values
-
-
-def _names(text: str) -> list[str]:
-    """A comma-separated list of names."""
-    return [name.strip() for name in text.split(",") if name.strip()]
+MAX_BLOCKS = 4
+"""The most blocks a patch has."""
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
@@ -49,24 +42,44 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         GridError: a grid that cannot run (see :func:`.grid.run_grid`).
     """
     parser = make_parser(PROG_MODULE, sys.modules[PROG_MODULE].__doc__)
-    parser.add_argument("--json", type=Path, required=True, help="the JSON output file")
-    parser.add_argument("--quick", action="store_true", help="small grid (see the module doc)")
-    parser.add_argument("--episodes", type=int, help="episodes per cell (default 10, quick 2)")
-    parser.add_argument("--seeds", type=int, default=0, help="first seed")
     parser.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="parallel worker processes"
+        "--json", type=output_file(".json"), required=True, help="the JSON output file"
     )
-    parser.add_argument("--robots", type=_names, help="comma-separated (default all)")
-    parser.add_argument("--strategies", type=_names, help="comma-separated (default all)")
-    parser.add_argument("--perceptions", type=_names, help="comma-separated (default both)")
-    parser.add_argument("--conditions", type=_names, help="comma-separated (default all)")
-    parser.add_argument("--blocks", type=int, default=1, help="blocks per patch")
+    parser.add_argument("--quick", action="store_true", help="small grid (see the module doc)")
     parser.add_argument(
-        "--checkpoint", help=f"the {LEARNED_OPTIONS} policy (a scripts.train checkpoint .zip)"
+        "--episodes", type=integer(1), help="episodes per cell (default 10, quick 2)"
+    )
+    parser.add_argument("--seeds", type=seed_integer(), default=0, help="first seed")
+    parser.add_argument(
+        "--workers", type=integer(1), default=os.cpu_count() or 1, help="parallel worker processes"
+    )
+    parser.add_argument(
+        "--robots", type=name_list(ROBOTS, "robot"), help="comma-separated (default all)"
+    )
+    parser.add_argument(
+        "--strategies",
+        type=name_list(BENCHMARK_STRATEGIES, "strategy"),
+        help="comma-separated (default all)",
+    )
+    parser.add_argument(
+        "--perceptions",
+        type=name_list(PERCEPTIONS, "perception"),
+        help="comma-separated (default both)",
+    )
+    parser.add_argument(
+        "--conditions",
+        type=name_list(tuple(CONDITIONS), "condition"),
+        help="comma-separated (default all)",
+    )
+    parser.add_argument("--blocks", type=integer(1, MAX_BLOCKS), default=1, help="blocks per patch")
+    parser.add_argument(
+        "--checkpoint",
+        type=policy_checkpoint(OPTIONS_ENV),
+        help=f"the {LEARNED_OPTIONS} policy (a scripts.train checkpoint .zip)",
     )
     parser.add_argument(
         "--bias",
-        type=_bias,
+        type=float_list(3, names="X,Y,Z", unit="m"),
         default=NO_BIAS,
         help="perception bias X,Y,Z (m, world) of position-only perception",
     )

@@ -147,11 +147,15 @@ def test_train_script_writes_and_reports(
 
 def test_train_script_rejects_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     missing = tmp_path / "none.npz"
-    assert train_dmp.main(["--demonstration", str(missing), "--out", str(tmp_path / "o.npz")]) == 1
+    with pytest.raises(SystemExit) as refused:
+        train_dmp.main(["--demonstration", str(missing), "--out", str(tmp_path / "o.npz")])
+    assert refused.value.code == 2
     assert f"demonstration file {missing} does not exist" in capsys.readouterr().err
     corrupt = tmp_path / "corrupt.npz"
     corrupt.write_bytes(b"not an npz")
-    assert train_dmp.main(["--demonstration", str(corrupt), "--out", str(tmp_path / "o.npz")]) == 1
+    with pytest.raises(SystemExit) as refused:
+        train_dmp.main(["--demonstration", str(corrupt), "--out", str(tmp_path / "o.npz")])
+    assert refused.value.code == 2
     assert "unreadable as npz" in capsys.readouterr().err
     with pytest.raises(SystemExit) as usage:
         train_dmp.main(["--kind", "wave"])

@@ -228,7 +228,6 @@ def test_script_rejects_bad_input_and_leaves_the_file(
         "quaternion has norm 0": ["bad", "--tcp-pose", "0.5", "0", "1", "0", "0", "0", "0"],
         "not usable as a Python identifier": ["2bad", "--preset", "home"],
         "unknown configuration 'missing'": ["--remove", "missing"],
-        "7 finite joint positions": ["bad", "--joints", "nan", "0", "0", "0", "0", "0", "0"],
     }
     for message, args in rejected.items():
         status, out, err = run_script([*args, "--file", str(path)], capsys)
@@ -241,6 +240,11 @@ def test_script_rejects_bad_input_and_leaves_the_file(
     with pytest.raises(SystemExit) as usage:
         store_configuration.main(["bad", "--joints", "0", "0", "--file", str(path)])
     assert usage.value.code == 2
+    with pytest.raises(SystemExit) as usage:
+        store_configuration.main(["bad", "--joints", "nan", *into_table[1:], "--file", str(path)])
+    assert usage.value.code == 2
+    assert "--joints: expected a finite number (rad), got 'nan'" in capsys.readouterr().err
+    assert path.read_bytes() == before
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(SystemExit) as headless:

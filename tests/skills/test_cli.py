@@ -34,6 +34,7 @@ COMMANDS = [
     *(f"scripts.{path.stem}" for path in sorted((ROOT / "scripts").glob("[!_]*.py"))),
     *(f"benchmarks.{path.stem}" for path in sorted((ROOT / "benchmarks").glob("[!_]*.py"))),
     "benchmarks.compare_strategies",
+    "benchmarks.bad_input",
 ]
 
 
@@ -110,7 +111,10 @@ def test_a_refused_grid_exits_2_with_one_line_and_no_traceback(tmp_path: Path) -
     command += ["--json", str(tmp_path / "out.json"), "--robots", "ur5", "--no-progress"]
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == EXIT_USAGE
-    assert done.stderr == "error: unknown robot ['ur5']; accepted: iiwa14, iiwa7\n"
+    assert done.stderr == (
+        "error: argument --robots: unknown robot 'ur5'; accepted: iiwa14, iiwa7 (comma-separated)"
+        " (see python -m benchmarks.compare_strategies --help)\n"
+    )
     assert not (tmp_path / "out.json").exists()
 
 

@@ -312,10 +312,12 @@ def test_record_script_rejects_bad_input(
     assert "invalid choice: 'wave'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         record_demonstration.main(["--kind", "grasp", "--seed", "-3"])
-    assert "the seed must be an integer >= 0, got '-3'" in capsys.readouterr().err
+    assert "--seed: expected an integer from 0 to 4294967294, got '-3'" in capsys.readouterr().err
     missing = tmp_path / "none.yaml"
     argv = ["--kind", "grasp", "--configurations", str(missing), "--out", str(tmp_path / "d.npz")]
-    assert record_demonstration.main(argv) == 1
+    with pytest.raises(SystemExit) as refused:
+        record_demonstration.main(argv)
+    assert refused.value.code == 2
     assert f"configuration file {missing} does not exist" in capsys.readouterr().err
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)

@@ -64,7 +64,8 @@ def test_a_bad_bias_on_the_command_line_names_the_accepted_form(
     with pytest.raises(SystemExit) as stopped:
         main(["--json", str(tmp_path / "out.json"), "--bias", "0.04,0.01"])
     assert stopped.value.code == 2
-    assert "expected three numbers X,Y,Z in m, got '0.04,0.01'" in capsys.readouterr().err
+    expected = "expected 3 comma-separated finite numbers X,Y,Z (m), got '0.04,0.01'"
+    assert expected in capsys.readouterr().err
 
 
 @pytest.mark.slow

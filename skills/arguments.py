@@ -1,0 +1,394 @@
+"""The ``argparse`` ``type=`` validators of every command: values checked before any work.
+
+Each factory returns a function of the argument's text that returns the parsed value or raises
+:class:`argparse.ArgumentTypeError`, whose message says what was given and what is accepted;
+the parser of :func:`skills.cli.make_parser` prints it as one line
+``error: argument --NAME: <message>`` and exits with status 2.
+
+- numbers: :func:`finite_float` (no NaN or infinity, optionally in a range), :func:`integer`
+  (optionally in a range), :func:`seed_integer`, :func:`float_list` (comma-separated,
+  optionally exactly N);
+- names: :func:`name_list` (comma-separated, each one of the accepted names);
+- files: :func:`existing_file` (of a kind: its suffix), :func:`zip_archive` (a readable zip
+  with the members a format needs), :func:`loadable` (whatever a loader accepts);
+- outputs: :func:`output_file` and :func:`output_folder`, checked by creating them (the parent
+  folders and a temporary file, removed again), so that a run never ends on an output it
+  cannot write; :func:`check_writable_folder` for output folders known only after parsing
+  (e.g. from a config file);
+- :func:`check_value`: any of these for a value known only after parsing (a default derived
+  from other arguments), refused as :class:`~skills.cli.CommandError` (exit status 2).
+
+Generic: nothing here knows a robot, a simulator or a file format.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+import zipfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TypeVar
+
+from skills.cli import CommandError
+
+T = TypeVar("T")
+Parse = Callable[[str], T]
+"""A ``type=`` function: the argument's text to its value, else ``ArgumentTypeError``."""
+WRITE_CHECK_PREFIX = ".write-check-"
+"""Name prefix of the temporary file that probes whether a folder is writable."""
+SEED_MAX = 2**32 - 2
+"""The largest seed :func:`seed_integer` accepts: an episode seeds OMPL's generator, a 32-bit
+unsigned integer, with its seed + 1."""
+
+
+def _bounds(low: float | None, high: float | None, low_open: bool, high_open: bool) -> str:
+    """The accepted range in words, e.g. ``" >= 0"``, ``" in (0, 1]"`` (empty: any)."""
+    if low is not None and high is not None:
+        return f" in {'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+    if low is not None:
+        return f" {'>' if low_open else '>='} {low:g}"
+    if high is not None:
+        return f" {'<' if high_open else '<='} {high:g}"
+    return ""
+
+
+def _unit(unit: str) -> str:
+    return f" ({unit})" if unit else ""
+
+
+def _inside(
+    value: float, low: float | None, high: float | None, low_open: bool, high_open: bool
+) -> bool:
+    """Whether ``value`` lies in the range (None: unbounded on that side)."""
+    above = low is None or (value > low if low_open else value >= low)
+    below = high is None or (value < high if high_open else value <= high)
+    return above and below
+
+
+def finite_float(
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    unit: str = "",
+    low_open: bool = False,
+    high_open: bool = False,
+) -> Parse[float]:
+    """A finite number (no NaN or infinity), optionally in a range.
+
+    Args:
+        low, high: the bounds (None: unbounded on that side).
+        unit: the unit shown in the message, e.g. ``"m"``.
+        low_open, high_open: exclude the bound itself.
+
+    Returns:
+        The ``type=`` function; its message reads e.g. ``expected a finite number >= 0 (m),
+        got 'nan'``.
+    """
+    accepted = f"a finite number{_bounds(low, high, low_open, high_open)}{_unit(unit)}"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value) or not _inside(value, low, high, low_open, high_open):
+            raise argparse.ArgumentTypeError(f"expected {accepted}, got {text!r}")
+        return value
+
+    return parse
+
+
+def integer(low: int | None = None, high: int | None = None, *, unit: str = "") -> Parse[int]:
+    """A whole number written as one (``"3"``, not ``"3.0"``), optionally in a range.
+
+    Returns:
+        The ``type=`` function; its message reads e.g. ``expected an integer >= 1, got '0'``.
+    """
+    if low is not None and high is not None:
+        accepted = f"an integer from {low} to {high}{_unit(unit)}"
+    else:
+        accepted = f"an integer{_bounds(low, high, False, False)}{_unit(unit)}"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text, 10)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"expected {accepted}, got {text!r}") from exc
+        if not _inside(value, low, high, False, False):
+            raise argparse.ArgumentTypeError(f"expected {accepted}, got {text!r}")
+        return value
+
+    return parse
+
+
+def seed_integer() -> Parse[int]:
+    """A seed: an integer from 0 to :data:`SEED_MAX`.
+
+    Returns:
+        The ``type=`` function.
+    """
+    return integer(0, SEED_MAX)
+
+
+def float_list(
+    count: int | None = None,
+    *,
+    names: str = "",
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    unit: str = "",
+) -> Parse[tuple[float, ...]]:
+    """Comma-separated finite numbers: exactly ``count`` of them, or at least one.
+
+    Args:
+        count: how many (None: one or more).
+        names: what they are, e.g. ``"X,Y,Z"``, for the message.
+        low, high, low_open: the range of every number (see :func:`finite_float`).
+        unit: their unit, for the message.
+
+    Returns:
+        The ``type=`` function, returning a tuple; its message reads e.g. ``expected 3
+        comma-separated finite numbers X,Y,Z (m), got '1,2'``.
+    """
+    how_many = "one or more" if count is None else str(count)
+    label = f" {names}" if names else ""
+    bounds = _bounds(low, high, low_open, False)
+    accepted = f"{how_many} comma-separated finite numbers{label}{bounds and ', each' + bounds}"
+    accepted += _unit(unit)
+
+    def parse(text: str) -> tuple[float, ...]:
+        try:
+            values = tuple(float(part) for part in text.split(","))
+        except ValueError:
+            values = ()
+        if (
+            not values
+            or (count is not None and len(values) != count)
+            or not all(math.isfinite(v) and _inside(v, low, high, low_open, False) for v in values)
+        ):
+            raise argparse.ArgumentTypeError(f"expected {accepted}, got {text!r}")
+        return values
+
+    return parse
+
+
+def name_list(accepted: Sequence[str], what: str) -> Parse[list[str]]:
+    """Comma-separated names, each one of ``accepted`` (blanks around them are dropped).
+
+    Args:
+        accepted: the accepted names.
+        what: what a name is, e.g. ``"robot"``, for the message.
+
+    Returns:
+        The ``type=`` function, returning a list; its message reads e.g. ``unknown robot
+        'ur5'; accepted: iiwa14, iiwa7 (comma-separated)``.
+    """
+    choices = ", ".join(accepted)
+
+    def parse(text: str) -> list[str]:
+        names = [name.strip() for name in text.split(",") if name.strip()]
+        if not names:
+            raise argparse.ArgumentTypeError(
+                f"expected one or more comma-separated {what} names ({choices}), got {text!r}"
+            )
+        unknown = [name for name in names if name not in accepted]
+        if unknown:
+            raise argparse.ArgumentTypeError(
+                f"unknown {what} {', '.join(map(repr, unknown))}; accepted: {choices} "
+                "(comma-separated)"
+            )
+        return names
+
+    return parse
+
+
+def _show(text: str) -> str:
+    """A path as the messages show it: as given, or ``''`` when empty."""
+    return text or "''"
+
+
+def _a_file(suffixes: Sequence[str]) -> str:
+    """``"a .yaml or .yml file"``, or ``"a file"`` without suffixes, for the messages."""
+    return f"a {' or '.join(suffixes)} file" if suffixes else "a file"
+
+
+def existing_file(*suffixes: str, what: str = "file", writable: bool = False) -> Parse[Path]:
+    """An existing, readable file whose name ends in one of ``suffixes`` (any if none).
+
+    Args:
+        suffixes: the accepted suffixes, e.g. ``".yaml", ".yml"`` (compared case-insensitively).
+        what: what the file is, e.g. ``"demonstration"``, for the message.
+        writable: the file is to be replaced (atomically) too: its folder must be writable
+            (see :func:`check_writable_folder`).
+
+    Returns:
+        The ``type=`` function, returning a :class:`~pathlib.Path`; its message reads e.g.
+        ``demonstration file 'a.npz' does not exist; expected an existing .npz file``.
+    """
+    expected = f"expected an existing {_a_file(suffixes)[2:]}"
+
+    def parse(text: str) -> Path:
+        path = Path(text)
+        if suffixes and path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"{what} {_show(text)} is not {_a_file(suffixes)}")
+        if not path.exists():
+            raise argparse.ArgumentTypeError(f"{what} {_show(text)} does not exist; {expected}")
+        if not path.is_file():
+            raise argparse.ArgumentTypeError(f"{what} {_show(text)} is not a file; {expected}")
+        try:
+            with path.open("rb"):
+                pass
+        except OSError as exc:
+            raise argparse.ArgumentTypeError(
+                f"{what} {_show(text)} cannot be read ({exc.strerror}); {expected}"
+            ) from exc
+        if writable:
+            check_writable_folder(path.parent)
+        return path
+
+    return parse
+
+
+def zip_archive(*members: str, what: str = "file", suffix: str = ".zip") -> Parse[Path]:
+    """An existing zip archive, complete (every member's checksum holds), holding ``members``.
+
+    A truncated or overwritten archive is refused here, before anything is imported to load it.
+
+    Returns:
+        The ``type=`` function, returning a :class:`~pathlib.Path`.
+    """
+    exists = existing_file(suffix, what=what)
+
+    def parse(text: str) -> Path:
+        path = exists(text)
+        try:
+            with zipfile.ZipFile(path) as archive:
+                broken = archive.testzip()
+                names = set(archive.namelist())
+        except (zipfile.BadZipFile, OSError, EOFError) as exc:
+            raise argparse.ArgumentTypeError(
+                f"{what} {_show(text)} is not a readable zip archive ({exc})"
+            ) from exc
+        if broken is not None:
+            raise argparse.ArgumentTypeError(f"{what} {_show(text)} is corrupt: member {broken!r}")
+        missing = [member for member in members if member not in names]
+        if missing:
+            raise argparse.ArgumentTypeError(f"{what} {_show(text)} lacks the members {missing}")
+        return path
+
+    return parse
+
+
+def loadable(parse: Parse[Path], load: Callable[[Path], object], what: str = "file") -> Parse[Path]:
+    """``parse``'s path, then checked by loading it with ``load``.
+
+    Whatever ``load`` raises means the file cannot be used: its message becomes the argument's,
+    e.g. ``checkpoint 'p.zip' cannot be loaded: CheckpointError: ...`` (an
+    ``ArgumentTypeError`` of ``load`` is passed on as it is).
+
+    Returns:
+        The ``type=`` function, returning the path (the loaded object is dropped).
+    """
+
+    def check(text: str) -> Path:
+        path = parse(text)
+        try:
+            load(path)
+        except argparse.ArgumentTypeError:
+            raise
+        except Exception as exc:  # any failure to load is the file's, reported as its refusal
+            raise argparse.ArgumentTypeError(
+                f"{what} {_show(text)} cannot be loaded: {type(exc).__name__}: {exc}"
+            ) from exc
+        return path
+
+    return check
+
+
+def check_writable_folder(folder: str | os.PathLike[str]) -> Path:
+    """Create ``folder`` (and its parents) and a temporary file in it, then remove the file.
+
+    Returns:
+        The folder.
+
+    Raises:
+        argparse.ArgumentTypeError: it cannot be created or written into (a file in the way, a
+            read-only file system or folder, no permission); the message names it and why.
+    """
+    path = Path(folder)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=WRITE_CHECK_PREFIX):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        culprit = Path(exc.filename) if exc.filename else path
+        probe = culprit.name.startswith(WRITE_CHECK_PREFIX)
+        where = "" if probe or culprit == path else f" ({culprit})"
+        raise argparse.ArgumentTypeError(
+            f"cannot write into the folder {path}: {reason}{where}; expected a writable folder"
+        ) from exc
+    return path
+
+
+def output_file(*suffixes: str, what: str = "output file") -> Parse[Path]:
+    """A file to write: not a folder, named with one of ``suffixes``, in a writable folder.
+
+    The folder is checked by creating it and a temporary file in it (see
+    :func:`check_writable_folder`).
+
+    Returns:
+        The ``type=`` function, returning a :class:`~pathlib.Path`.
+    """
+
+    def parse(text: str) -> Path:
+        path = Path(text)
+        if not text or path.is_dir():
+            raise argparse.ArgumentTypeError(
+                f"{what} {_show(text)} is a folder; expected the path of {_a_file(suffixes)}"
+            )
+        if suffixes and path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"{what} {_show(text)} is not {_a_file(suffixes)}")
+        check_writable_folder(path.parent)
+        return path
+
+    return parse
+
+
+def output_folder(what: str = "output folder") -> Parse[Path]:
+    """A folder to write into: created if missing, checked by writing a temporary file in it.
+
+    Returns:
+        The ``type=`` function, returning a :class:`~pathlib.Path`.
+    """
+
+    def parse(text: str) -> Path:
+        path = Path(text)
+        if not text or (path.exists() and not path.is_dir()):
+            raise argparse.ArgumentTypeError(f"{what} {_show(text)} is not a folder")
+        return check_writable_folder(path)
+
+    return parse
+
+
+def check_value(option: str, parse: Parse[T], text: str) -> T:
+    """``parse(text)`` for a value known only after parsing (a default derived from other
+    arguments, or a check that depends on them), refused like an argument.
+
+    Args:
+        option: the argument's name, e.g. ``"--file"``.
+        parse: the validator, e.g. ``existing_file(".yaml")``.
+        text: the value.
+
+    Raises:
+        CommandError: ``parse`` refused it; the message reads ``argument --file: ...`` (exit
+            status 2).
+    """
+    try:
+        return parse(text)
+    except argparse.ArgumentTypeError as exc:
+        raise CommandError(f"argument {option}: {exc}") from exc
