@@ -161,6 +161,8 @@ def test_train_script_rejects_bad_input(tmp_path: Path, capsys: pytest.CaptureFi
         train_dmp.main(["--kind", "wave"])
     assert usage.value.code == 2
     with pytest.raises(SystemExit):
-        train_dmp.main(["--demonstration", str(missing)])
+        train_dmp.main(
+            ["--demonstration", str(ROOT / "configs" / "demonstrations" / "iiwa14" / "place.npz")]
+        )
     assert "give --kind, or both --demonstration and --out" in capsys.readouterr().err
     assert not (tmp_path / "o.npz").exists()
