@@ -38,8 +38,8 @@ from hybrid_env.control import (
 )
 from hybrid_env.robot import ARM_JOINTS, FINGER_JOINT, Robot
 from hybrid_env.scene import HOME_Q, ROBOT_PREFIX, TABLE_TOP, Scene, build_scene
-from skills.arguments import output_file
 from skills.cli import make_parser, run_main, write_output
+from skills.file_arguments import output_file
 
 ROBOTS = ("iiwa14", "iiwa7")
 SPEED = 0.25

@@ -34,10 +34,10 @@ import torch
 from matplotlib.figure import Figure
 
 from skills import spatial as quat
-from skills.arguments import output_file
 from skills.cli import make_parser, run_main, write_output
 from skills.dmp import CartesianDMP
 from skills.dmp.batch import batch_rollout
+from skills.file_arguments import output_file
 from skills.fileio import atomic_write
 
 N_SAMPLES = 1000

@@ -25,8 +25,8 @@ import numpy as np
 
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.scene import build_scene
-from skills.arguments import output_file
 from skills.cli import make_parser, run_main, write_output
+from skills.file_arguments import output_file
 
 
 def raw_step_rate(robot: str, steps: int, repeats: int) -> dict[str, float]:

@@ -31,9 +31,9 @@ import numpy as np
 from hybrid_env.collision import WorkCellChecker, sample_free_configurations
 from hybrid_env.robot import ARM_JOINTS
 from hybrid_env.scene import build_scene
-from skills.arguments import output_file
 from skills.cli import make_parser, run_main, write_output
 from skills.configurations import ConfigurationStore
+from skills.file_arguments import output_file
 from skills.planning import (
     PLANNER_NAMES,
     JointSpacePlanner,

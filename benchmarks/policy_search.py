@@ -80,8 +80,8 @@ from optimisation.gradient import Adam
 from optimisation.loop import optimise
 from optimisation.updaters import CMAES, PIBB, CovarianceRule, PoWER, Updater
 from skills import spatial
-from skills.arguments import output_file
 from skills.cli import make_parser, run_main, write_output
+from skills.file_arguments import output_file
 
 DURATION = 0.5
 DT = 0.01

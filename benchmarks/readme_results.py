@@ -22,8 +22,8 @@ from typing import Any
 
 from benchmarks.compare_strategies.report import training_text
 from hybrid_env.evaluation import episode_key, finite_median
-from skills.arguments import existing_file, loadable
 from skills.cli import CommandError, make_parser, run_main
+from skills.file_arguments import existing_file, loadable
 from skills.fileio import atomic_write_text
 
 BEGIN = "<!-- results:begin -->"

@@ -39,17 +39,9 @@ from hybrid_env.perception import PERCEPTION_MODES
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.training.checkpoints import read_sidecar
 from hybrid_env.training.config import LOW_LEVEL_ENV
-from skills.arguments import (
-    Parse,
-    finite_float,
-    float_list,
-    integer,
-    loadable,
-    output_file,
-    seed_integer,
-    zip_archive,
-)
+from skills.arguments import Parse, finite_float, float_list, integer, seed_integer
 from skills.cli import make_parser, run_main, write_output
+from skills.file_arguments import loadable, output_file, zip_archive
 
 BASELINES: tuple[str, ...] = ("hybrid",)
 SB3_MEMBERS: tuple[str, ...] = ("data", "policy.pth")

@@ -53,10 +53,11 @@ from hybrid_env.reach import ReachOutcome, TrajectoryFollower
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q
 from hybrid_env.teaching import start_at
-from skills.arguments import existing_file, output_file, seed_integer
+from skills.arguments import seed_integer
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.errors import FileFormatError
+from skills.file_arguments import existing_file, output_file
 from skills.planning import JointSpacePlanner, PlannerSettings, PlanResult, TimedPath, seed_ompl
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "configurations"

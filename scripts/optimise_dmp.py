@@ -66,11 +66,12 @@ from optimisation.evaluation import (
 from optimisation.plots import plot_learning_curve, plot_rollouts, plot_trajectories
 from optimisation.records import UpdateRecord
 from optimisation.session import LearningSession
-from skills.arguments import check_writable_folder, existing_file, float_list, integer
+from skills.arguments import float_list, integer
 from skills.cli import CommandFailedError, make_parser, run_main, write_output
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP
 from skills.errors import SkillsError
+from skills.file_arguments import check_writable_folder, existing_file
 
 
 def load_source(config: OptimisationConfig) -> tuple[CartesianDMP, np.ndarray, float]:

@@ -15,8 +15,8 @@ from __future__ import annotations
 import sys
 
 from hybrid_env.training.curves import LearningCurve, plot_curves
-from skills.arguments import existing_file, loadable, output_folder
 from skills.cli import make_parser, run_main
+from skills.file_arguments import existing_file, loadable, output_folder
 
 
 def main(argv: list[str] | None = None) -> int:

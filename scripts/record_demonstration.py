@@ -51,11 +51,12 @@ from hybrid_env.teaching import (
     teach_interactive,
 )
 from hybrid_env.teaching.recording import MIN_SAMPLE_RATE
-from skills.arguments import check_value, existing_file, finite_float, output_file, seed_integer
+from skills.arguments import check_value, finite_float, seed_integer
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.demonstrations import Demonstration
 from skills.errors import FileFormatError
+from skills.file_arguments import existing_file, output_file
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG_DIR = ROOT / "configs" / "configurations"

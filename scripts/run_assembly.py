@@ -38,8 +38,9 @@ from hybrid_env.plots import plot_trajectory
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.scene import Scene, build_scene
 from hybrid_env.strategies import STRATEGIES, EpisodeResult, run_episode
-from skills.arguments import finite_float, integer, output_folder, seed_integer
+from skills.arguments import finite_float, integer, seed_integer
 from skills.cli import make_parser, run_main, write_output
+from skills.file_arguments import output_folder
 from skills.fileio import atomic_write, atomic_write_text
 
 VIDEO_FPS = 20

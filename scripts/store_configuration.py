@@ -59,10 +59,11 @@ from hybrid_env.display import display_available
 from hybrid_env.grasping import grasp_tcp_in_block
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q, Scene, build_scene
-from skills.arguments import check_value, existing_file, finite_float, output_file
+from skills.arguments import check_value, finite_float
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.errors import FileFormatError
+from skills.file_arguments import existing_file, output_file
 from skills.planning import IKSolver
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "configurations"

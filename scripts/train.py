@@ -30,8 +30,9 @@ import yaml
 
 from hybrid_env.training.config import load_config
 from hybrid_env.training.session import train
-from skills.arguments import check_value, check_writable_folder, existing_file
+from skills.arguments import check_value
 from skills.cli import CommandError, make_parser, run_main
+from skills.file_arguments import check_writable_folder, existing_file
 
 
 def override(item: str) -> tuple[str, Any]:
@@ -99,7 +100,7 @@ def _main(argv: list[str] | None) -> None:
     args = parser.parse_args(argv)
     config = load_config(args.config, parse_overrides(args.set))
     try:
-        check_writable_folder(config.output)
+        check_writable_folder(config.output, create=False)
     except argparse.ArgumentTypeError as exc:
         raise CommandError(f"{args.config}: field 'output': {exc}") from exc
     result = train(config, resume=args.resume, progress=not args.no_progress)

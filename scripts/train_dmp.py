@@ -44,17 +44,11 @@ import numpy as np
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.teaching import KINDS
 from skills import spatial as quat
-from skills.arguments import (
-    check_value,
-    existing_file,
-    finite_float,
-    integer,
-    loadable,
-    output_file,
-)
+from skills.arguments import check_value, finite_float, integer
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP, DMPError
+from skills.file_arguments import existing_file, loadable, output_file
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMONSTRATION_DIR = ROOT / "configs" / "demonstrations"

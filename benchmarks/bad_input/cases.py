@@ -36,7 +36,7 @@ JSON_BENCHMARKS = (
 """The benchmarks whose only file argument is their ``--json`` output."""
 OUT = ("--json", "{tmp}/out.json")
 INT1 = r"expected an integer >= 1, got "
-FOLDER = r"cannot write into the folder .*(Not a directory|File exists)"
+FOLDER = r"cannot write into the folder .*plain.txt is a file, not a folder"
 READONLY = r"cannot write into the folder .*(Permission denied|Operation not permitted|Read-only file system)"
 ZIP = r"is not a readable zip archive"
 TRUNCATED_ZIP = (

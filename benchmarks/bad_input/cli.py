@@ -14,8 +14,8 @@ from typing import Any
 from benchmarks.bad_input.cases import CASES
 from benchmarks.bad_input.files import remove_scratch, scratch_files
 from benchmarks.bad_input.runner import Case, Outcome, problems, run_case
-from skills.arguments import output_file
 from skills.cli import make_parser, write_output
+from skills.file_arguments import output_file
 
 PROG_MODULE = "benchmarks.bad_input"
 """The module ``python -m`` runs; its docstring is the help's description."""

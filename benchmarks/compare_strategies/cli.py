@@ -20,8 +20,9 @@ from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
 from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
 from hybrid_env.training.config import OPTIONS_ENV
 from scripts.evaluate import policy_checkpoint
-from skills.arguments import float_list, integer, name_list, output_file, seed_integer
+from skills.arguments import float_list, integer, name_list, seed_integer
 from skills.cli import make_parser
+from skills.file_arguments import output_file
 
 QUICK_SKIPPED = "dmp_only"
 """The strategy ``--quick`` leaves out."""

@@ -8,6 +8,7 @@ command is covered by adding rows there.
 
 from __future__ import annotations
 
+import argparse
 import re
 from collections.abc import Iterator
 from pathlib import Path
@@ -79,3 +80,15 @@ def test_the_docs_page_shows_the_table() -> None:
     assert len(rows) == len(CASES)
     for row, case in zip(rows, CASES, strict=True):
         assert f"`{case.target.removeprefix('hybrid_env/')}`" in row, (row, case)
+
+
+@pytest.mark.slow
+def test_a_good_checkpoint_passes_the_checkpoint_arguments() -> None:
+    from benchmarks.bad_input.files import POLICY
+    from hybrid_env.training.config import LOW_LEVEL_ENV, OPTIONS_ENV
+    from scripts.evaluate import policy_checkpoint
+
+    assert policy_checkpoint()(str(POLICY)) == str(POLICY)
+    assert policy_checkpoint(OPTIONS_ENV)(str(POLICY)) == str(POLICY)
+    with pytest.raises(argparse.ArgumentTypeError, match=rf"expected one of {LOW_LEVEL_ENV}"):
+        policy_checkpoint(LOW_LEVEL_ENV)(str(POLICY))

@@ -12,6 +12,7 @@ import pytest
 
 from hybrid_env.errors import UnknownRobotError
 from optimisation.errors import ConfigValueError
+from skills.arguments import finite_float
 from skills.cli import (
     EXIT_FAILED,
     EXIT_OK,
@@ -21,6 +22,7 @@ from skills.cli import (
     library_errors,
     make_parser,
     run_main,
+    write_output,
 )
 from skills.errors import FileFormatError, SkillsError
 
@@ -127,3 +129,42 @@ def test_every_command_has_help(module: str, capsys: pytest.CaptureFixture[str])
     out = capsys.readouterr().out
     assert out.startswith(f"usage: python -m {module} ")
     assert "options:" in out
+
+
+def test_the_parser_reports_one_line_and_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    parser = make_parser("scripts.demo", "Do a thing.")
+    parser.add_argument("--offset", type=finite_float(0.0, unit="m"), default=0.0)
+    with pytest.raises(SystemExit) as stopped:
+        parser.parse_args(["--offset", "nan"])
+    assert stopped.value.code == EXIT_USAGE
+    assert capsys.readouterr().err == (
+        "error: argument --offset: expected a finite number >= 0 (m), got 'nan' "
+        "(see python -m scripts.demo --help)\n"
+    )
+    assert parser.parse_args(["--offset", "0.5"]).offset == 0.5
+
+
+def test_a_message_of_several_lines_is_reported_as_one(capsys: pytest.CaptureFixture[str]) -> None:
+    def main(argv: list[str] | None) -> None:
+        raise CommandError("while parsing\n  in 'x.yaml', line 1\n\n    ^\nexpected ']'")
+
+    assert run_main(main, []) == EXIT_USAGE
+    assert capsys.readouterr().err == "error: while parsing in 'x.yaml', line 1 ^ expected ']'\n"
+
+
+def test_write_output_keeps_the_result_when_the_path_fails(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    assert write_output(tmp_path / "ok.json", "{}\n").read_text() == "{}\n"
+    fallback = tmp_path / "fallback"
+    fallback.mkdir()
+    monkeypatch.setattr("tempfile.tempdir", str(fallback))
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    with pytest.raises(CommandFailedError, match=r"cannot write .*plain.txt/out.json") as failed:
+        write_output(plain / "out.json", '{"result": 1}\n')
+    (saved,) = fallback.iterdir()
+    assert saved.name.startswith("out.") and saved.suffix == ".json"
+    assert saved.read_text() == '{"result": 1}\n'
+    assert str(saved) in str(failed.value)
+    assert failed.value.exit_status == EXIT_FAILED
