@@ -29,16 +29,18 @@ import json
 import multiprocessing
 import sys
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from hybrid_env.evaluation import SAMPLE_PERIOD, aggregate, episode_metrics
-from hybrid_env.training.checkpoints import read_sidecar
+from hybrid_env.perception import PERCEPTION_MODES
+from hybrid_env.robot import ROBOT_NAMES
+from hybrid_env.training.checkpoints import policy_checkpoint, read_sidecar
 from hybrid_env.training.config import LOW_LEVEL_ENV
-from skills.cli import make_parser, run_main
-from skills.fileio import atomic_write_text
+from skills.arguments import finite_float, float_list, integer, seed_integer
+from skills.cli import make_parser, run_main, write_output
+from skills.file_arguments import output_file
 
 BASELINES: tuple[str, ...] = ("hybrid",)
 
@@ -117,22 +119,26 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     """Parse the command line, run the episodes and print (and write) the figures."""
     parser = make_parser("scripts.evaluate", __doc__)
-    parser.add_argument("checkpoint", help="a checkpoint .zip (with its .json sidecar)")
-    parser.add_argument("--episodes", type=int, default=20, help="episodes per strategy")
-    parser.add_argument("--seed", type=int, default=0, help="the first episode's seed")
-    parser.add_argument("--workers", type=int, default=2, help="parallel worker processes")
     parser.add_argument(
-        "--robot", choices=("iiwa14", "iiwa7"), help="the robot (default: the training config's)"
+        "checkpoint", type=policy_checkpoint(), help="a checkpoint .zip (with its .json sidecar)"
+    )
+    parser.add_argument("--episodes", type=integer(1), default=20, help="episodes per strategy")
+    parser.add_argument("--seed", type=seed_integer(), default=0, help="the first episode's seed")
+    parser.add_argument("--workers", type=integer(1), default=2, help="parallel worker processes")
+    parser.add_argument(
+        "--robot", choices=ROBOT_NAMES, help="the robot (default: the training config's)"
     )
     parser.add_argument(
         "--perception",
-        choices=("exact", "position_only"),
+        choices=PERCEPTION_MODES,
         help="the perception (default: the training config's)",
     )
-    parser.add_argument("--offset", type=float, help="± m of both layout offsets")
+    parser.add_argument(
+        "--offset", type=finite_float(0.0, unit="m"), help="± m of both layout offsets"
+    )
     parser.add_argument(
         "--bias",
-        type=lambda text: tuple(float(v) for v in text.split(",")),
+        type=float_list(3, names="X,Y,Z", unit="m"),
         help="perception bias x,y,z (m), position-only perception",
     )
     parser.add_argument(
@@ -142,10 +148,10 @@ def _main(argv: list[str] | None) -> int:
         choices=BASELINES,
         help="also run this strategy on the same episodes",
     )
-    parser.add_argument("--json", type=Path, help="write the figures and episodes here")
+    parser.add_argument(
+        "--json", type=output_file(".json"), help="write the figures and episodes here"
+    )
     args = parser.parse_args(argv)
-    if args.episodes < 1 or args.workers < 1:
-        parser.error("--episodes and --workers must be >= 1")
     conditions = conditions_of(args.checkpoint, args)
     tasks = [
         {
@@ -170,7 +176,7 @@ def _main(argv: list[str] | None) -> int:
     print(table(cells))
     if args.json is not None:
         report = {"conditions": conditions, "cells": cells, "episodes": records}
-        atomic_write_text(args.json, json.dumps(report, indent=1, default=_plain) + "\n")
+        write_output(args.json, json.dumps(report, indent=1, default=_plain) + "\n")
     return 0
 
 

@@ -12,6 +12,7 @@ import pytest
 
 from hybrid_env.errors import UnknownRobotError
 from optimisation.errors import ConfigValueError
+from skills.arguments import finite_float
 from skills.cli import (
     EXIT_FAILED,
     EXIT_OK,
@@ -21,6 +22,7 @@ from skills.cli import (
     library_errors,
     make_parser,
     run_main,
+    write_output,
 )
 from skills.errors import FileFormatError, SkillsError
 
@@ -34,6 +36,7 @@ COMMANDS = [
     *(f"scripts.{path.stem}" for path in sorted((ROOT / "scripts").glob("[!_]*.py"))),
     *(f"benchmarks.{path.stem}" for path in sorted((ROOT / "benchmarks").glob("[!_]*.py"))),
     "benchmarks.compare_strategies",
+    "benchmarks.bad_input",
 ]
 
 
@@ -110,7 +113,10 @@ def test_a_refused_grid_exits_2_with_one_line_and_no_traceback(tmp_path: Path) -
     command += ["--json", str(tmp_path / "out.json"), "--robots", "ur5", "--no-progress"]
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == EXIT_USAGE
-    assert done.stderr == "error: unknown robot ['ur5']; accepted: iiwa14, iiwa7\n"
+    assert done.stderr == (
+        "error: argument --robots: unknown robot 'ur5'; accepted: iiwa14, iiwa7 (comma-separated)"
+        " (see python -m benchmarks.compare_strategies --help)\n"
+    )
     assert not (tmp_path / "out.json").exists()
 
 
@@ -123,3 +129,42 @@ def test_every_command_has_help(module: str, capsys: pytest.CaptureFixture[str])
     out = capsys.readouterr().out
     assert out.startswith(f"usage: python -m {module} ")
     assert "options:" in out
+
+
+def test_the_parser_reports_one_line_and_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    parser = make_parser("scripts.demo", "Do a thing.")
+    parser.add_argument("--offset", type=finite_float(0.0, unit="m"), default=0.0)
+    with pytest.raises(SystemExit) as stopped:
+        parser.parse_args(["--offset", "nan"])
+    assert stopped.value.code == EXIT_USAGE
+    assert capsys.readouterr().err == (
+        "error: argument --offset: expected a finite number >= 0 (m), got 'nan' "
+        "(see python -m scripts.demo --help)\n"
+    )
+    assert parser.parse_args(["--offset", "0.5"]).offset == 0.5
+
+
+def test_a_message_of_several_lines_is_reported_as_one(capsys: pytest.CaptureFixture[str]) -> None:
+    def main(argv: list[str] | None) -> None:
+        raise CommandError("while parsing\n  in 'x.yaml', line 1\n\n    ^\nexpected ']'")
+
+    assert run_main(main, []) == EXIT_USAGE
+    assert capsys.readouterr().err == "error: while parsing in 'x.yaml', line 1 ^ expected ']'\n"
+
+
+def test_write_output_keeps_the_result_when_the_path_fails(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    assert write_output(tmp_path / "ok.json", "{}\n").read_text() == "{}\n"
+    fallback = tmp_path / "fallback"
+    fallback.mkdir()
+    monkeypatch.setattr("tempfile.tempdir", str(fallback))
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    with pytest.raises(CommandFailedError, match=r"cannot write .*plain.txt/out.json") as failed:
+        write_output(plain / "out.json", '{"result": 1}\n')
+    (saved,) = fallback.iterdir()
+    assert saved.name.startswith("out.") and saved.suffix == ".json"
+    assert saved.read_text() == '{"result": 1}\n'
+    assert str(saved) in str(failed.value)
+    assert failed.value.exit_status == EXIT_FAILED
