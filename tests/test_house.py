@@ -57,6 +57,7 @@ def test_library_modules_are_small() -> None:
         ("hybrid_env", ("optimisation", "benchmarks", "scripts")),
         ("optimisation", ("benchmarks", "scripts")),
         ("scripts", ("benchmarks",)),
+        ("benchmarks", ("scripts",)),
     ],
 )
 def test_imports_point_downwards(package: str, forbidden: tuple[str, ...]) -> None:
