@@ -15,6 +15,16 @@ Such a path is followed by the joint impedance controller instead
 (:class:`~hybrid_env.control.JointImpedanceController` tracking ``q(t)``, ``q̇(t)``), with a
 bumpless hand-over in both directions.
 
+Settling is judged in joint space (every joint within the tolerance of the goal, joint speeds
+below :data:`SETTLED_SPEED`). The Cartesian controller regulates the TCP pose and holds the
+redundant elbow only through its weak nullspace stiffness, so near a stretched elbow (joint 4
+within about 0.3 rad of zero, as an arm dragged by hand is often left) the joints creep at
+0.04 rad/s and stay 0.05-0.1 rad off the goal (joint 4 most) with the TCP 2-3 mm away: such a
+reach times out. With ``hold="joint"`` the joint impedance controller takes over, bumplessly, once
+the path has been followed and holds the goal configuration while the joints settle (what
+``scripts.move_to`` asks, to reach any stored configuration, a taught one included); the
+default ``hold="path"`` keeps the controller that followed the path, as the options' reaches do.
+
 Frames and units: world frame; metres, radians, seconds; quaternions (w, x, y, z).
 """
 
@@ -28,6 +38,7 @@ import numpy as np
 import pinocchio as pin
 
 from hybrid_env.control import CartesianImpedanceController, ControlLoop, JointImpedanceController
+from hybrid_env.control.errors import check_choice
 from hybrid_env.scene import Scene
 from skills.planning import TimedPath
 
@@ -55,7 +66,15 @@ SINGULAR_ANGLE = 0.1
 singularity."""
 
 JOINT_STIFFNESS = np.array([800.0, 800.0, 500.0, 500.0, 200.0, 100.0, 100.0])
-"""Joint impedance stiffness (N·m/rad) for paths through a singularity."""
+"""Joint impedance stiffness (N·m/rad) for paths through a singularity and for holding the goal
+with ``hold="joint"``."""
+
+SETTLED_SPEED = 0.05
+"""Largest joint speed (rad/s) of an arm that has settled at the goal."""
+
+HOLDS: tuple[str, ...] = ("path", "joint")
+"""What holds the goal after the path: the controller that followed it, or the joint impedance
+controller."""
 
 
 def passes_singularity(q: np.ndarray) -> bool:
@@ -121,9 +140,15 @@ class TrajectoryFollower:
         sim: the simulated arm (its controller must drive ``scene.robot``'s TCP frame).
         trajectory: the timed joint path (from :class:`skills.planning.JointSpacePlanner`).
         tolerance: success when every joint is within this of the goal (rad) and the joint
-            speeds are below 0.05 rad/s.
+            speeds are below :data:`SETTLED_SPEED`.
         settle_timeout: how long (s) to hold the goal reference for the joints to settle.
         nullspace_stiffness: nullspace stiffness (N·m/rad) while following; restored at the end.
+        hold: what holds the goal after the path (:data:`HOLDS`, see the module documentation):
+            ``"path"``, the controller that followed it, or ``"joint"``, the joint impedance
+            controller (:data:`JOINT_STIFFNESS`).
+
+    Raises:
+        hybrid_env.control.errors.OptionError: ``hold`` is not one of :data:`HOLDS`.
     """
 
     def __init__(
@@ -134,7 +159,9 @@ class TrajectoryFollower:
         tolerance: float = 0.01,
         settle_timeout: float = 2.0,
         nullspace_stiffness: float = 40.0,
+        hold: str = "path",
     ) -> None:
+        check_choice("hold", hold, HOLDS)
         self.sim = sim
         robot = sim.scene.robot
         dt = sim.scene.model.opt.timestep
@@ -162,6 +189,9 @@ class TrajectoryFollower:
         if self.joint_space:
             self._joint = JointImpedanceController(robot.model, stiffness=JOINT_STIFFNESS)
             sim.loop.switch(self._joint, sim.data)
+        self._holder: JointImpedanceController | None = None
+        if hold == "joint" and self._joint is None:
+            self._holder = JointImpedanceController(robot.model, stiffness=JOINT_STIFFNESS)
 
     def step(self, n_steps: int) -> ReachOutcome | None:
         """Advance up to ``n_steps`` physics steps; the outcome once finished, else None."""
@@ -174,6 +204,9 @@ class TrajectoryFollower:
                 break
             i = self._index
             k = min(i, path_length - 1)
+            if i == path_length and self._holder is not None:
+                self._joint, self._holder = self._holder, None
+                sim.loop.switch(self._joint, data)
             if self._joint is not None:
                 moving = i < path_length
                 self._joint.set_reference(self._q_ref[k], self._qd_ref[k] if moving else None)
@@ -192,7 +225,7 @@ class TrajectoryFollower:
                 self._finish(False, "the simulation became unstable")
             elif i >= path_length - 1:
                 error = float(np.max(np.abs(q - self._goal)))
-                if error < self.tolerance and float(np.max(np.abs(qd))) < 0.05:
+                if error < self.tolerance and float(np.max(np.abs(qd))) < SETTLED_SPEED:
                     self._finish(True, f"reached the goal within {error:.4f} rad")
                 elif self._index >= self._total:
                     self._finish(
@@ -226,6 +259,7 @@ def follow_trajectory(
     tolerance: float = 0.01,
     settle_timeout: float = 2.0,
     nullspace_stiffness: float = 40.0,
+    hold: str = "path",
 ) -> ReachOutcome:
     """Run ``trajectory`` to the end on the simulated arm (see :class:`TrajectoryFollower`)."""
     follower = TrajectoryFollower(
@@ -234,6 +268,7 @@ def follow_trajectory(
         tolerance=tolerance,
         settle_timeout=settle_timeout,
         nullspace_stiffness=nullspace_stiffness,
+        hold=hold,
     )
     outcome = None
     while outcome is None:

@@ -32,7 +32,6 @@ import argparse
 import os
 import sys
 import tempfile
-import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -52,6 +51,7 @@ from hybrid_env.reach import ReachOutcome, TrajectoryFollower
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q
 from hybrid_env.teaching import start_at
+from hybrid_env.viewer import QUIT_KEYS, DeskViewer, FramePacer
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.errors import FileFormatError
@@ -172,7 +172,7 @@ def execute(
         on_frame: called once at the start and then every ``1 / fps`` s of simulated time.
         fps: the frame rate (Hz) of ``on_frame``.
     """
-    follower = TrajectoryFollower(env, trajectory)
+    follower = TrajectoryFollower(env, trajectory, hold="joint")
     steps_per_frame = 1.0 / (fps * env.model.opt.timestep)
     if on_frame is not None:
         on_frame()
@@ -226,26 +226,30 @@ def _umask() -> int:
 
 
 @contextmanager
-def viewer_frames(env: IiwaBlockAssemblyEnv) -> Iterator[FrameCallback]:
-    """Open the passive viewer; yield a frame callback that syncs it in real time.
+def viewer_frames(
+    env: IiwaBlockAssemblyEnv, route: str
+) -> Iterator[tuple[FrameCallback, DeskViewer]]:
+    """Open the viewer on the work cell; yield a frame callback that syncs it in real time, and
+    the viewer (to show the outcome).
 
-    On leaving, the controller keeps holding the goal until the window is closed.
+    Closing the window during the reach lets it finish headless; after it, the controller keeps
+    holding the goal until the window is closed.
 
+    Args:
+        env: the env, shown live.
+        route: ``"START -> GOAL"``, shown in the overlay.
     """
-    import mujoco.viewer
-
-    with mujoco.viewer.launch_passive(env.model, env.data) as viewer:
-        period = 1.0 / VIEWER_FPS
-        deadline = time.perf_counter()
+    with DeskViewer(env.model, env.data, title=f"move_to {route}") as viewer:
+        pacer = FramePacer(1.0 / VIEWER_FPS)
 
         def sync() -> None:
-            nonlocal deadline
-            viewer.sync()
-            deadline += period
-            time.sleep(max(0.0, deadline - time.perf_counter()))
+            if viewer.is_running():
+                viewer.sync()
+                pacer.wait()
 
-        yield sync
-        steps = round(period / env.model.opt.timestep)
+        viewer.show(f"reaching {route} (Cartesian impedance control)")
+        yield sync, viewer
+        steps = round(pacer.period / env.model.opt.timestep)
         while viewer.is_running():
             for _ in range(steps):
                 env.physics_step()
@@ -253,14 +257,17 @@ def viewer_frames(env: IiwaBlockAssemblyEnv) -> Iterator[FrameCallback]:
 
 
 def run_execution(
-    env: IiwaBlockAssemblyEnv, trajectory: TimedPath, args: argparse.Namespace
+    env: IiwaBlockAssemblyEnv, trajectory: TimedPath, args: argparse.Namespace, route: str
 ) -> ReachOutcome:
     """Execute the trajectory headless, into a video or in the viewer, as ``args`` ask, and
-    print the outcome (in the viewer before the window is closed)."""
+    print the outcome (in the viewer, also shown in the window before it is closed)."""
     if args.viewer:
-        with viewer_frames(env) as on_frame:
+        with viewer_frames(env, route) as (on_frame, viewer):
             outcome = execute(env, trajectory, on_frame, VIEWER_FPS)
             report_outcome(outcome)
+            viewer.show(
+                *outcome_lines(outcome), f"holding the goal; {' or '.join(QUIT_KEYS)} to quit"
+            )
         return outcome
     if args.video is not None:
         outcome = write_video(env, trajectory, args.video)
@@ -287,13 +294,21 @@ def report_plan(result: PlanResult) -> None:
         print(f"  trajectory: {result.trajectory.duration:.3f} s, {len(result.path)} waypoints")
 
 
-def report_outcome(outcome: ReachOutcome) -> None:
-    """Print how the execution ended."""
+def outcome_lines(outcome: ReachOutcome) -> list[str]:
+    """How the execution ended, as lines: status and reason, duration (s), peak joint speed as a
+    fraction of the velocity limits, final joint error (rad)."""
     status = "success" if outcome.success else "failure"
-    print(f"execution: {status}: {outcome.reason}")
-    print(f"  duration (simulated): {outcome.duration:.3f} s")
-    print(f"  peak joint speed / velocity limit: {outcome.peak_velocity_ratio:.3f}")
-    print(f"  final joint error: {outcome.final_joint_error:.5f} rad")
+    return [
+        f"execution: {status}: {outcome.reason}",
+        f"  duration (simulated): {outcome.duration:.3f} s",
+        f"  peak joint speed / velocity limit: {outcome.peak_velocity_ratio:.3f}",
+        f"  final joint error: {outcome.final_joint_error:.5f} rad",
+    ]
+
+
+def report_outcome(outcome: ReachOutcome) -> None:
+    """Print how the execution ended (:func:`outcome_lines`)."""
+    print("\n".join(outcome_lines(outcome)))
 
 
 def run(args: argparse.Namespace, stdin: TextIO) -> None:
@@ -316,12 +331,13 @@ def run(args: argparse.Namespace, stdin: TextIO) -> None:
         name = args.name if args.name is not None else ask_name(store, stdin)
         goal = configuration(store, name, "goal")
         start_at(env, start)
-        print(f"{args.robot}: {args.start} -> {name}")
+        route = f"{args.start} -> {name}"
+        print(f"{args.robot}: {route}")
         result = plan(env, start, goal)
         report_plan(result)
         if result.trajectory is None:
             raise CommandFailedError(f"planning failed: {result.status.value}: {result.reason}")
-        outcome = run_execution(env, result.trajectory, args)
+        outcome = run_execution(env, result.trajectory, args, route)
         if not outcome.success:
             raise CommandFailedError(f"execution failed: {outcome.reason}")
     finally:

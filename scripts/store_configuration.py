@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -57,6 +56,7 @@ from hybrid_env.display import display_available
 from hybrid_env.grasping import grasp_tcp_in_block
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q, Scene, build_scene
+from hybrid_env.viewer import DeskViewer, FramePacer, KeyBinding
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.errors import FileFormatError
@@ -73,6 +73,8 @@ STORE_KEYS: tuple[int, ...] = (257, 335)
 letter keys already toggle the viewer's rendering flags)."""
 DEFAULT_DAMPING = 3.0
 """Joint damping (N·m·s/rad) added by gravity-compensation mode to the model's own."""
+FRAME_STEPS = 16
+"""Physics steps per viewer frame (16 ms of simulated time, shown in real time)."""
 
 
 def default_file(robot: str) -> Path:
@@ -200,6 +202,23 @@ class GravityCompensation:
         return bias - self._damping * qd
 
 
+def store_pressed(
+    scene: Scene, configurations: ConfigurationStore, name: str, q: np.ndarray, *, force: bool
+) -> str:
+    """What Enter does in the viewer: store ``q`` (rad) under ``name`` as :func:`store` does.
+
+    Returns:
+        The state line the viewer shows: when ``name`` was stored, or why it was not (also
+        printed on stderr).
+    """
+    try:
+        store(scene, configurations, name, q, force=force)
+    except CommandFailedError as exc:
+        print(f"not stored: {exc}", file=sys.stderr)
+        return f"not stored: {exc}"
+    return f"stored {name!r} at {time.strftime('%H:%M:%S')} in {configurations.path.name}"
+
+
 def interactive(
     scene: Scene,
     configurations: ConfigurationStore,
@@ -208,41 +227,36 @@ def interactive(
     force: bool,
     damping: float,
 ) -> None:
-    """Open the viewer with the arm in gravity-compensation mode; Enter stores the joints."""
-    import mujoco.viewer
+    """Open the viewer with the arm in gravity-compensation mode; Enter stores the joints.
 
+    The window frames the work cell and shows the keys and the state (gravity compensation,
+    what was stored); it returns once the window is closed (or Quit), the viewer shut down.
+    """
     model = scene.model
     data = mujoco.MjData(model)
-    start = configurations.get(name) if name in configurations else HOME_Q
+    known = name in configurations
+    start = configurations.get(name) if known else HOME_Q
+    stored = f"{name!r} is stored: the arm starts there" if known else f"{name!r} is not stored"
     scene.reset(data, start)
     compensation = GravityCompensation(scene, damping)
-    requested = threading.Event()
-
-    def on_key(keycode: int) -> None:
-        if keycode in STORE_KEYS:
-            requested.set()
-
+    gravity = f"gravity compensation: on (damping {damping:g} N·m·s/rad)"
+    bindings = [KeyBinding(STORE_KEYS, "Enter", f"store the joints as {name!r}")]
     print(f"drag the arm (double-click a link, Ctrl + right mouse); Enter stores {name!r}")
-    frame_steps = 16
-    with mujoco.viewer.launch_passive(model, data, key_callback=on_key) as viewer:
+    pacer = FramePacer(FRAME_STEPS * model.opt.timestep)
+    title = f"store_configuration {name}"
+    with DeskViewer(model, data, title=title, bindings=bindings, drag=True) as viewer:
+        viewer.show(gravity, stored)
         while viewer.is_running():
-            began = time.perf_counter()
             with viewer.lock():
-                for _ in range(frame_steps):
+                for _ in range(FRAME_STEPS):
                     q, qd = data.qpos[scene.arm_qpos], data.qvel[scene.arm_dof]
                     data.ctrl[scene.arm_actuators] = compensation.torque(q, qd)
                     mujoco.mj_step(model, data)
                 q = data.qpos[scene.arm_qpos].copy()
-            if requested.is_set():
-                requested.clear()
-                try:
-                    store(scene, configurations, name, q, force=force)
-                except CommandFailedError as exc:
-                    print(f"not stored: {exc}", file=sys.stderr)
+            for _ in viewer.pressed():
+                viewer.show(gravity, store_pressed(scene, configurations, name, q, force=force))
             viewer.sync()
-            remaining = frame_steps * model.opt.timestep - (time.perf_counter() - began)
-            if remaining > 0.0:
-                time.sleep(remaining)
+            pacer.wait()
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -1,11 +1,17 @@
 """Interactive kinesthetic teaching in the MuJoCo viewer (needs a display).
 
-The MuJoCo viewer shows the arm in gravity compensation; the person drags it with the viewer's
+The viewer (:class:`hybrid_env.viewer.DeskViewer`: framed on the work cell, the keys and the
+state on screen) shows the arm in gravity compensation; the person drags it with the viewer's
 perturbation (double-click the gripper, then Ctrl + right mouse button). Keys: **F10**
 (:data:`RECORD_KEY`) starts a recording, **F10** again stops it and writes the file; **F12**
-(:data:`GRIPPER_KEY`) toggles the gripper (open / closed). Letters, digits, Enter, Space,
-Backspace, Tab, the arrows, Page Up, ``[``, ``]``, ``-``, ``=`` and F1-F7 are taken by the viewer
-(rendering flags, groups, panels, cameras) and F8/F9 by some of its versions.
+(:data:`GRIPPER_KEY`) toggles the gripper (open / closed); closing the window (or Ctrl + Q)
+ends the session. The overlay shows that gravity compensation is on, whether a recording runs
+(its duration and samples so far), the gripper and the last file written. Letters, digits,
+Enter, Space, Backspace, Tab, the arrows, Page Up, ``[``, ``]``, ``-``, ``=`` and F1-F7 are taken
+by the viewer (rendering flags, groups, panels, cameras) and F8/F9 by some of its versions.
+
+:class:`TeachingSession` holds what the keys do and what the overlay shows, so that it runs
+without a window too.
 
 Frames and units: world frame; metres, radians, seconds; quaternions (w, x, y, z).
 """
@@ -13,8 +19,6 @@ Frames and units: world frame; metres, radians, seconds; quaternions (w, x, y, z
 from __future__ import annotations
 
 import os
-import threading
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -31,6 +35,7 @@ from hybrid_env.teaching.recording import (
     sample_stride,
     start_at,
 )
+from hybrid_env.viewer import DeskViewer, FramePacer, KeyBinding
 from skills.demonstrations import Demonstration, RecordingBuffer
 
 RECORD_KEY = 299
@@ -38,6 +43,101 @@ RECORD_KEY = 299
 
 GRIPPER_KEY = 301
 """GLFW key code of F12: toggles the gripper in the viewer."""
+
+FRAME_STEPS = 16
+"""Physics steps per viewer frame (16 ms of simulated time, shown in real time)."""
+
+MIN_SAMPLES = 10
+"""Fewest samples of a recording that is written."""
+
+BINDINGS = (
+    KeyBinding((RECORD_KEY,), "F10", "start / stop recording (stop writes the file)"),
+    KeyBinding((GRIPPER_KEY,), "F12", "open / close the gripper"),
+)
+"""The keys of the teaching viewer."""
+
+
+class TeachingSession:
+    """What the keys of the teaching viewer do, and the state its overlay shows.
+
+    Args:
+        sim: the simulated work cell, in gravity-compensation mode.
+        out: the demonstration file (npz).
+        stride: physics steps per recorded sample.
+        report: where messages go.
+    """
+
+    def __init__(
+        self,
+        sim: TeachableArm,
+        out: str | os.PathLike[str],
+        stride: int,
+        report: Callable[[str], None] = print,
+    ) -> None:
+        self.sim = sim
+        self.out = Path(out)
+        self.stride = stride
+        self.report = report
+        self.buffer: RecordingBuffer | None = None
+        self.written: Demonstration | None = None
+        self.message = f"F10 records into {self.out}"
+        self._began = 0.0
+        self._steps = 0
+
+    @property
+    def gripper_open(self) -> bool:
+        """Whether the gripper is commanded open."""
+        return float(self.sim.data.ctrl[self.sim.scene.gripper_actuator]) >= 0.5
+
+    def press(self, key: int) -> None:
+        """Carry out a key of :data:`BINDINGS` (a GLFW code); other keys are ignored."""
+        if key == GRIPPER_KEY:
+            opening = not self.gripper_open
+            self.sim.data.ctrl[self.sim.scene.gripper_actuator] = (
+                GRIPPER_OPEN if opening else GRIPPER_CLOSED
+            )
+        elif key == RECORD_KEY and self.buffer is None:
+            self.buffer = RecordingBuffer(record_joint_positions=True, record_gripper=True)
+            self._began, self._steps = float(self.sim.data.time), 0
+            self.message = "recording"
+            self.report(self.message)
+        elif key == RECORD_KEY:
+            self.finish()
+
+    def step(self) -> None:
+        """Advance the physics one step, recording a sample every :attr:`stride` steps."""
+        self.sim.physics_step()
+        self._steps += 1
+        if self.buffer is not None and self._steps % self.stride == 0:
+            record_sample(self.sim, self.buffer, float(self.sim.data.time) - self._began)
+
+    def finish(self) -> None:
+        """Stop a running recording and write it (if it has :data:`MIN_SAMPLES`)."""
+        buffer, self.buffer = self.buffer, None
+        if buffer is None:
+            return
+        if len(buffer) < MIN_SAMPLES:
+            self.message = (
+                f"recording too short (fewer than {MIN_SAMPLES} samples); nothing written"
+            )
+        else:
+            self.written = buffer.to_demonstration(normalise=True)
+            self.written.save(self.out)
+            self.message = (
+                f"wrote {self.out}: {self.written.duration:.2f} s, "
+                f"{self.written.path_length:.3f} m, {len(self.written)} samples"
+            )
+        self.report(self.message)
+
+    def state(self) -> list[str]:
+        """The overlay's state lines: gravity compensation, recording, gripper, last message."""
+        if self.buffer is None:
+            recording = "recording: off"
+        else:
+            elapsed = float(self.sim.data.time) - self._began
+            recording = f"recording: ON ({elapsed:.1f} s, {len(self.buffer)} samples)"
+        gripper = "open" if self.gripper_open else "closed"
+        return ["gravity compensation: on", recording, f"gripper: {gripper}", self.message]
 
 
 def teach_interactive(
@@ -72,75 +172,31 @@ def teach_interactive(
         TeachingSpecError: a bad sample rate or damping.
     """
     require_display("interactive teaching", "record headless with the simulated hand instead")
-    import mujoco.viewer
-
     stride = sample_stride(sim, sample_rate)
     compensation = gravity_compensation(sim, joint_damping)
     start_at(sim, start)
-    model, data, scene = sim.model, sim.data, sim.scene
-    sim.loop.switch(compensation, data)
-    keys: list[int] = []
-    lock = threading.Lock()
-
-    def on_key(keycode: int) -> None:
-        if keycode in (RECORD_KEY, GRIPPER_KEY):
-            with lock:
-                keys.append(keycode)
-
-    buffer: RecordingBuffer | None = None
-    began = 0.0
-    steps = 0
-    written: Demonstration | None = None
-
-    def finish() -> None:
-        nonlocal buffer, written
-        if buffer is None:
-            return
-        if len(buffer) < 10:
-            report("recording too short (fewer than 10 samples); nothing written")
-        else:
-            written = buffer.to_demonstration(normalise=True)
-            written.save(Path(out))
-            report(
-                f"wrote {out}: {written.duration:.2f} s, {written.path_length:.3f} m, "
-                f"{len(written)} samples"
-            )
-        buffer = None
-
+    sim.loop.switch(compensation, sim.data)
+    session = TeachingSession(sim, out, stride, report)
     report(
         "double-click the gripper and drag it with Ctrl + right mouse button; "
         "F10 starts/stops recording, F12 toggles the gripper; close the window to quit"
     )
-    frame_steps = 16
+    pacer = FramePacer(FRAME_STEPS * sim.model.opt.timestep)
+    viewer = DeskViewer(
+        sim.model, sim.data, title="record_demonstration", bindings=BINDINGS, drag=True
+    )
     try:
-        with mujoco.viewer.launch_passive(model, data, key_callback=on_key) as viewer:
+        with viewer:
             while viewer.is_running():
-                tick = time.perf_counter()
-                with lock:
-                    pressed, keys[:] = list(keys), []
-                for key in pressed:
-                    if key == GRIPPER_KEY:
-                        opening = float(data.ctrl[scene.gripper_actuator]) < 0.5
-                        data.ctrl[scene.gripper_actuator] = (
-                            GRIPPER_OPEN if opening else GRIPPER_CLOSED
-                        )
-                    elif buffer is None:
-                        buffer = RecordingBuffer(record_joint_positions=True, record_gripper=True)
-                        began, steps = float(data.time), 0
-                        report("recording")
-                    else:
-                        finish()
+                for key in viewer.pressed():
+                    session.press(key)
                 with viewer.lock():
-                    for _ in range(frame_steps):
-                        sim.physics_step()
-                        steps += 1
-                        if buffer is not None and steps % stride == 0:
-                            record_sample(sim, buffer, float(data.time) - began)
+                    for _ in range(FRAME_STEPS):
+                        session.step()
+                viewer.show(*session.state())
                 viewer.sync()
-                remaining = frame_steps * model.opt.timestep - (time.perf_counter() - tick)
-                if remaining > 0.0:
-                    time.sleep(remaining)
+                pacer.wait()
     finally:
-        finish()
-        sim.loop.switch(sim.controller, data)
-    return written
+        session.finish()
+        sim.loop.switch(sim.controller, sim.data)
+    return session.written

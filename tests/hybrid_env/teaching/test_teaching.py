@@ -3,15 +3,13 @@ teaching, the committed demonstrations and the setup-effort comparison (publishe
 
 from __future__ import annotations
 
-import contextlib
 import math
 import sys
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
+import fake_viewer
 import mujoco
-import mujoco.viewer
 import numpy as np
 import pytest
 from scipy.signal import butter, sosfiltfilt
@@ -326,46 +324,14 @@ def test_record_script_rejects_bad_input(
     assert not (tmp_path / "d.npz").exists()
 
 
-class FakeViewer:
-    """Stands in for ``mujoco.viewer.launch_passive``'s handle: presses keys at given frames."""
-
-    def __init__(self, key_callback: Callable[[int], None], keys: dict[int, int], frames: int):
-        self.key_callback = key_callback
-        self.keys = keys
-        self.frames = frames
-        self.frame = 0
-
-    def __enter__(self) -> FakeViewer:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        return None
-
-    def is_running(self) -> bool:
-        return self.frame < self.frames
-
-    def lock(self) -> contextlib.nullcontext[None]:
-        return contextlib.nullcontext()
-
-    def sync(self) -> None:
-        self.frame += 1
-        if self.frame in self.keys:
-            self.key_callback(self.keys[self.frame])
-
-
 def test_interactive_keys_record_and_toggle_the_gripper(
     env14: IiwaBlockAssemblyEnv,
     configurations14: dict[str, np.ndarray],
     tmp_path: Path,
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    keys = {1: GRIPPER_KEY, 2: RECORD_KEY, 40: RECORD_KEY, 41: 65}
-    monkeypatch.setenv("DISPLAY", ":0")
-    monkeypatch.setattr(
-        mujoco.viewer,
-        "launch_passive",
-        lambda model, data, key_callback: FakeViewer(key_callback, keys, frames=45),
-    )
+    keys = {1: GRIPPER_KEY, 2: RECORD_KEY, 20: 65, 40: RECORD_KEY, 41: 65}
+    handles = fake_viewer.install(monkeypatch, keys, frames=45)
     out = tmp_path / "taught.npz"
     messages: list[str] = []
     demo = teach_interactive(env14, configurations14["grasp"], out, report=messages.append)
@@ -373,4 +339,13 @@ def test_interactive_keys_record_and_toggle_the_gripper(
     assert len(Demonstration.load(out)) == len(demo) == 38 * 16 // 10
     assert demo.gripper is not None and np.all(demo.gripper == GRIPPER_OPEN)
     assert any(message.startswith(f"wrote {out}") for message in messages)
+    (handle,) = handles
+    assert handle.closed and handle.cam.distance > 1.0
+    shown = handle.ever_shown()
+    assert "F10\nF12" in shown and "start / stop recording" in shown
+    assert "recording: ON (0.3 s, 30 samples)" in shown
+    final = handle.overlay()
+    assert "gravity compensation: on" in final and "recording: off" in final
+    assert "gripper: open" in final and f"wrote {out}:" in final
+    assert f"{len(demo)} samples" in final
     assert env14.loop.controller is env14.controller
