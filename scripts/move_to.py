@@ -11,11 +11,25 @@ through the Cartesian impedance controller (:func:`hybrid_env.reach.follow_traje
 
 Without NAME the valid names are listed and one is read from stdin (asked again while it is
 unknown). ``--file`` defaults to ``configs/configurations/<robot>.yaml``; ``--start`` names the
-configuration the arm rests at before the reach (default ``home``: the stored one, else
-:data:`hybrid_env.scene.HOME_Q`). ``--viewer`` shows the execution in the MuJoCo viewer
-(needs a display; close the window to quit). ``--video`` renders it headless from the
+stored configuration the arm rests at before the reach (default ``home``: the stored one, else
+:data:`hybrid_env.scene.HOME_Q`). ``--video`` renders the execution headless from the
 ``front`` camera at :data:`VIDEO_FPS` frames per second into an mp4 file, written atomically.
-``--seed`` seeds the episode and OMPL's sampler (OMPL can be seeded once per process).
+``--seed`` (an integer) seeds the episode and OMPL's sampler (OMPL can be seeded once per
+process).
+
+After the path the joint impedance controller holds the goal configuration (``hold="joint"``):
+the reach has succeeded once every joint is within 0.01 rad of the goal and slower than
+0.05 rad/s, within 2 s. The Cartesian controller alone holds the redundant elbow too weakly
+for that near a stretched elbow, where a configuration taught by dragging the arm
+(``scripts.store_configuration``) often lies.
+
+``--viewer`` (needs a display) shows the execution in real time in the MuJoCo viewer, framed on
+the arm and the work cell; the window shows the route and then the outcome, and the arm keeps
+holding the goal until the window is closed. Viewer keys (also shown in the window)::
+
+    left / right drag, scroll        orbit / pan / zoom the view
+    Tab / Shift + Tab                show the viewer's left / right panel
+    close the window, or Ctrl + Q    quit (during the reach: it finishes headless)
 
 Printed: the plan's status and reason, the stage timings (ms, wall clock), the trajectory's
 duration (s), the execution outcome, the peak joint speed as a fraction of the velocity limits

@@ -6,10 +6,25 @@ from ``--seed`` (:mod:`hybrid_env.teaching`)::
 
     python -m scripts.record_demonstration --robot iiwa14 --kind grasp --seed 0
 
-Interactive (``--interactive``, needs a display): the MuJoCo viewer opens with the arm in
-gravity-compensation mode at the kind's start configuration; double-click the gripper and drag
-it with Ctrl + right mouse button. F10 starts a recording, F10 again stops it and writes the
-file; F12 toggles the gripper; close the window to quit.
+Interactive (``--interactive``, needs a display)::
+
+    python -m scripts.record_demonstration --kind grasp --interactive [--out PATH.npz]
+
+The MuJoCo viewer opens framed on the arm and the work cell, the arm in gravity-compensation
+mode at the kind's start configuration. Viewer keys (also shown in the window)::
+
+    F10                              start a recording; again: stop it and write the file
+    F12                              open / close the gripper
+    double-click the gripper         select it
+    Ctrl + right mouse drag          pull it (Ctrl + left drag twists it)
+    left / right drag, scroll        orbit / pan / zoom the view
+    Tab / Shift + Tab                show the viewer's left / right panel
+    close the window, or Ctrl + Q    quit (a recording still running is stopped and written)
+
+The bottom left corner of the window shows that gravity compensation is on, whether a
+recording runs (``recording: ON`` with its duration, s, and samples so far), the gripper (open
+or closed) and the last file written (duration, path length, samples); ``--sample-rate`` sets
+the recording rate (Hz).
 
 Kinds and where they start (stored configurations of ``configs/configurations/<robot>.yaml``):
 ``grasp`` (from ``grasp`` down to the feeder block's grasp), ``place`` (from ``assembly`` down

@@ -1,10 +1,24 @@
 """Store a named joint configuration of the arm in the robot's configuration file.
 
-Interactive (the default when a display exists): the MuJoCo viewer opens on the work cell with
-the arm in gravity-compensation mode (τ = g(q) + C(q, q̇) q̇ − d q̇, from Pinocchio). Double-click
-a link to select it and drag it with Ctrl + right mouse button (Ctrl + left rotates); press
-Enter to store the current joints under NAME (again to overwrite); close the window to quit.
-The arm starts at NAME's stored value if there is one, else at ``HOME_Q``.
+Interactive (the default when a display exists)::
+
+    python -m scripts.store_configuration NAME [--damping D]
+
+The MuJoCo viewer opens framed on the arm and the work cell, the arm in gravity-compensation
+mode (τ = g(q) + C(q, q̇) q̇ − d q̇, from Pinocchio, d = ``--damping`` N·m·s/rad), starting at
+NAME's stored value if there is one, else at ``HOME_Q``. Viewer keys (also shown in the window)::
+
+    Enter (or keypad Enter)          store the current joints under NAME (again: overwrite)
+    double-click a link              select it
+    Ctrl + right mouse drag          pull the selected link (Ctrl + left drag twists it)
+    left / right drag, scroll        orbit / pan / zoom the view
+    Tab / Shift + Tab                show the viewer's left / right panel
+    close the window, or Ctrl + Q    quit
+
+The bottom left corner of the window shows that gravity compensation is on and what Enter did
+(``stored NAME at HH:MM:SS``, or why not: in collision, outside the joint limits); the terminal
+prints the stored joints (rad) and TCP pose. A configuration taught this way is reachable with
+``python -m scripts.move_to NAME``.
 
 Headless::
 

@@ -46,11 +46,11 @@ class FakeHandle:
 
     def overlay(self) -> str:
         """Everything the last overlay shows, the boxes' columns joined."""
-        return "\n".join(part for box in self.shown[-1] for part in box[2:])
+        return "\n".join(part for box in self.shown[-1] for part in box[2:] if part)
 
     def ever_shown(self) -> str:
         """Everything any overlay showed."""
-        return "\n".join(part for texts in self.shown for box in texts for part in box[2:])
+        return "\n".join(part for texts in self.shown for box in texts for part in box[2:] if part)
 
 
 def install(monkeypatch: pytest.MonkeyPatch, keys: dict[int, int], frames: int) -> list[FakeHandle]:
