@@ -186,7 +186,8 @@ def overlay_texts(
     *,
     drag: bool = False,
 ) -> list[tuple[int, int, str, str]]:
-    """The overlay as :meth:`mujoco.viewer.Handle.set_texts` takes it.
+    """The overlay as :meth:`mujoco.viewer.Handle.set_texts` takes it (ASCII text: the viewer's
+    font has no other characters).
 
     Args:
         title: the program, the first line of the keys box.
@@ -298,6 +299,7 @@ class DeskViewer:
         self.keys = KeyPresses(code for b in self.bindings for code in b.codes)
         self.state: tuple[str, ...] = ()
         self._handle: Any = None
+        self._texts_set = False
         self._threads: list[threading.Thread] = []
 
     def open(self) -> DeskViewer:
@@ -343,10 +345,16 @@ class DeskViewer:
         return self.keys.take()
 
     def show(self, *state: str) -> None:
-        """Show ``state`` (lines) in the bottom left corner, under the keys."""
-        self.state = state
-        if self._handle is not None:
+        """Show ``state`` (lines) in the bottom left corner, under the keys.
+
+        The window is only told when the lines change: the viewer takes new text once per
+        rendered frame, and a second call before that blocks until it has (a whole frame of a
+        software renderer).
+        """
+        if self._handle is not None and (state != self.state or not self._texts_set):
             self._handle.set_texts(overlay_texts(self.title, self.bindings, state, drag=self.drag))
+            self._texts_set = True
+        self.state = state
 
     def close(self) -> None:
         """Close the window and wait for the viewer's threads to end.
@@ -358,6 +366,7 @@ class DeskViewer:
             return
         self._handle.close()
         self._handle = None
+        self._texts_set = False
         deadline = time.monotonic() + CLOSE_TIMEOUT
         for thread in self._threads:
             thread.join(max(0.0, deadline - time.monotonic()))

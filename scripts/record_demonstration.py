@@ -22,7 +22,7 @@ mode at the kind's start configuration. Viewer keys (also shown in the window)::
     close the window, or Ctrl + Q    quit (a recording still running is stopped and written)
 
 The bottom left corner of the window shows that gravity compensation is on, whether a
-recording runs (``recording: ON`` with its duration, s, and samples so far), the gripper (open
+recording runs (``recording: ON`` with its duration so far, s), the gripper (open
 or closed) and the last file written (duration, path length, samples); ``--sample-rate`` sets
 the recording rate (Hz).
 

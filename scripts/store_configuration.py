@@ -253,7 +253,7 @@ def interactive(
     stored = f"{name!r} is stored: the arm starts there" if known else f"{name!r} is not stored"
     scene.reset(data, start)
     compensation = GravityCompensation(scene, damping)
-    gravity = f"gravity compensation: on (damping {damping:g} N·m·s/rad)"
+    gravity = f"gravity compensation: on (damping {damping:g} N m s/rad)"
     bindings = [KeyBinding(STORE_KEYS, "Enter", f"store the joints as {name!r}")]
     print(f"drag the arm (double-click a link, Ctrl + right mouse); Enter stores {name!r}")
     pacer = FramePacer(FRAME_STEPS * model.opt.timestep)

@@ -39,6 +39,9 @@ class FakeHandle:
             self.key_callback(self.keys[self.frame])
 
     def set_texts(self, texts: list[tuple[int, int, str, str]]) -> None:
+        for box in texts:
+            for part in box[2:]:
+                assert part.isascii(), f"the viewer's font draws ASCII only: {part!r}"
         self.shown.append(texts)
 
     def close(self) -> None:

@@ -54,8 +54,8 @@ class EnvRenderer:
                 "use render_mode='rgb_array' headless",
                 error=NoDisplayEnvError,
             )
-            import mujoco.viewer
+            from hybrid_env.viewer import DeskViewer
 
-            self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
+            self._viewer = DeskViewer(self.model, self.data, title="render_mode='human'").open()
         self._viewer.sync()
         return None

@@ -6,7 +6,8 @@ perturbation (double-click the gripper, then Ctrl + right mouse button). Keys: *
 (:data:`RECORD_KEY`) starts a recording, **F10** again stops it and writes the file; **F12**
 (:data:`GRIPPER_KEY`) toggles the gripper (open / closed); closing the window (or Ctrl + Q)
 ends the session. The overlay shows that gravity compensation is on, whether a recording runs
-(its duration and samples so far), the gripper and the last file written. Letters, digits,
+(its duration so far, whole seconds: the overlay changes at most once a second), the gripper and
+the last file written. Letters, digits,
 Enter, Space, Backspace, Tab, the arrows, Page Up, ``[``, ``]``, ``-``, ``=`` and F1-F7 are taken
 by the viewer (rendering flags, groups, panels, cameras) and F8/F9 by some of its versions.
 
@@ -99,7 +100,7 @@ class TeachingSession:
         elif key == RECORD_KEY and self.buffer is None:
             self.buffer = RecordingBuffer(record_joint_positions=True, record_gripper=True)
             self._began, self._steps = float(self.sim.data.time), 0
-            self.message = "recording"
+            self.message = f"recording into {self.out}"
             self.report(self.message)
         elif key == RECORD_KEY:
             self.finish()
@@ -134,8 +135,8 @@ class TeachingSession:
         if self.buffer is None:
             recording = "recording: off"
         else:
-            elapsed = float(self.sim.data.time) - self._began
-            recording = f"recording: ON ({elapsed:.1f} s, {len(self.buffer)} samples)"
+            elapsed = int(float(self.sim.data.time) - self._began)
+            recording = f"recording: ON ({elapsed} s)"
         gripper = "open" if self.gripper_open else "closed"
         return ["gravity compensation: on", recording, f"gripper: {gripper}", self.message]
 

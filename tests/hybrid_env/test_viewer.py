@@ -134,6 +134,8 @@ def test_the_viewer_opens_framed_shows_state_and_closes(
         assert frames == 5 and viewer.pressed() == [299]
         viewer.show("recording: ON")
         assert handle.overlay().endswith("recording: ON")
+        viewer.show("recording: ON")
+        assert len(handle.shown) == 2, "unchanged lines are not sent again"
     assert handle.closed and not viewer.is_running()
     viewer.sync()
     viewer.show("after")

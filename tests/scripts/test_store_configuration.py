@@ -40,7 +40,7 @@ def test_enter_in_the_viewer_stores_the_joints_and_says_so(
     assert "store_configuration taught" in shown and "store the joints as 'taught'" in shown
     assert "'taught' is not stored" in shown
     final = handle.overlay()
-    assert "gravity compensation: on (damping 3 N·m·s/rad)" in final
+    assert "gravity compensation: on (damping 3 N m s/rad)" in final
     assert "stored 'taught' at " in final and "in cell.yaml" in final
     assert np.max(np.abs(stored(path, "taught") - HOME_Q)) < 1e-3
 

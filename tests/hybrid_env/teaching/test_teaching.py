@@ -343,7 +343,7 @@ def test_interactive_keys_record_and_toggle_the_gripper(
     assert handle.closed and handle.cam.distance > 1.0
     shown = handle.ever_shown()
     assert "F10\nF12" in shown and "start / stop recording" in shown
-    assert "recording: ON (0.3 s, 30 samples)" in shown
+    assert "recording: ON (0 s)" in shown
     final = handle.overlay()
     assert "gravity compensation: on" in final and "recording: off" in final
     assert "gripper: open" in final and f"wrote {out}:" in final
