@@ -1,13 +1,14 @@
 """The MuJoCo viewer at the desk: framed on the work cell, with the keys and the state on screen.
 
 Every interactive window of the project (``scripts.store_configuration``,
-``scripts.record_demonstration --interactive``, ``scripts.move_to --viewer``) opens through
-:class:`DeskViewer`, a thin layer over :func:`mujoco.viewer.launch_passive` that
+``scripts.record_demonstration --interactive``, ``scripts.move_to --viewer``, the envs'
+``render_mode="human"``) opens through :class:`DeskViewer`, a thin layer over
+:func:`mujoco.viewer.launch_passive` that
 
-- points the free camera at the arm and the work cell (:func:`work_cell_view`: the bounding
-  sphere of the arm's links, the blocks, the feeder and the assembly site, seen from the front
-  right like the scene's ``front`` camera) instead of the viewer's default view of the world
-  origin;
+- points the free camera at the arm and the work cell (:func:`work_cell_view`: seen from the
+  front right like the scene's ``front`` camera, from the distance at which the arm's links,
+  the blocks, the feeder and the assembly site fit into the window) instead of the viewer's
+  default view of the world origin, under the table;
 - shows an overlay: the program's keys with the viewer's own (:data:`VIEWER_KEYS`) in the top
   left corner, and the program's state lines (stored, recording, gravity compensation, the
   reach's outcome) in the bottom left corner (:func:`overlay_texts`);
@@ -38,6 +39,7 @@ import mujoco
 import numpy as np
 
 from hybrid_env.errors import HybridEnvError
+from hybrid_env.scene import ROBOT_PREFIX
 
 VIEW_AZIMUTH = 160.0
 """Azimuth (degrees) of the framing view: from the front right of the table, as the scene's
@@ -53,7 +55,7 @@ VIEW_PADDING = 0.2
 """Room (m) left around each framed point (a body's origin or a site) for its geometry."""
 MIN_VIEW_DISTANCE = 1.0
 """Nearest distance (m) of the framing view (a scene with nothing but the arm)."""
-FRAMED_BODY_PREFIXES: tuple[str, ...] = ("robot/", "block_")
+FRAMED_BODY_PREFIXES: tuple[str, ...] = (ROBOT_PREFIX, "block_")
 """Name prefixes of the bodies the view frames: the arm with its gripper, and the blocks."""
 FRAMED_SITES: tuple[str, ...] = ("feeder", "assembly_site")
 """Names of the sites the view frames: the feeder and the assembly site."""

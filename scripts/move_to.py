@@ -19,9 +19,9 @@ process).
 
 After the path the joint impedance controller holds the goal configuration (``hold="joint"``):
 the reach has succeeded once every joint is within 0.01 rad of the goal and slower than
-0.05 rad/s, within 2 s. The Cartesian controller alone holds the redundant elbow too weakly
-for that near a stretched elbow, where a configuration taught by dragging the arm
-(``scripts.store_configuration``) often lies.
+0.05 rad/s, within 2 s of the path's end. The Cartesian controller alone holds the redundant
+elbow too weakly for that near a stretched elbow, where a configuration taught by dragging the
+arm (``scripts.store_configuration``) often lies.
 
 ``--viewer`` (needs a display) shows the execution in real time in the MuJoCo viewer, framed on
 the arm and the work cell; the window shows the route and then the outcome, and the arm keeps
@@ -261,7 +261,7 @@ def viewer_frames(
                 viewer.sync()
                 pacer.wait()
 
-        viewer.show(f"reaching {route} (Cartesian impedance control)")
+        viewer.show(f"reaching {route}")
         yield sync, viewer
         steps = round(pacer.period / env.model.opt.timestep)
         while viewer.is_running():
