@@ -14,6 +14,12 @@ anything runs; an invalid one exits with status 2 and a message naming the file 
 ``--set KEY=VALUE`` overrides one entry (dotted keys for nested ones; VALUE is read as YAML).
 ``--resume latest`` (or ``--resume PATH.zip``) continues from a checkpoint: the step count, the
 simulated and wall-clock time and the learning curve go on from it, up to the config's budget.
+A checkpoint that cannot resume the run (a corrupt or truncated zip, a sidecar that does not
+match it or the config, none at all for ``latest``) is refused with status 2 before anything is
+written.
+
+Ctrl-C (SIGINT) or SIGTERM stops the run at its next env step: it writes a checkpoint of that
+step (as the periodic ones), prints the command that resumes it and exits with status 130.
 
 Writes the run folder ``<output>/<name>/`` (see :mod:`hybrid_env.training.session`): checkpoints,
 TensorBoard logs (``tensorboard --logdir runs``), ``curve.json`` and ``curve.png``. Prints the
@@ -22,14 +28,22 @@ last checkpoint and the last evaluation's success rate.
 
 from __future__ import annotations
 
+import argparse
+import shlex
+import signal
 import sys
+from pathlib import Path
 from typing import Any
 
 import yaml
 
+from hybrid_env.training.checkpoints import CheckpointError
 from hybrid_env.training.config import load_config
 from hybrid_env.training.session import train
-from skills.cli import CommandError, make_parser, run_main
+from skills.cli import EXIT_OK, CommandError, make_parser, run_main
+
+EXIT_INTERRUPTED = 128 + signal.SIGINT
+"""Exit status of a run stopped by SIGINT or SIGTERM (a shell's status after a Ctrl-C)."""
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
@@ -51,12 +65,28 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
     return overrides
 
 
+def resume_command(args: argparse.Namespace, checkpoint: Path) -> str:
+    """The shell command that resumes the run of ``args`` (this command's parsed arguments)
+    from ``checkpoint``: the same config and overrides, ``--resume CHECKPOINT``."""
+    words = ["python", "-m", "scripts.train", "--config", args.config]
+    for item in args.set:
+        words += ["--set", item]
+    if args.no_progress:
+        words.append("--no-progress")
+    return shlex.join([*words, "--resume", str(checkpoint)])
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (2 for an invalid config or flag)."""
-    return run_main(_main, argv)
+    """Run the command line; returns the exit status (2 for an invalid config, flag or
+    checkpoint, 130 when a signal stopped the run)."""
+    try:
+        return run_main(_main, argv)
+    except KeyboardInterrupt:
+        print("interrupted before training started: nothing written", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
-def _main(argv: list[str] | None) -> None:
+def _main(argv: list[str] | None) -> int:
     """Parse the command line, train and print the last checkpoint and evaluation."""
     parser = make_parser("scripts.train", __doc__)
     parser.add_argument("--config", required=True, help="a training config (YAML)")
@@ -71,8 +101,14 @@ def _main(argv: list[str] | None) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     config = load_config(args.config, parse_overrides(args.set))
-    result = train(config, resume=args.resume, progress=not args.no_progress)
+    try:
+        result = train(config, resume=args.resume, progress=not args.no_progress)
+    except CheckpointError as exc:
+        message = str(exc).removeprefix(f"{args.resume}: ")  # the value is named once
+        raise CommandError(f"--resume {args.resume}: {message}") from exc
     last = result.curve.points[-1] if result.curve.points else None
+    if result.interrupted is not None:
+        print(f"stopped by {result.interrupted.name} at {result.num_timesteps} env steps")
     print(f"checkpoint: {result.checkpoint} ({result.num_timesteps} env steps)")
     if last is not None:
         print(
@@ -80,6 +116,10 @@ def _main(argv: list[str] | None) -> None:
             f"({last.success_rate:.0%}) at {last.env_steps} env steps, "
             f"{last.sim_seconds / 3600:.2f} simulated h, {last.wall_seconds / 60:.1f} min"
         )
+    if result.interrupted is not None:
+        print(f"resume with: {resume_command(args, result.checkpoint)}")
+        return EXIT_INTERRUPTED
+    return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -6,6 +6,8 @@
   limit, checkpoints, progress bar;
 - :mod:`~hybrid_env.training.checkpoints`: checkpoint files (an SB3 zip and a JSON sidecar);
 - :mod:`~hybrid_env.training.curves`: learning curves (JSON) and their plot;
+- :mod:`~hybrid_env.training.interrupts`: SIGINT and SIGTERM as a request to stop at the next
+  env step (with a checkpoint), not an exception;
 - :mod:`~hybrid_env.training.session`: a training run, fresh or resumed;
 - :mod:`~hybrid_env.training.strategy`: a trained policy run as an assembly strategy
   (``learned_options``) on seeded episodes.

@@ -1,4 +1,5 @@
-"""Training callbacks: the run clock, evaluation success rate, checkpoints, limits, progress.
+"""Training callbacks: the run clock, evaluation success rate, checkpoints, limits, stopping on
+a signal, progress.
 
 They share one :class:`RunClock`, which counts the training envs' simulated seconds and the
 run's wall-clock seconds (a resumed run starts from the checkpoint's), so that every evaluation
@@ -18,8 +19,10 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecEnv
 from tqdm import tqdm
 
+from hybrid_env.errors import HybridEnvError
 from hybrid_env.training.checkpoints import RunState
 from hybrid_env.training.curves import CurvePoint
+from hybrid_env.training.interrupts import StopRequest
 
 
 @dataclass
@@ -86,6 +89,8 @@ class SuccessEvaluation(BaseCallback):
         seed: the evaluation seed.
         clock: the run clock, whose curve gets the points.
         on_point: called with the curve after every evaluation (e.g. to write it).
+        stop: once it is requested, no evaluation starts and a running one is abandoned
+            (without a point), so that the run stops at once (None: never).
     """
 
     def __init__(
@@ -96,6 +101,7 @@ class SuccessEvaluation(BaseCallback):
         seed: int,
         clock: RunClock,
         on_point: Callable[[list[CurvePoint]], None],
+        stop: StopRequest | None = None,
     ) -> None:
         super().__init__()
         self.env = env
@@ -104,6 +110,7 @@ class SuccessEvaluation(BaseCallback):
         self.seed = seed
         self.clock = clock
         self.on_point = on_point
+        self.stop = stop
         self._last = 0
 
     def _on_training_start(self) -> None:
@@ -121,25 +128,36 @@ class SuccessEvaluation(BaseCallback):
         if not self.clock.curve or self.clock.curve[-1].env_steps != self.num_timesteps:
             self.evaluate()
 
-    def evaluate(self) -> CurvePoint:
-        """Run one evaluation now and append its point to the curve."""
+    def _stopped(self) -> bool:
+        return self.stop is not None and self.stop.requested
+
+    def evaluate(self) -> CurvePoint | None:
+        """Run one evaluation now and append its point to the curve; None if a stop request
+        came before or during it."""
+        if self._stopped():
+            return None
         sim_seconds, wall_seconds = self.clock.sim_seconds, self.clock.wall_seconds
         successes: list[bool] = []
 
         def record(local: dict[str, Any], _: dict[str, Any]) -> None:
+            if self._stopped():
+                raise _EvaluationStopped
             if local["done"]:
                 successes.append(bool(local["info"].get("is_success", False)))
 
         self.env.seed(self.seed)
-        returns, _ = evaluate_policy(
-            self.model,
-            self.env,
-            n_eval_episodes=self.episodes,
-            deterministic=True,
-            callback=record,
-            return_episode_rewards=True,
-            warn=False,
-        )
+        try:
+            returns, _ = evaluate_policy(
+                self.model,
+                self.env,
+                n_eval_episodes=self.episodes,
+                deterministic=True,
+                callback=record,
+                return_episode_rewards=True,
+                warn=False,
+            )
+        except _EvaluationStopped:
+            return None
         point = CurvePoint(
             env_steps=int(self.num_timesteps),
             sim_seconds=sim_seconds,
@@ -154,6 +172,11 @@ class SuccessEvaluation(BaseCallback):
         self.logger.dump(self.num_timesteps)
         self.on_point(self.clock.curve)
         return point
+
+
+class _EvaluationStopped(HybridEnvError):  # noqa: N818 (a control-flow signal, not an error)
+    """Raised inside ``evaluate_policy`` to abandon an evaluation on a stop request; caught by
+    :meth:`SuccessEvaluation.evaluate`, never seen outside."""
 
 
 class CheckpointCallback(BaseCallback):
@@ -191,6 +214,18 @@ class WallClockLimit(BaseCallback):
 
     def _on_step(self) -> bool:
         return self.clock.wall_seconds < self.seconds
+
+
+class StopOnRequest(BaseCallback):
+    """Stops training at the first env step after ``stop`` was requested (a signal): the run
+    then ends as at its budget, with a checkpoint (:class:`CheckpointCallback`)."""
+
+    def __init__(self, stop: StopRequest) -> None:
+        super().__init__()
+        self.stop = stop
+
+    def _on_step(self) -> bool:
+        return not self.stop.requested
 
 
 class ProgressBar(BaseCallback):

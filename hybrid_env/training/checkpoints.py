@@ -11,24 +11,49 @@ wall-clock time (s) of the run so far (resumed runs add theirs), ``config`` the 
 as plain data and ``curve`` the evaluation points so far (:class:`~.curves.CurvePoint` fields).
 An off-policy run may store its replay buffer beside them (``step_<N>.replay.pkl``). Every file
 is written atomically.
+
+:func:`check_checkpoint` refuses, before anything is built or written, a checkpoint that cannot
+be resumed: a missing, corrupt or truncated zip, sidecar or replay buffer, or files that do not
+belong together or to the run's config.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import pickletools
 import re
+import zipfile
+import zlib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from hybrid_env.errors import HybridEnvError
+from gymnasium import spaces
+from stable_baselines3.common.save_util import load_from_zip_file
+
+from hybrid_env.errors import HybridEnvError, TrainingConfigError
 from hybrid_env.training.config import TrainConfig, algorithm_class, parse_config
 from hybrid_env.training.curves import CurvePoint
-from skills.fileio import atomic_write, atomic_write_text, read_json
+from skills.errors import FileFormatError
+from skills.fileio import atomic_write, atomic_write_text, read_json, require_field
 
 CHECKPOINT_KIND = "training_checkpoint"
 CHECKPOINT_VERSION = 1
+RESUME_FIXED: tuple[str, ...] = (
+    "algorithm",
+    "env",
+    "env_kwargs",
+    "max_episode_steps",
+    "observation_keys",
+    "policy",
+    "her",
+)
+"""Config entries that a resumed run must share with its checkpoint."""
+POLICY = "MultiInputPolicy"
+"""The SB3 policy alias of every training run (dict observations)."""
+MODEL_MEMBERS: tuple[str, ...] = ("data", "policy.pth")
+"""Members of every Stable-Baselines3 model zip: its parameters and its policy's weights."""
 _STEP = re.compile(r"^step_(\d+)\.zip$")
 
 
@@ -64,7 +89,10 @@ def latest_checkpoint(run_dir: Path) -> Path:
         if (match := _STEP.match(path.name)) and path.with_suffix(".json").exists()
     )
     if not found:
-        raise CheckpointError(f"{folder}: no checkpoint (step_<N>.zip with its .json) to resume")
+        raise CheckpointError(
+            f"{folder} holds no checkpoint to resume (step_<N>.zip with its .json sidecar); "
+            "start the run without resuming, or name a checkpoint .zip"
+        )
     return found[-1][1]
 
 
@@ -92,21 +120,130 @@ def read_sidecar(path: str | os.PathLike[str]) -> tuple[TrainConfig, RunState]:
 
     Raises:
         CheckpointError: the zip or its sidecar is missing.
-        FileFormatError: the sidecar is unreadable or of another kind or version.
+        FileFormatError: the sidecar is unreadable, of another kind or version, or lacks a field
+            or has one of the wrong type (the message names the sidecar and the field).
     """
     path = Path(path)
     sidecar = path.with_suffix(".json")
     if not path.is_file() or not sidecar.is_file():
         raise CheckpointError(f"{path}: a checkpoint needs the .zip and its .json sidecar")
     data = read_json(sidecar, CHECKPOINT_VERSION, CHECKPOINT_KIND)
-    config = parse_config(data["config"], source=sidecar)
-    state = RunState(
-        num_timesteps=int(data["num_timesteps"]),
-        sim_seconds=float(data["sim_seconds"]),
-        wall_seconds=float(data["wall_seconds"]),
-        curve=tuple(CurvePoint(**point) for point in data["curve"]),
-    )
-    return config, state
+    config = parse_config(require_field(data, "config", sidecar, "a mapping"), source=sidecar)
+    fields = {
+        "num_timesteps": (int, int, "an integer >= 0"),
+        "sim_seconds": (int | float, float, "a number >= 0"),
+        "wall_seconds": (int | float, float, "a number >= 0"),
+    }
+    values: dict[str, Any] = {}
+    for name, (kind, convert, expected) in fields.items():
+        value = require_field(data, name, sidecar, expected)
+        if isinstance(value, bool) or not isinstance(value, kind) or not value >= 0:
+            raise FileFormatError(f"{sidecar}: field {name!r} is {value!r}, expected {expected}")
+        values[name] = convert(value)
+    curve = require_field(data, "curve", sidecar, "a list of evaluation points")
+    try:
+        points = tuple(CurvePoint(**point) for point in curve)
+    except TypeError as exc:
+        raise FileFormatError(
+            f"{sidecar}: field 'curve' is not a list of evaluation points ({exc})"
+        ) from exc
+    return config, RunState(curve=points, **values)
+
+
+def check_checkpoint(
+    path: str | os.PathLike[str],
+    config: TrainConfig,
+    observation_space: spaces.Space[Any],
+    action_space: spaces.Space[Any],
+) -> RunState:
+    """Check that the checkpoint ``path`` (the ``.zip``) can resume a run of ``config`` whose
+    env has these spaces, without building or writing anything; returns its run state.
+
+    Checked: the sidecar (:func:`read_sidecar`) and its config (the same :data:`RESUME_FIXED`
+    entries as ``config``), the zip (every member readable, its CRCs right: a corrupt or
+    truncated zip fails here), that the zip is a model of ``config``'s algorithm at the
+    sidecar's step count with the env's spaces, and a stored replay buffer (a complete pickle).
+
+    Raises:
+        CheckpointError: the message names the file and what is wrong with it (an unreadable
+            sidecar or sidecar config too: see :func:`read_sidecar`).
+    """
+    path = Path(path)
+    try:
+        stored, state = read_sidecar(path)
+    except (FileFormatError, TrainingConfigError) as exc:
+        raise CheckpointError(str(exc)) from exc
+    differ = [name for name in RESUME_FIXED if getattr(stored, name) != getattr(config, name)]
+    if differ:
+        raise CheckpointError(
+            f"{path.with_suffix('.json')}: its config differs from this one in "
+            f"{', '.join(differ)}; a resumed run keeps {', '.join(RESUME_FIXED)}"
+        )
+    _check_zip(path)
+    try:
+        data, _, _ = load_from_zip_file(path, device="cpu")
+    except Exception as exc:  # json, torch and pickle errors alike
+        raise CheckpointError(f"{path}: not a readable Stable-Baselines3 model ({exc})") from exc
+    assert data is not None  # its "data" member is there (_check_zip)
+    policy = algorithm_class(config.algorithm).policy_aliases[POLICY]
+    if not isinstance(data.get("policy_class"), type) or not issubclass(
+        data["policy_class"], policy
+    ):
+        raise CheckpointError(
+            f"{path}: its policy is {data.get('policy_class')!r}, not the {policy.__name__} "
+            f"of {config.algorithm}"
+        )
+    if data.get("num_timesteps") != state.num_timesteps:
+        raise CheckpointError(
+            f"{path}: the model is at {data.get('num_timesteps')} env steps, its sidecar "
+            f"{path.with_suffix('.json')} says {state.num_timesteps}: they do not belong together"
+        )
+    for name, space in (("observation", observation_space), ("action", action_space)):
+        if data.get(f"{name}_space") != space:
+            raise CheckpointError(
+                f"{path}: its {name} space {data.get(f'{name}_space')} is not the env's {space}"
+            )
+    _check_pickle(path.with_suffix(".replay.pkl"))
+    return state
+
+
+def _check_zip(path: Path) -> None:
+    """Read every member of the zip ``path`` and check its CRC.
+
+    Raises:
+        CheckpointError: it is truncated, corrupt or no zip.
+    """
+    try:
+        with zipfile.ZipFile(path) as archive:
+            bad = archive.testzip()
+            missing = [name for name in MODEL_MEMBERS if name not in archive.namelist()]
+    except (OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise CheckpointError(f"{path}: corrupt or truncated checkpoint zip ({exc})") from exc
+    if bad is not None:
+        raise CheckpointError(
+            f"{path}: corrupt or truncated checkpoint zip (member {bad!r} fails its CRC check)"
+        )
+    if missing:
+        raise CheckpointError(
+            f"{path}: corrupt or truncated checkpoint zip (no member {missing[0]!r}: not the "
+            "zip of a Stable-Baselines3 model)"
+        )
+
+
+def _check_pickle(path: Path) -> None:
+    """Read the pickle ``path`` (if there is one) to its end without building its objects.
+
+    Raises:
+        CheckpointError: it is truncated or not a pickle.
+    """
+    if not path.is_file():
+        return
+    try:
+        with path.open("rb") as handle:
+            for _ in pickletools.genops(handle):
+                pass
+    except (OSError, ValueError) as exc:
+        raise CheckpointError(f"{path}: corrupt or truncated replay buffer ({exc})") from exc
 
 
 def load_model(path: str | os.PathLike[str], env: Any, config: TrainConfig) -> Any:

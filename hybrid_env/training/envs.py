@@ -4,7 +4,8 @@ Every env is ``gymnasium.make(config.env, max_episode_steps=..., **env_kwargs)``
 :class:`SimulatedTime` (the step's simulated seconds in ``info["sim_time_s"]``), then
 ``FilterObservation`` to ``observation_keys`` (if set), then SB3's ``Monitor``. In a worker
 process of its own (``SubprocVecEnv``) each env also seeds OMPL's process-wide random number
-generator, so that its plans repeat (see :func:`skills.planning.seed_ompl`).
+generator, so that its plans repeat (see :func:`skills.planning.seed_ompl`), and ignores SIGINT:
+a Ctrl-C is the main process's to handle (:mod:`~hybrid_env.training.interrupts`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,11 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 import hybrid_env  # noqa: F401  (registers the env ids)
 from hybrid_env.training.config import TrainConfig
+from hybrid_env.training.interrupts import ignore_interrupts, start_fork_server
+
+START_METHOD = "forkserver"
+"""How ``SubprocVecEnv`` starts its workers (SB3's default on Linux), named so that the fork
+server it uses is the one :func:`start_fork_server` started with SIGINT blocked."""
 
 
 class SimulatedTime(gym.Wrapper[Any, Any, Any, Any]):
@@ -47,11 +53,12 @@ def make_env(config: TrainConfig, **overrides: Any) -> gym.Env[Any, Any]:
 
 
 def env_factory(config: TrainConfig, planner_seed: int | None) -> Callable[[], gym.Env[Any, Any]]:
-    """A picklable constructor of one env of ``config`` (seeding OMPL with ``planner_seed``
-    first, unless None)."""
+    """A picklable constructor of one env of ``config``; with a ``planner_seed`` (not None) it
+    is one for a worker process, which ignores SIGINT and seeds OMPL with ``planner_seed``."""
 
     def build() -> gym.Env[Any, Any]:
         if planner_seed is not None:
+            ignore_interrupts()
             from skills.planning import seed_ompl
 
             seed_ompl(planner_seed)
@@ -66,7 +73,8 @@ def make_vec_env(config: TrainConfig, n_envs: int, seed: int) -> VecEnv:
     if config.vec_env == "subproc":
         # OMPL turns a seed of 0 into 1: planner seeds start at 1
         factories = [env_factory(config, seed + i + 1) for i in range(n_envs)]
-        envs: VecEnv = SubprocVecEnv(factories)
+        start_fork_server()
+        envs: VecEnv = SubprocVecEnv(factories, start_method=START_METHOD)
     else:
         envs = DummyVecEnv([env_factory(config, None) for _ in range(n_envs)])
     envs.seed(seed)

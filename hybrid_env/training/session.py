@@ -7,32 +7,43 @@ evaluation). A resumed run continues the step count, the simulated and wall-cloc
 curve of its checkpoint, and appends to the same TensorBoard run. An off-policy run resumed
 without a stored replay buffer (``checkpoint.replay_buffer: false``) fills a fresh one for
 ``learning_starts`` env steps before it trains again.
+
+Everything is checked before the first file is written: the config (when loaded), one env built
+in this process, the checkpoint to resume (:func:`~.checkpoints.check_checkpoint`), then the run
+folder (created, and ``config.yaml`` written into it). From then on SIGINT (Ctrl-C) and SIGTERM
+stop the run at its next env step (:mod:`~hybrid_env.training.interrupts`), with a checkpoint of
+that step written as a periodic one is; the result says which signal stopped it.
 """
 
 from __future__ import annotations
 
 import inspect
 import os
+import signal
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import torch
 import yaml
+from gymnasium import spaces
 from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.her import HerReplayBuffer
 from torch import nn
 
+from hybrid_env.errors import HybridEnvError
 from hybrid_env.training.callbacks import (
     CheckpointCallback,
     ClockCallback,
     ProgressBar,
     RunClock,
+    StopOnRequest,
     SuccessEvaluation,
     WallClockLimit,
 )
 from hybrid_env.training.checkpoints import (
-    CheckpointError,
+    check_checkpoint,
     latest_checkpoint,
     load_model,
     load_replay_buffer,
@@ -42,51 +53,73 @@ from hybrid_env.training.checkpoints import (
 from hybrid_env.training.config import TrainConfig, algorithm_class
 from hybrid_env.training.curves import CurvePoint, LearningCurve, plot_curves
 from hybrid_env.training.envs import make_env, make_vec_env
+from hybrid_env.training.interrupts import StopRequest
 from skills.fileio import atomic_write_text
 
 ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU}
-RESUME_FIXED: tuple[str, ...] = (
-    "algorithm",
-    "env",
-    "env_kwargs",
-    "max_episode_steps",
-    "observation_keys",
-    "policy",
-    "her",
-)
-"""Config entries that a resumed run must share with its checkpoint."""
+
+
+class RunFolderError(HybridEnvError, OSError):
+    """A run folder that cannot be created or written in."""
 
 
 @dataclass(frozen=True)
 class TrainResult:
-    """The end of a run: its last checkpoint, env steps and learning curve."""
+    """The end of a run: its last checkpoint, env steps and learning curve, and the signal that
+    stopped it before its budget (None: it ran to its budget or wall-clock limit)."""
 
     checkpoint: Path
     num_timesteps: int
     curve: LearningCurve
+    interrupted: signal.Signals | None = None
 
 
-def check_env(config: TrainConfig) -> None:
+def check_env(config: TrainConfig) -> tuple[spaces.Space[Any], spaces.Space[Any]]:
     """Build (and close) one env of ``config`` in this process, so that a bad env argument
-    raises the env's own error here rather than in a worker process."""
-    make_env(config).close()
+    raises the env's own error here rather than in a worker process; returns the env's
+    observation and action spaces."""
+    env = make_env(config)
+    try:
+        return env.observation_space, env.action_space
+    finally:
+        env.close()
 
 
-def resolve_resume(config: TrainConfig, resume: str | os.PathLike[str]) -> Path:
-    """The checkpoint to resume: ``"latest"`` (the run folder's newest) or a ``.zip`` path.
+def resolve_resume(
+    config: TrainConfig,
+    resume: str | os.PathLike[str],
+    observation_space: spaces.Space[Any],
+    action_space: spaces.Space[Any],
+) -> Path:
+    """The checkpoint to resume, ``"latest"`` (the run folder's newest) or a ``.zip`` path,
+    checked to resume ``config`` on an env of these spaces (:func:`check_checkpoint`).
 
     Raises:
-        CheckpointError: none found, or one whose config differs in :data:`RESUME_FIXED`.
+        CheckpointError: none found, or one that cannot resume this run (the message names the
+            file and what is wrong).
     """
     path = latest_checkpoint(config.run_dir) if str(resume) == "latest" else Path(resume)
-    stored, _ = read_sidecar(path)
-    differ = [name for name in RESUME_FIXED if getattr(stored, name) != getattr(config, name)]
-    if differ:
-        raise CheckpointError(
-            f"{path}: its config differs from this one in {', '.join(differ)}; a resumed run "
-            f"keeps {', '.join(RESUME_FIXED)}"
-        )
+    check_checkpoint(path, config, observation_space, action_space)
     return path
+
+
+def prepare_run_dir(config: TrainConfig) -> None:
+    """Create the run folder and its ``checkpoints/`` and write ``config.yaml``: the first
+    writes of a run, made once every check passed.
+
+    Raises:
+        RunFolderError: the folder cannot be created or written in (read-only, or a file in
+            the way).
+    """
+    run_dir = config.run_dir
+    try:
+        (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+        atomic_write_text(run_dir / "config.yaml", yaml.safe_dump(config.raw, sort_keys=False))
+    except OSError as exc:
+        raise RunFolderError(
+            f"{run_dir}: cannot create the run folder or write in it ({exc.strerror or exc}); "
+            f"the config's 'output' ({config.output}) must be a writable folder"
+        ) from exc
 
 
 def train(
@@ -106,16 +139,30 @@ def train(
 
     Raises:
         CheckpointError: ``resume`` names no usable checkpoint.
+        RunFolderError: the run folder cannot be written.
         HybridEnvError: an env argument is invalid (raised by the env, before training).
     """
     torch.set_num_threads(torch_threads)
-    checkpoint = resolve_resume(config, resume) if resume is not None else None
-    check_env(config)
+    observation_space, action_space = check_env(config)
+    checkpoint = None
+    if resume is not None:
+        checkpoint = resolve_resume(config, resume, observation_space, action_space)
+    with StopRequest() as stop:
+        return _train(config, checkpoint, progress, stop)
+
+
+def _train(
+    config: TrainConfig, checkpoint: Path | None, progress: bool, stop: StopRequest
+) -> TrainResult:
+    """Train ``config`` from ``checkpoint`` (None: afresh), checked, until its budget or
+    ``stop``."""
     run_dir = config.run_dir
-    atomic_write_text(run_dir / "config.yaml", yaml.safe_dump(config.raw, sort_keys=False))
-    envs = make_vec_env(config, config.n_envs, config.seed)
-    eval_envs = make_vec_env(config, config.evaluation.n_envs, config.evaluation.seed)
-    try:
+    prepare_run_dir(config)
+    with ExitStack() as opened:
+        envs = make_vec_env(config, config.n_envs, config.seed)
+        opened.callback(envs.close)
+        eval_envs = make_vec_env(config, config.evaluation.n_envs, config.evaluation.seed)
+        opened.callback(eval_envs.close)
         if checkpoint is None:
             model = _new_model(config, envs)
             clock = RunClock()
@@ -144,8 +191,10 @@ def train(
                 config.evaluation.seed,
                 clock,
                 write_curve,
+                stop,
             ),
             CheckpointCallback(config.checkpoint.every_steps, save),
+            StopOnRequest(stop),
         ]
         if config.budget.wall_clock_s is not None:
             callbacks.append(WallClockLimit(clock, config.budget.wall_clock_s))
@@ -159,11 +208,9 @@ def train(
                 reset_num_timesteps=checkpoint is None,
                 tb_log_name=config.algorithm.upper(),
             )
-    finally:
-        envs.close()
-        eval_envs.close()
     assert saved[0] is not None
-    return TrainResult(saved[0], int(model.num_timesteps), _curve(config, clock.curve))
+    curve = _curve(config, clock.curve)
+    return TrainResult(saved[0], int(model.num_timesteps), curve, stop.signal)
 
 
 def _learning_starts(config: TrainConfig) -> int:
