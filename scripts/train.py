@@ -90,7 +90,12 @@ def _main(argv: list[str] | None) -> int:
     """Parse the command line, train and print the last checkpoint and evaluation."""
     parser = make_parser("scripts.train", __doc__)
     parser.add_argument("--config", required=True, help="a training config (YAML)")
-    parser.add_argument("--resume", help="'latest' or a checkpoint .zip to continue from")
+    parser.add_argument(
+        "--resume",
+        metavar="latest|PATH.zip",
+        help="continue from the run folder's newest checkpoint or from this one (none: a fresh "
+        "run)",
+    )
     parser.add_argument(
         "--set",
         action="append",
