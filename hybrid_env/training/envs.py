@@ -25,6 +25,9 @@ from hybrid_env.training.interrupts import ignore_interrupts, start_fork_server
 START_METHOD = "forkserver"
 """How ``SubprocVecEnv`` starts its workers (SB3's default on Linux), named so that the fork
 server it uses is the one :func:`start_fork_server` started with SIGINT blocked."""
+WORKER_MODULES: tuple[str, ...] = ("hybrid_env.training.session",)
+"""Modules that the fork server imports for every worker (torch, SB3, the envs): a worker
+imports its main process's main module, and this one holds most of what that imports."""
 
 
 class SimulatedTime(gym.Wrapper[Any, Any, Any, Any]):
@@ -73,7 +76,7 @@ def make_vec_env(config: TrainConfig, n_envs: int, seed: int) -> VecEnv:
     if config.vec_env == "subproc":
         # OMPL turns a seed of 0 into 1: planner seeds start at 1
         factories = [env_factory(config, seed + i + 1) for i in range(n_envs)]
-        start_fork_server()
+        start_fork_server(WORKER_MODULES)
         envs: VecEnv = SubprocVecEnv(factories, start_method=START_METHOD)
     else:
         envs = DummyVecEnv([env_factory(config, None) for _ in range(n_envs)])

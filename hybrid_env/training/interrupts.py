@@ -19,6 +19,7 @@ import os
 import signal
 import sys
 import threading
+from collections.abc import Sequence
 from types import FrameType, TracebackType
 from typing import Any
 
@@ -78,14 +79,19 @@ def ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def start_fork_server() -> None:
+def start_fork_server(preload: Sequence[str] = ()) -> None:
     """Start ``multiprocessing``'s fork server, if not yet running, with SIGINT blocked.
 
     Every process it forks inherits the blocked signal, so that a Ctrl-C cannot reach an env
     worker even while it imports its modules, before :func:`ignore_interrupts` runs.
+
+    Args:
+        preload: modules the fork server imports once, so that the workers it forks start with
+            them (rather than each importing them; used only when the server starts here).
     """
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
+        multiprocessing.forkserver.set_forkserver_preload(["__main__", *preload])
         multiprocessing.forkserver.ensure_running()
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)

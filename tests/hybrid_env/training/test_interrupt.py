@@ -28,14 +28,14 @@ from scripts.train import EXIT_INTERRUPTED, main
 
 ROOT = Path(__file__).resolve().parents[3]
 CONFIG = "configs/train/ppo_options.yaml"
-EVERY = 24
+EVERY = 8
 """Env steps between checkpoints: the first one tells that training steps are being taken."""
 BUDGET = 960
 """Env steps of the run: far more than the test lets it take."""
 TINY = (
     "env_kwargs.options=[gripper(open), gripper(close)]",
     "env_kwargs.corrected_options=[]",
-    "max_episode_steps=6",
+    "max_episode_steps=3",
     "hyperparameters.n_steps=24",
     "hyperparameters.batch_size=48",
     "hyperparameters.n_epochs=1",
