@@ -13,7 +13,11 @@ perception, perception bias, feeder and assembly-site offsets); the flags replac
 ``--baseline hybrid`` also runs the hand-written hybrid behaviour tree on the same episodes
 (with the same perception bias). Each episode runs in a fresh worker process that seeds OMPL
 with the episode's seed, as ``benchmarks.compare_strategies`` does, so the results do not
-depend on ``--workers``.
+depend on ``--workers``. With ``--json OUT.json`` every finished episode is journaled in
+``OUT.episodes.jsonl`` as it ends, and a rerun of the same command runs only the episodes the
+journal lacks. Ctrl-C (SIGINT) or SIGTERM stops the run as ``benchmarks.compare_strategies``
+does: nothing new starts, the running episodes have 10 s to finish, the figures of the finished
+ones are printed (and written), and the run exits with 130 (143) saying how to resume.
 
 Prints, per strategy, the figures of ``benchmarks.compare_strategies``
 (:func:`hybrid_env.evaluation.aggregate`): success rate with its 95 % Wilson interval, final
@@ -26,15 +30,25 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
 import sys
-from concurrent.futures import ProcessPoolExecutor
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from hybrid_env.evaluation import SAMPLE_PERIOD, aggregate, episode_metrics
+from hybrid_env.execution import (
+    JournalError,
+    Outcome,
+    ProcessPoolBackend,
+    RunInterruptedError,
+    StopSignals,
+    append_json_line,
+    interrupted,
+    read_json_lines,
+    run_tasks,
+)
 from hybrid_env.training.checkpoints import read_sidecar
 from hybrid_env.training.config import LOW_LEVEL_ENV
 from skills.cli import make_parser, run_main
@@ -69,6 +83,59 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
         "seed": seed,
         **episode_metrics(result, period),
     }
+
+
+def run_episodes(
+    tasks: list[dict[str, Any]], workers: int, output: Path | None, command: list[str]
+) -> tuple[list[dict[str, Any]], RunInterruptedError | None]:
+    """Run the tasks' episodes in fresh worker processes (:mod:`hybrid_env.execution`).
+
+    With an ``output`` (``OUT.json``) each finished episode is appended to the journal
+    ``OUT.episodes.jsonl`` as it ends (``{"task": ..., "record": ...}``), and the episodes of
+    ``tasks`` journaled by an earlier run are not run again. An episode that raises ends the
+    run with its error. SIGINT or SIGTERM stops the run (see
+    :func:`hybrid_env.execution.run_tasks`).
+
+    Returns:
+        The records of the finished episodes, in the order of ``tasks``, and the error to raise
+        once they are reported if a stop signal ended the run early (else None).
+    """
+    journal = None if output is None else output.with_name(f"{output.stem}.episodes.jsonl")
+    done: dict[str, dict[str, Any]] = {}
+    for number, entry in [] if journal is None else read_json_lines(journal):
+        if not (isinstance(entry, dict) and {"task", "record"} <= set(entry)):
+            raise JournalError(f"{journal}, line {number}: not an episode of scripts.evaluate")
+        done[_key(entry["task"])] = entry["record"]
+    todo = [task for task in tasks if _key(task) not in done]
+    with StopSignals() as stop, ProcessPoolBackend(workers) as pool, ExitStack() as files:
+        handle = None
+        if journal is not None:
+            journal.parent.mkdir(parents=True, exist_ok=True)
+            handle = files.enter_context(journal.open("a", encoding="utf-8"))
+
+        def keep(outcome: Outcome) -> None:
+            if outcome.error is not None:
+                raise outcome.error
+            if handle is not None:
+                entry = {"task": outcome.argument, "record": outcome.value}
+                append_json_line(handle, entry, default=_plain)
+            done[_key(outcome.argument)] = outcome.value
+
+        run_tasks(pool, run_one, todo, keep, stop)
+    records = [done[_key(task)] for task in tasks if _key(task) in done]
+    if stop.signum is None:
+        return records, None
+    kept = f"{len(records)} of {len(tasks)} episodes"
+    if journal is None:
+        kept += " finished (their figures above; --json OUT.json would keep them for a rerun)"
+    else:
+        kept += f" journaled in {journal} (their figures above)"
+    return records, interrupted(stop, kept, command)
+
+
+def _key(task: dict[str, Any]) -> str:
+    """A task (or its journaled JSON form) as canonical JSON: equal for the same episode."""
+    return json.dumps(task, sort_keys=True, default=_plain)
 
 
 def conditions_of(checkpoint: str, args: argparse.Namespace) -> dict[str, Any]:
@@ -157,9 +224,8 @@ def _main(argv: list[str] | None) -> int:
         for strategy in ("policy", *args.baseline)
         for seed in range(args.seed, args.seed + args.episodes)
     ]
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(args.workers, mp_context=context, max_tasks_per_child=1) as pool:
-        records = list(pool.map(run_one, tasks))
+    command = [sys.executable, "-m", "scripts.evaluate", *(sys.argv[1:] if argv is None else argv)]
+    records, stopped = run_episodes(tasks, args.workers, args.json, command)
     cells: dict[str, dict[str, Any]] = {}
     for name in dict.fromkeys(record["strategy"] for record in records):
         mine = [record for record in records if record["strategy"] == name]
@@ -171,6 +237,8 @@ def _main(argv: list[str] | None) -> int:
     if args.json is not None:
         report = {"conditions": conditions, "cells": cells, "episodes": records}
         atomic_write_text(args.json, json.dumps(report, indent=1, default=_plain) + "\n")
+    if stopped is not None:
+        raise stopped
     return 0
 
 

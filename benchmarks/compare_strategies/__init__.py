@@ -31,13 +31,22 @@ peak contact force exceeds 150 N; the setup effort (stored configurations used; 
 duration and path length of the demonstrations used); and the compute time per decision (ms,
 the episode's wall-clock time divided by its number of behaviour-tree leaf results).
 
-Episodes run in spawned worker processes, one fresh process per episode: OMPL's random number
-generator is process-wide and can be seeded only once, so each episode seeds it with its own
-seed, and the results do not depend on the number of workers or on the order of the episodes.
-Every finished episode is appended to a JSONL journal next to the JSON output
-(``OUT.json`` → ``OUT.episodes.jsonl``); a new run skips the episodes already journaled, and the
-tables are computed from the journal. An episode that raises is journaled as a failure with its
-error (``error``; its metrics NaN) and the run goes on.
+Episodes run in worker processes (:mod:`hybrid_env.execution`), one fresh process per episode:
+OMPL's random number generator is process-wide and can be seeded only once, so each episode
+seeds it with its own seed, and the results do not depend on the number of workers or on the
+order of the episodes. Every finished episode is appended to a JSONL journal next to the JSON
+output (``OUT.json`` → ``OUT.episodes.jsonl``), flushed and synced as it ends; a new run skips
+the episodes already journaled, and the tables are computed from the journal. An episode that
+raises (or whose worker process dies) is journaled as a failure with its error (``error``; its
+metrics NaN) and the run goes on. A garbage line in the journal is an error naming the file and
+the line; an unfinished last line (a run killed while writing it) is dropped with a warning.
+
+Ctrl-C (SIGINT) or SIGTERM stops the run: no new episode starts; the running ones have 10 s to
+finish (and are journaled), then they are killed (a second Ctrl-C kills them at once); the
+tables of the finished episodes are written (``missing`` counts the others; no figures), and
+the run exits with 130 (SIGTERM: 143) after one line saying what was kept and the command that
+resumes it (the same command). The worker processes ignore both signals and die with the main
+process whatever ends it, SIGKILL included.
 
 Outputs: ``OUT.json``, ``OUT.csv``, ``OUT.md``, the 3-D TCP path of the first episode of each
 strategy in the position-only / uniform16 cell (``OUT.trajectory_<robot>_<strategy>.png``) and a

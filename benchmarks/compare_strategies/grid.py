@@ -1,20 +1,20 @@
 """The grid of the strategy benchmark: its cells, the episodes they run and the run itself.
 
 :func:`run_grid` checks the grid, skips the episodes its journal already holds, runs the others
-in spawned worker processes (:func:`run_one`, one fresh process per episode), aggregates every
-cell and writes the JSON document and the tables and figures beside it.
+in worker processes of :mod:`hybrid_env.execution` (:func:`run_one`, one fresh process per
+episode), journals each as it ends, aggregates every cell and writes the JSON document and the
+tables and figures beside it. A SIGINT or SIGTERM stops it cleanly (see the package doc).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import multiprocessing
 import os
 import platform
+import sys
 import time
-from collections.abc import Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,9 +33,18 @@ from hybrid_env.evaluation import (
     KEY_FIELDS,
     NO_BIAS,
     EpisodeRecord,
+    Key,
     aggregate,
     episode_key,
     episode_metrics,
+)
+from hybrid_env.execution import (
+    Outcome,
+    ProcessPoolBackend,
+    RunReport,
+    StopSignals,
+    interrupted,
+    run_tasks,
 )
 from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
 from hybrid_env.robot import ROBOT_NAMES
@@ -220,27 +229,36 @@ def _tasks(
 
 
 def _execute(
-    todo: list[dict[str, Any]], journal: Path, workers: int, progress: bool
-) -> Iterable[EpisodeRecord]:
-    """Run ``todo`` in fresh spawned processes, journaling each finished episode (flushed)."""
+    todo: list[dict[str, Any]],
+    journal: Path,
+    done: dict[Key, EpisodeRecord],
+    workers: int,
+    progress: bool,
+    stop: StopSignals,
+) -> RunReport:
+    """Run ``todo`` in fresh worker processes until done or stopped (see
+    :func:`hybrid_env.execution.run_tasks`), journaling each finished episode (flushed and
+    synced) and adding it to ``done`` as it ends."""
     if not todo:
-        return
-    context = multiprocessing.get_context("spawn")
+        return RunReport(submitted=0)
     journal.parent.mkdir(parents=True, exist_ok=True)
     with (
-        ProcessPoolExecutor(max_workers=workers, mp_context=context, max_tasks_per_child=1) as pool,
+        ProcessPoolBackend(workers) as pool,
         journal.open("a", encoding="utf-8") as handle,
         tqdm(total=len(todo), desc="episodes", unit="ep", disable=not progress) as bar,
     ):
-        futures = {pool.submit(run_one, task): task for task in todo}
-        for future in as_completed(futures):
-            try:
-                record = future.result()
-            except Exception as exc:  # an episode's crash is a result, not the run's end
-                record = failed_record(futures[future], exc)
+
+        def keep(outcome: Outcome) -> None:
+            record = outcome.value
+            if outcome.error is not None:  # an episode's crash is a result, not the run's end
+                record = failed_record(outcome.argument, outcome.error)
             append_record(handle, record)
+            done.setdefault(record.key, record)
             bar.update(1)
-            yield record
+
+        return run_tasks(
+            pool, run_one, todo, keep, stop, notify=lambda text: tqdm.write(text, file=sys.stderr)
+        )
 
 
 def _check_bias(bias: Sequence[float]) -> tuple[float, float, float]:
@@ -343,10 +361,72 @@ def run_grid(
         )
     todo = [task for task in tasks if episode_key(task) not in done]
     start = time.perf_counter()
-    for record in _execute(todo, journal, workers, progress):
-        done.setdefault(record.key, record)
-    wall = time.perf_counter() - start
-    records = sorted((done[episode_key(task)] for task in tasks), key=lambda rec: rec.key)
+    with StopSignals() as stop:
+        report = _execute(todo, journal, done, workers, progress, stop)
+        wall = time.perf_counter() - start
+        records = sorted(
+            (done[key] for key in map(episode_key, tasks) if key in done), key=lambda rec: rec.key
+        )
+        missing = len(tasks) - len(records)
+        if missing:
+            notes = [
+                *notes,
+                f"partial: {len(records)} of {len(tasks)} episodes (interrupted by "
+                f"{stop.name}); rerun the command to complete the tables",
+            ]
+        document: dict[str, Any] = {
+            "benchmark": "compare_strategies",
+            "grid": {
+                "strategies": list(strategies),
+                "robots": list(robots),
+                "perceptions": list(perceptions),
+                "conditions": {name: CONDITIONS[name] for name in conditions},
+                "seeds": list(seeds),
+                "blocks": blocks,
+                "perception_bias": list(bias),
+                "checkpoint": policy,
+            },
+            "notes": [COLLISION_NOTE, *notes],
+            "executed": report.finished,
+            "missing": missing,
+            "wall_time_s": wall,
+            "cells": _cells(records, strategies, robots, perceptions, conditions, policy),
+            "episodes": [
+                {k: v for k, v in record.to_json().items() if k != "trajectory"}
+                for record in records
+            ],
+            "machine": {
+                "platform": platform.platform(),
+                "python": platform.python_version(),
+                "processor": platform.machine(),
+                "cpu_count": os.cpu_count(),
+                "workers": workers,
+            },
+            "command": list(command),
+        }
+        outputs = write_outputs(output, document, records, figures and not missing)
+        document["outputs"] = [str(path) for path in outputs]
+        atomic_write_text(output, json.dumps(document, indent=2) + "\n")
+    if stop.signum is not None:
+        raise interrupted(
+            stop,
+            f"{len(records)} of {len(tasks)} episodes journaled in {journal} "
+            f"({report.finished} run now, {len(report.cancelled)} cancelled), the tables of "
+            f"those in {output} and beside it",
+            command,
+        )
+    return document
+
+
+def _cells(
+    records: Sequence[EpisodeRecord],
+    strategies: Sequence[str],
+    robots: Sequence[str],
+    perceptions: Sequence[str],
+    conditions: Sequence[str],
+    policy: str | None,
+) -> list[dict[str, Any]]:
+    """The figures of every cell of the grid that has episodes in ``records``."""
     setups = {(s, r): setup_effort(s, r, policy) for s in strategies for r in robots}
     cells = []
     for strategy in strategies:
@@ -355,39 +435,9 @@ def run_grid(
                 for condition in conditions:
                     cell_key = (strategy, robot, perception, condition)
                     members = [rec.to_json() for rec in records if rec.key[:4] == cell_key]
-                    cells.append(
-                        dict(zip(KEY_FIELDS[:4], cell_key, strict=True))
-                        | aggregate(members, setups[(strategy, robot)])
-                    )
-    document: dict[str, Any] = {
-        "benchmark": "compare_strategies",
-        "grid": {
-            "strategies": list(strategies),
-            "robots": list(robots),
-            "perceptions": list(perceptions),
-            "conditions": {name: CONDITIONS[name] for name in conditions},
-            "seeds": list(seeds),
-            "blocks": blocks,
-            "perception_bias": list(bias),
-            "checkpoint": policy,
-        },
-        "notes": [COLLISION_NOTE, *notes],
-        "executed": len(todo),
-        "wall_time_s": wall,
-        "cells": cells,
-        "episodes": [
-            {k: v for k, v in record.to_json().items() if k != "trajectory"} for record in records
-        ],
-        "machine": {
-            "platform": platform.platform(),
-            "python": platform.python_version(),
-            "processor": platform.machine(),
-            "cpu_count": os.cpu_count(),
-            "workers": workers,
-        },
-        "command": list(command),
-    }
-    outputs = write_outputs(output, document, records, figures)
-    document["outputs"] = [str(path) for path in outputs]
-    atomic_write_text(output, json.dumps(document, indent=2) + "\n")
-    return document
+                    if members:
+                        cells.append(
+                            dict(zip(KEY_FIELDS[:4], cell_key, strict=True))
+                            | aggregate(members, setups[(strategy, robot)])
+                        )
+    return cells

@@ -1,18 +1,18 @@
 """The episode journal of a run: one JSON line per finished episode, next to the JSON output.
 
-A run appends every finished episode (flushed and synced, so a killed run loses at most the
-episode it was writing); the next run with the same output skips the journaled episodes.
+A run appends every finished episode as it ends (flushed and synced, so a killed run loses at
+most the episode it was writing); the next run with the same output skips the journaled
+episodes. The line format is :mod:`hybrid_env.execution.journal`'s.
 """
 
 from __future__ import annotations
 
-import json
-import os
 from collections.abc import Iterable
 from pathlib import Path
 from typing import IO, Any
 
 from hybrid_env.evaluation import EpisodeRecord, EpisodeRecordError, Key
+from hybrid_env.execution import append_json_line, read_json_lines
 from hybrid_env.strategies import LEARNED_OPTIONS
 
 
@@ -24,34 +24,29 @@ def journal_path(output: Path) -> Path:
 def read_journal(path: Path) -> dict[Key, EpisodeRecord]:
     """The journaled episodes by key (the first record of a key wins).
 
-    A torn last line (a run killed while writing it) is cut off the file, so that the next
-    append starts on a fresh line.
+    An unfinished last line (a run killed while writing it) is dropped with a warning and cut
+    off the file (see :func:`hybrid_env.execution.read_json_lines`).
 
     Raises:
-        EpisodeRecordError: a line that is not an episode record (the message names the line).
+        JournalError: a line that is not JSON (the message names the file and the line).
+        EpisodeRecordError: a line that is not an episode record (the message names the file
+            and the line).
     """
-    if not path.exists():
-        return {}
-    data = path.read_bytes()
-    complete = data.rfind(b"\n") + 1
-    if complete < len(data):
-        os.truncate(path, complete)
     records: dict[Key, EpisodeRecord] = {}
-    for number, line in enumerate(data[:complete].decode("utf-8").splitlines(), start=1):
-        if line.strip():
-            try:
-                record = EpisodeRecord.from_json(json.loads(line))
-            except EpisodeRecordError as exc:
-                raise EpisodeRecordError(f"{path}, line {number}: {exc}") from exc
-            records.setdefault(record.key, record)
+    for number, value in read_json_lines(path):
+        if not isinstance(value, dict):
+            raise EpisodeRecordError(f"{path}, line {number}: not an episode record: {value!r}")
+        try:
+            record = EpisodeRecord.from_json(value)
+        except EpisodeRecordError as exc:
+            raise EpisodeRecordError(f"{path}, line {number}: {exc}") from exc
+        records.setdefault(record.key, record)
     return records
 
 
 def append_record(handle: IO[str], record: EpisodeRecord) -> None:
-    """Append ``record`` to the journal open in ``handle`` as one line, flushed to disk."""
-    handle.write(json.dumps(record.to_json()) + "\n")
-    handle.flush()
-    os.fsync(handle.fileno())
+    """Append ``record`` to the journal open in ``handle`` as one line, flushed and synced."""
+    append_json_line(handle, record.to_json())
 
 
 def other_conditions(

@@ -4,9 +4,10 @@ The cost comes from the simulated TCP path of the DMP run (step 2 of
 :mod:`optimisation.physical.episode`; 1 kHz, sampled every ``dt`` from the start, so the finite
 differences of :mod:`optimisation.costs` see the same grid as a kinematic rollout) and from the
 task outcome: the ``failure`` component is ``weight × (1 - success)``.
-Episodes run in parallel worker processes (``concurrent.futures.ProcessPoolExecutor`` with the
-``spawn`` start method); every episode builds its own env, so a result depends only on the
-weights and the seed, whichever process runs it.
+Episodes run in parallel worker processes (:class:`hybrid_env.execution.ProcessPoolBackend`,
+each worker kept for the evaluator's life; they ignore Ctrl-C and die with the main process);
+every episode builds its own env, so a result depends only on the weights and the seed,
+whichever process runs it.
 
 Measured (iiwa 14, block seed 0, acceleration + 1000 × deviation + failure, PI-BB with
 eliteness 10 and σ = 1 in the published forcing-term units (6.4 mm per weight) decaying by 0.9
@@ -31,15 +32,14 @@ optimised DMP close to the demonstration and changes it little.
 from __future__ import annotations
 
 import math
-import multiprocessing
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 import torch
 
+from hybrid_env.execution import ProcessPoolBackend
 from hybrid_env.robot import Robot
 from optimisation.costs import Acceleration, CompositeCost, CostBreakdown, Deviation, Trajectory
 from optimisation.distributions import DTYPE
@@ -59,7 +59,8 @@ def _initialise_worker(dmp: CartesianDMP, task: GraspTask, start: np.ndarray) ->
     _WORKER.update(dmp=dmp, task=task, start=start)
 
 
-def _worker_episode(weights: np.ndarray, seed: int) -> EpisodeResult:
+def _worker_episode(job: tuple[np.ndarray, int]) -> EpisodeResult:
+    weights, seed = job
     return run_episode(_WORKER["dmp"], weights, seed, _WORKER["task"], _WORKER["start"])
 
 
@@ -98,7 +99,7 @@ class PhysicalEvaluator:
         self.deviation = deviation
         self.workers = check_count("workers", workers, EvaluationError, minimum=0)
         self.start = start_configuration(task, Robot(task.robot))
-        self._pool: ProcessPoolExecutor | None = None
+        self._pool: ProcessPoolBackend | None = None
 
     @property
     def size(self) -> int:
@@ -133,19 +134,28 @@ class PhysicalEvaluator:
                     run_episode(self.dmp, w, int(s), self.task, self.start)
                     for w, s in zip(weights, seeds, strict=True)
                 ]
-            return list(self._executor().map(_worker_episode, weights, [int(s) for s in seeds]))
+            return self._in_workers(weights, [int(s) for s in seeds])
         except Exception as exc:
             raise EvaluationError(f"a grasp episode failed (seeds {list(seeds)}): {exc}") from exc
 
-    def _executor(self) -> ProcessPoolExecutor:
+    def _in_workers(self, weights: list[np.ndarray], seeds: list[int]) -> list[EpisodeResult]:
+        """The episodes run in the worker processes, in order; the first error (in order) is
+        raised once all have ended."""
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(
-                max_workers=self.workers,
-                mp_context=multiprocessing.get_context("spawn"),
+            self._pool = ProcessPoolBackend(
+                self.workers,
+                tasks_per_process=None,
                 initializer=_initialise_worker,
                 initargs=(self.dmp, self.task, self.start),
             )
-        return self._pool
+        ids = [self._pool.submit(_worker_episode, job) for job in zip(weights, seeds, strict=True)]
+        outcomes = {}
+        while self._pool.busy:
+            outcomes.update((outcome.task_id, outcome) for outcome in self._pool.finished(None))
+        for task_id in ids:
+            if outcomes[task_id].error is not None:
+                raise outcomes[task_id].error
+        return [outcomes[task_id].value for task_id in ids]
 
     def evaluate_episodes(self, results: Sequence[EpisodeResult]) -> Evaluation:
         """Cost components and metrics of finished episodes."""
@@ -187,7 +197,7 @@ class PhysicalEvaluator:
     def close(self) -> None:
         """Stop the worker processes."""
         if self._pool is not None:
-            self._pool.shutdown()
+            self._pool.close()
             self._pool = None
 
     def __enter__(self) -> PhysicalEvaluator:
