@@ -9,13 +9,14 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from grid_results import deterministic_cells, deterministic_episodes
 
 from benchmarks.compare_strategies.cli import main
 from benchmarks.compare_strategies.grid import failed_record, run_grid
 from benchmarks.compare_strategies.journal import journal_path
 from benchmarks.compare_strategies.report import bar_chart
 from benchmarks.readme_results import BEGIN, END, ReadmeError, results_table, update_readme
-from hybrid_env.evaluation import EpisodeRecord, aggregate, episode_key
+from hybrid_env.evaluation import EpisodeRecord, aggregate
 
 GRID: dict[str, Any] = {
     "strategies": ("planning_only", "hybrid"),
@@ -26,16 +27,6 @@ GRID: dict[str, Any] = {
     "progress": False,
     "figures": False,
 }
-DETERMINISTIC = (
-    "success",
-    "position_error",
-    "orientation_error",
-    "duration",
-    "path_length",
-    "mean_squared_jerk",
-    "peak_contact_force",
-    "decisions",
-)
 
 
 def _journaled(strategy: str, seed: int, success: bool) -> EpisodeRecord:
@@ -92,22 +83,6 @@ def test_the_bar_chart_clips_error_bars_at_zero_length(tmp_path: Path) -> None:
     assert path == tmp_path / "out.bars_none.png" and path.stat().st_size > 0
 
 
-def _episodes(document: dict[str, Any]) -> list[tuple[Any, ...]]:
-    """The deterministic fields of every episode, in key order."""
-    return [
-        (episode_key(record), *(record[name] for name in DETERMINISTIC))
-        for record in document["episodes"]
-    ]
-
-
-def _cells(document: dict[str, Any]) -> list[dict[str, Any]]:
-    """The cells without the wall-clock figures."""
-    return [
-        {k: v for k, v in cell.items() if not k.startswith("compute_per_decision")}
-        for cell in document["cells"]
-    ]
-
-
 @pytest.fixture(scope="module")
 def uninterrupted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     """The tiny grid run in one go with two workers (its JSON path under ``"path"``)."""
@@ -121,8 +96,8 @@ def test_results_do_not_depend_on_the_worker_count(
 ) -> None:
     serial = run_grid(tmp_path / "out.json", workers=1, **GRID)
     assert serial["executed"] == uninterrupted["executed"] == 4
-    assert _episodes(serial) == _episodes(uninterrupted)
-    assert _cells(serial) == _cells(uninterrupted)
+    assert deterministic_episodes(serial) == deterministic_episodes(uninterrupted)
+    assert deterministic_cells(serial) == deterministic_cells(uninterrupted)
 
 
 @pytest.mark.slow
@@ -138,8 +113,8 @@ def test_a_killed_run_resumes_without_rerunning_journaled_episodes(
     argv += ["--perceptions", "position_only", "--conditions", "none", "--episodes", "2"]
     resumed = main([*argv, "--workers", "2", "--no-progress"])
     assert resumed["executed"] == 2
-    assert _episodes(resumed) == _episodes(uninterrupted)
-    assert _cells(resumed) == _cells(uninterrupted)
+    assert deterministic_episodes(resumed) == deterministic_episodes(uninterrupted)
+    assert deterministic_cells(resumed) == deterministic_cells(uninterrupted)
     journal = journal_path(output).read_text().splitlines()
     assert len(journal) == 4
     assert all(json.loads(line) for line in journal)
