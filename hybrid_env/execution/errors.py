@@ -15,6 +15,10 @@ class TaskFunctionError(ExecutionError, ValueError):
     function of a script run by its path)."""
 
 
+class TaskArgumentError(ExecutionError, ValueError):
+    """A task's argument (or a worker initializer's) that cannot be pickled for a worker."""
+
+
 class WorkerDiedError(ExecutionError, RuntimeError):
     """A worker process that ended while it ran a task (a crash, or killed from outside)."""
 

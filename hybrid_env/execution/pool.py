@@ -9,8 +9,8 @@ process-wide state such as OMPL's random number generator), or lives until the p
 (None). Workers die with this process whatever ends it (see :mod:`hybrid_env.execution.worker`);
 no ``multiprocessing`` machinery (queues, semaphores, its resource tracker) is involved.
 
-The pool is driven from one thread: the one that starts the workers is, on Linux, the one whose
-end kills them.
+Drive a pool from one thread that outlives it: on Linux a worker is killed when the thread
+that started it ends.
 """
 
 from __future__ import annotations
@@ -29,8 +29,13 @@ from multiprocessing.connection import Connection, wait
 from types import TracebackType
 from typing import Any
 
-from hybrid_env.execution.backend import FunctionReference, Outcome, function_reference
-from hybrid_env.execution.errors import ExecutionError, TaskResultError, WorkerDiedError
+from hybrid_env.execution.backend import Outcome, function_reference
+from hybrid_env.execution.errors import (
+    ExecutionError,
+    TaskArgumentError,
+    TaskResultError,
+    WorkerDiedError,
+)
 from hybrid_env.execution.signals import blocked_stop_signals
 
 BOOTSTRAP = (
@@ -67,6 +72,8 @@ class ProcessPoolBackend:
 
     Raises:
         ExecutionError: fewer than one worker or task per process.
+        TaskFunctionError: an initializer a worker cannot import by name.
+        TaskArgumentError: initializer arguments that cannot be pickled.
     """
 
     def __init__(
@@ -84,8 +91,11 @@ class ProcessPoolBackend:
             )
         self.workers = workers
         self.tasks_per_process = tasks_per_process
-        self._setup = (None if initializer is None else function_reference(initializer), initargs)
-        self._queue: deque[tuple[int, FunctionReference, Any]] = deque()
+        self._setup = _dumps(
+            (None if initializer is None else function_reference(initializer), initargs)
+        )
+        self._queue: deque[tuple[int, bytes]] = deque()
+        """Queued tasks: id and pickled message."""
         self._arguments: dict[int, Any] = {}
         self._pool: list[_Worker] = []
         self._retired: list[subprocess.Popen[bytes]] = []
@@ -111,10 +121,12 @@ class ProcessPoolBackend:
 
         Raises:
             TaskFunctionError: a function a worker cannot import by name.
+            TaskArgumentError: an argument that cannot be pickled.
         """
         task_id = self._next_id
+        payload = _dumps((task_id, function_reference(function), argument))
         self._next_id += 1
-        self._queue.append((task_id, function_reference(function), argument))
+        self._queue.append((task_id, payload))
         self._arguments[task_id] = argument
         self._dispatch()
         return task_id
@@ -133,7 +145,7 @@ class ProcessPoolBackend:
     def cancel(self, *, running: bool) -> list[int]:
         """Drop the queued tasks, and kill the running ones (SIGKILL) if ``running``; returns
         the ids of the tasks that will not finish, once the killed workers have ended."""
-        dropped: list[int] = [task_id for task_id, _, _ in self._queue]
+        dropped: list[int] = [task_id for task_id, _ in self._queue]
         self._queue.clear()
         if running:
             for worker in [w for w in self._pool if w.task is not None]:
@@ -208,14 +220,13 @@ class ProcessPoolBackend:
                 if len(self._pool) >= self.workers:
                     return
                 idle = self._start()
-            task_id, reference, argument = self._queue.popleft()
+            task_id, payload = self._queue.popleft()
             idle.task = task_id
-            self._send(idle, (task_id, reference, argument))
+            self._send(idle, payload)
 
-    def _send(self, worker: _Worker, message: Any) -> None:
-        """Send ``message`` to ``worker`` (plain pickle: by value, nothing shared); a worker that
-        died is reported by :meth:`_collect`."""
-        payload = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    def _send(self, worker: _Worker, payload: bytes) -> None:
+        """Send the pickled message ``payload`` to ``worker``; a worker that died is reported by
+        :meth:`_collect`."""
         with contextlib.suppress(BrokenPipeError, ConnectionResetError):
             worker.tasks.send_bytes(payload)
 
@@ -258,7 +269,7 @@ class ProcessPoolBackend:
     def _retire(self, worker: _Worker) -> None:
         """Take ``worker`` out of the pool: tell it to stop and close its pipes."""
         self._pool.remove(worker)
-        self._send(worker, None)
+        self._send(worker, _dumps(None))
         worker.tasks.close()
         worker.results.close()
         self._retired.append(worker.process)
@@ -266,6 +277,18 @@ class ProcessPoolBackend:
     def _reap(self) -> None:
         """Forget the retired workers that have ended."""
         self._retired = [process for process in self._retired if process.poll() is None]
+
+
+def _dumps(message: Any) -> bytes:
+    """``message`` pickled by value (plain pickle: nothing shared with the worker).
+
+    Raises:
+        TaskArgumentError: a message that cannot be pickled.
+    """
+    try:
+        return pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception as exc:
+        raise TaskArgumentError(f"a task argument that cannot be sent to a worker: {exc}") from exc
 
 
 def _signal_name(signum: int) -> str:

@@ -90,9 +90,9 @@ def run_tasks(
             deadline = time.monotonic() + grace_s
             if backend.running:
                 notify(
-                    f"{stop.name}: stopping; {len(report.dropped)} episodes not started, waiting "
-                    f"up to {grace_s:.0f} s for the {backend.running} running to finish "
-                    f"({stop.name} again cancels them now)"
+                    f"{stop.name}: stopping: no new episode starts ({len(report.dropped)} left "
+                    f"out); waiting up to {grace_s:.0f} s for the {backend.running} running to "
+                    f"finish ({stop.name} again cancels them now)"
                 )
         if deadline is not None and (len(stop.received) > 1 or time.monotonic() >= deadline):
             if backend.running:

@@ -111,7 +111,8 @@ def test_a_killed_run_resumes_without_rerunning_journaled_episodes(
     journal_path(output).write_text(first + second + third[: len(third) // 2])
     argv = ["--json", str(output), "--strategies", "planning_only,hybrid", "--robots", "iiwa14"]
     argv += ["--perceptions", "position_only", "--conditions", "none", "--episodes", "2"]
-    resumed = main([*argv, "--workers", "2", "--no-progress"])
+    with pytest.warns(UserWarning, match=r"line 3: dropped an unfinished last line"):
+        resumed = main([*argv, "--workers", "2", "--no-progress"])
     assert resumed["executed"] == 2
     assert deterministic_episodes(resumed) == deterministic_episodes(uninterrupted)
     assert deterministic_cells(resumed) == deterministic_cells(uninterrupted)

@@ -18,6 +18,7 @@ from hybrid_env.execution import (
     ExecutionError,
     Outcome,
     ProcessPoolBackend,
+    TaskArgumentError,
     TaskFunctionError,
     TaskResultError,
     WorkerDiedError,
@@ -122,8 +123,12 @@ def test_workers_die_with_a_parent_killed_by_sigkill(tmp_path: Path) -> None:
         parent.kill()
 
 
-def test_a_pool_refuses_no_workers_and_unimportable_functions() -> None:
+def test_a_pool_refuses_no_workers_unimportable_functions_and_unpicklable_arguments() -> None:
     with pytest.raises(ExecutionError, match="at least one worker"):
         ProcessPoolBackend(0)
-    with ProcessPoolBackend(1) as pool, pytest.raises(TaskFunctionError, match="module-level"):
-        pool.submit(lambda x: x, 1)
+    with ProcessPoolBackend(1) as pool:
+        with pytest.raises(TaskFunctionError, match="module-level"):
+            pool.submit(lambda x: x, 1)
+        with pytest.raises(TaskArgumentError, match="cannot be sent to a worker"):
+            pool.submit(tasks.square, lambda: None)
+        assert pool.busy == 0 and pool.pids == []
