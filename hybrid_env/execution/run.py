@@ -4,9 +4,11 @@
 finishes (the caller journals it there, flushed), and watches a :class:`StopSignals`. On the
 first stop signal (SIGINT or SIGTERM) no queued task starts any more; the running ones have
 ``grace_s`` (:data:`STOP_GRACE_S`) to finish, and are handed over as they do; then, or at a
-second signal, the rest are killed (SIGKILL; :data:`~hybrid_env.execution.pool.EXIT_WAIT_S`
-at most for their processes to end). So a stop takes at most the grace period, plus the poll
-period and the time to kill. The caller then writes what it has and raises
+second signal, the rest are killed (SIGKILL, with the results they had already sent handed
+over first). The bound, from the first signal to the return: ``grace_s`` (10 s) +
+:data:`POLL_PERIOD_S` (0.2 s) + the kill (SIGKILL ends a process at once; the local pool waits
+:data:`~hybrid_env.execution.pool.EXIT_WAIT_S` at most per process); after a second signal,
+only the last two. The caller then writes what it has and raises
 :class:`~hybrid_env.execution.errors.RunInterruptedError` (:func:`interrupted`).
 """
 
@@ -95,14 +97,22 @@ def run_tasks(
                     f"finish ({stop.name} again cancels them now)"
                 )
         if deadline is not None and (len(stop.received) > 1 or time.monotonic() >= deadline):
+            _hand_over(backend.finished(0.0), on_outcome, report)  # results already sent
             if backend.running:
                 notify(f"{stop.name}: cancelling the {backend.running} running episodes")
             report.cancelled = backend.cancel(running=True)
             break
-        for outcome in backend.finished(POLL_PERIOD_S):
-            on_outcome(outcome)
-            report.finished += 1
+        _hand_over(backend.finished(POLL_PERIOD_S), on_outcome, report)
     return report
+
+
+def _hand_over(
+    outcomes: list[Outcome], on_outcome: Callable[[Outcome], None], report: RunReport
+) -> None:
+    """Hand ``outcomes`` to ``on_outcome`` one by one, counting them in ``report``."""
+    for outcome in outcomes:
+        on_outcome(outcome)
+        report.finished += 1
 
 
 def interrupted(stop: StopSignals, kept: str, command: Sequence[str]) -> RunInterruptedError:
