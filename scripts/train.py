@@ -19,7 +19,8 @@ match it or the config, none at all for ``latest``) is refused with status 2 bef
 written.
 
 Ctrl-C (SIGINT) or SIGTERM stops the run at its next env step: it writes a checkpoint of that
-step (as the periodic ones), prints the command that resumes it and exits with status 130.
+step (as the periodic ones), prints the command that resumes it and exits with status 128 + the signal's number (130 for
+Ctrl-C, 143 for SIGTERM: the shell's convention, as the benchmarks do).
 
 Writes the run folder ``<output>/<name>/`` (see :mod:`hybrid_env.training.session`): checkpoints,
 TensorBoard logs (``tensorboard --logdir runs``), ``curve.json`` and ``curve.png``. Prints the
@@ -45,7 +46,7 @@ from skills.cli import EXIT_OK, CommandError, make_parser, run_main
 from skills.file_arguments import check_writable_folder, existing_file
 
 EXIT_INTERRUPTED = 128 + signal.SIGINT
-"""Exit status of a run stopped by SIGINT or SIGTERM (a shell's status after a Ctrl-C)."""
+"""Exit status of a run stopped by Ctrl-C (SIGINT); a signal ``s`` in general gives ``128 + s``."""
 
 
 def override(item: str) -> tuple[str, Any]:
@@ -100,7 +101,7 @@ def resume_command(args: argparse.Namespace, checkpoint: Path) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (2 for an invalid config, flag or
-    checkpoint, 130 when a signal stopped the run)."""
+    checkpoint, 128 + the signal's number when a signal stopped the run)."""
     try:
         return run_main(_main, argv)
     except KeyboardInterrupt:
@@ -154,7 +155,7 @@ def _main(argv: list[str] | None) -> int:
         )
     if result.interrupted is not None:
         print(f"resume with: {resume_command(args, result.checkpoint)}")
-        return EXIT_INTERRUPTED
+        return 128 + int(result.interrupted)
     return EXIT_OK
 
 

@@ -170,7 +170,7 @@ def test_ctrl_c_writes_a_checkpoint_of_the_stopped_step_and_exits_130(runs):
 @pytest.mark.slow
 def test_the_printed_command_resumes_the_run_and_sigterm_stops_it_likewise(runs):
     folder, first, (status, out, err, left) = runs
-    assert status == EXIT_INTERRUPTED, err
+    assert status == 128 + signal.SIGTERM, err
     assert "Traceback" not in err and "SIGTERM: stopping at the next env step" in err, err
     assert not left, left
     before = _stopped_at(first[1], signal.SIGINT)
