@@ -19,8 +19,9 @@ match it or the config, none at all for ``latest``) is refused with status 2 bef
 written.
 
 Ctrl-C (SIGINT) or SIGTERM stops the run at its next env step: it writes a checkpoint of that
-step (as the periodic ones), prints the command that resumes it and exits with status 128 + the signal's number (130 for
-Ctrl-C, 143 for SIGTERM: the shell's convention, as the benchmarks do).
+step (as the periodic ones), prints the command that resumes it and exits with status 128 +
+the signal's number (130 for Ctrl-C, 143 for SIGTERM: the shell's convention, as the
+benchmarks do).
 
 Writes the run folder ``<output>/<name>/`` (see :mod:`hybrid_env.training.session`): checkpoints,
 TensorBoard logs (``tensorboard --logdir runs``), ``curve.json`` and ``curve.png``. Prints the
