@@ -24,10 +24,13 @@ from hybrid_env.envs.arguments import (
     control_substeps,
     offset_range,
 )
+from hybrid_env.envs.copies import FaithfulCopies, record_arguments
+from hybrid_env.envs.episode import EpisodeGuard
+from hybrid_env.envs.info import step_info
 from hybrid_env.envs.monitor import SimulationMonitor
 from hybrid_env.envs.observation import Observer, observation_space
 from hybrid_env.envs.rendering import EnvRenderer
-from hybrid_env.envs.rewards import compute_reward, is_success, pose_errors, reward_terms
+from hybrid_env.envs.rewards import compute_reward, is_success
 from hybrid_env.perception import PerceivedPose, Perception
 from hybrid_env.scene import HOME_Q, Scene, SceneConfig, build_scene
 
@@ -38,7 +41,7 @@ NULLSPACE_FILTER = 0.1
 """Per-cycle filter factor of the controller's nullspace target (a 10 ms time constant)."""
 
 
-class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
+class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.ndarray]):
     """KUKA LBR iiwa block assembly through a Cartesian impedance controller.
 
     ## Description
@@ -100,7 +103,19 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ## Episode end
     Terminated when every block is placed. Truncated when the simulation becomes unstable
     (``info["sim_unstable"] = True``, the last finite observation is returned) and by the
-    ``TimeLimit`` wrapper (``max_episode_steps`` = 800 at 20 Hz, 40 s).
+    ``TimeLimit`` wrapper (``max_episode_steps`` = 800 at 20 Hz, 40 s). A step before the first
+    reset or after the episode ended raises ``gymnasium.error.ResetNeeded``.
+
+    ## Rendering
+    ``rgb_array`` and ``depth_array`` return images at once. ``human`` shows the MuJoCo viewer
+    (a display is probed first: none usable raises ``NoDisplayEnvError``), synced at every
+    step and paced to ``render_fps`` (= ``control_freq``): the episode plays in real time.
+    When the user closes the window, the step that notices returns ``truncated=True`` with
+    ``info["window_closed"] = True``; the next reset opens a new window.
+
+    ## Copies
+    ``copy.deepcopy``, ``copy.copy`` and pickle give a new env that steps exactly as the
+    original from its current state (:mod:`hybrid_env.envs.copies`), with its own window.
 
     ## Arguments
     ``robot`` ("iiwa14" | "iiwa7"), ``perception`` ("exact" | "position_only"),
@@ -117,6 +132,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 20}
 
+    @record_arguments
     def __init__(
         self,
         robot: str = "iiwa14",
@@ -164,7 +180,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._observer = Observer(self.scene, self.data, self.perception)
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
-        self._rendering = EnvRenderer(self.model, self.data)
+        self.renderer = EnvRenderer(self.model, self.data, self.metadata["render_fps"])
         self.action_space = action_space(impedance_mode)
         self.observation_space = observation_space()
         self._home_feeder = self.scene.feeder_xy.copy()
@@ -173,6 +189,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._ref_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._current = 0
         self._last_obs: dict[str, np.ndarray] | None = None
+        self._episode = EpisodeGuard()
 
     @property
     def reference_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -193,7 +210,7 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def step_info(self, obs: dict[str, np.ndarray]) -> dict[str, Any]:
         """The ``info`` dict that :meth:`step` would return for ``obs`` now."""
-        return self._info(obs)
+        return step_info(self._monitor, self._current, obs, self.reward_type)
 
     @property
     def current_block(self) -> int:
@@ -284,7 +301,8 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.initialize_episode()
         obs = self.observation()
         self._last_obs = obs
-        info = self._info(obs, terms=(0.0, 0.0, 0.0))
+        info = step_info(self._monitor, self._current, obs, self.reward_type, (0.0, 0.0, 0.0))
+        self._episode.start()
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -292,7 +310,12 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     def step(
         self, action: np.ndarray
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        """Apply one action for ``1 / control_freq`` s of simulated time."""
+        """Apply one action for ``1 / control_freq`` s of simulated time.
+
+        Raises:
+            ResetNeeded: before the first reset or after the episode ended.
+        """
+        self._episode.check_step()
         self._apply_action(action)
         self._monitor.start_step()
         for _ in range(self.n_substeps):
@@ -302,16 +325,19 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.after_step()
         if self._monitor.unstable:
             assert self._last_obs is not None
-            info = self._info(self._last_obs, terms=(0.0, 0.0, 0.0))
+            info = step_info(
+                self._monitor, self._current, self._last_obs, self.reward_type, (0.0, 0.0, 0.0)
+            )
             info["sim_unstable"] = True
             reward = float(
                 self.compute_reward(
                     self._last_obs["achieved_goal"], self._last_obs["desired_goal"], info
                 )
             )
+            self._episode.finish(False, True)
             return self._last_obs, reward, False, True, info
         obs = self.observation()
-        info = self._info(obs)
+        info = self.step_info(obs)
         reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
         if info["is_success"] and self._current < self.scene.n_blocks - 1:
             self._current += 1
@@ -319,9 +345,12 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             obs = self.observation()
         self._last_obs = obs
         terminated = bool(info["blocks_placed"] == self.scene.n_blocks)
+        truncated = False
         if self.render_mode == "human":
             self.render()
-        return obs, reward, terminated, False, info
+            truncated = info["window_closed"] = self.renderer.closed_by_user()
+        self._episode.finish(terminated, truncated)
+        return obs, reward, terminated, truncated, info
 
     def compute_reward(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
@@ -349,11 +378,11 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode to make().")
             return None
-        return self._rendering.render(self.render_mode, self.width, self.height, self.camera)
+        return self.renderer.render(self.render_mode, self.width, self.height, self.camera)
 
     def close(self) -> None:
         """Release the renderer and the viewer."""
-        self._rendering.close()
+        self.renderer.close()
 
     # ------------------------------------------------------------------ internals
     def _apply_action(self, action: np.ndarray) -> None:
@@ -366,29 +395,3 @@ class IiwaBlockAssemblyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             stiffness, damping = commanded_impedance(action)
             self.controller.set_stiffness(stiffness)
             self.controller.set_damping_ratio(damping)
-
-    def _info(
-        self, obs: dict[str, np.ndarray], terms: tuple[float, float, float] | None = None
-    ) -> dict[str, Any]:
-        k = self._current
-        at_rest = self._monitor.at_rest(k)
-        released = not self._monitor.touching_gripper(k)
-        position_error, orientation_error = pose_errors(obs["achieved_goal"], obs["desired_goal"])
-        flags = {"block_at_rest": at_rest, "released": released}
-        success = bool(is_success(obs["achieved_goal"], obs["desired_goal"], flags))
-        if terms is None:
-            terms = reward_terms(self.reward_type, position_error, orientation_error, success)
-        return {
-            "reward_position": terms[0],
-            "reward_orientation": terms[1],
-            "reward_success": terms[2],
-            "position_error": float(position_error),
-            "orientation_error": float(orientation_error),
-            "peak_contact_force": self._monitor.peak_force,
-            "controller_saturated": self._monitor.saturated,
-            "is_success": success,
-            "block_at_rest": at_rest,
-            "released": released,
-            "sim_unstable": False,
-            "blocks_placed": k + int(success),
-        }

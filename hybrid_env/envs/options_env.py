@@ -5,11 +5,19 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium import spaces
 
 from hybrid_env.envs.arguments import EnvSpecError
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
+from hybrid_env.envs.copies import EnvCopyError
+from hybrid_env.envs.episode import EpisodeGuard
+from hybrid_env.envs.option_actions import (
+    check_correction_scale,
+    decode_option_action,
+    option_action_space,
+)
 from hybrid_env.envs.options_stage import (
     STAGE_SIZE,
     option_available,
@@ -25,6 +33,7 @@ from hybrid_env.options import (
     TrajectoryLog,
     default_library_path,
 )
+from hybrid_env.options.library import TARGETS
 from skills.options import OptionStatus
 
 DEFAULT_OPTIONS: tuple[str, ...] = (
@@ -43,6 +52,20 @@ MAX_OPTION_TIME = 60.0
 """Default longest time (s, simulated) an option may run before it is stopped and fails."""
 OPTION_REWARD_TYPES: tuple[str, ...] = (*REWARD_TYPES, "stage")
 """Accepted ``reward_type`` values: the low-level env's and ``stage``."""
+FIXED_OPTIONS: tuple[str, ...] = (
+    "gripper(open)",
+    "gripper(close)",
+    "move(up)",
+    *(f"{kind}({target})" for kind in ("reach_pose", "approach") for target in TARGETS),
+)
+"""The options every library serves, besides its configurations' reaches and its fine skills."""
+
+
+def served_options(library: OptionLibrary) -> tuple[str, ...]:
+    """Every option name ``library`` serves: ``reach(<configuration>)`` for each stored
+    configuration, ``fine(<skill>)`` for each fine skill, then :data:`FIXED_OPTIONS`."""
+    reaches = tuple(f"reach({name})" for name in library.store.names())
+    return (*reaches, *(f"fine({name})" for name in library.fine), *FIXED_OPTIONS)
 
 
 class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
@@ -109,6 +132,20 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
     ## Episode end
     Terminated when the block is in its slot (5 mm, 5°, at rest, released). Truncated when the
     simulation becomes unstable and by the ``TimeLimit`` wrapper (``max_episode_steps`` = 30).
+    A step before the first reset or after the episode ended raises
+    ``gymnasium.error.ResetNeeded``.
+
+    ## Rendering
+    As the low-level env's; ``human`` shows the options as they run, a frame every
+    ``1 / render_fps`` s of simulated time, paced to real time. When the user closes the
+    window, the step returns ``truncated=True`` with ``info["window_closed"] = True``.
+
+    ## Copies
+    Refused: ``copy.deepcopy``, ``copy.copy`` and pickle raise
+    :class:`~hybrid_env.envs.copies.EnvCopyError`. The reach options plan with OMPL, whose
+    random generator is one per process, so no copy could plan as the original does. Make
+    another env with the same arguments and seed instead (the low-level env ``low`` copies
+    faithfully).
 
     ## Info
     ``option``, ``outcome`` (``"success"`` / ``"failure"``), ``reason``, ``started`` (whether
@@ -117,8 +154,9 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
 
     ## Arguments
     The low-level env's arguments (``robot``, ``perception``, ``pick_offset``, ...), plus
-    ``options`` (the option names), ``parameterised``, ``correction_scale`` (4,),
-    ``corrected_options`` (option names), ``mask_unavailable`` (parameterised actions only),
+    ``options`` (the option names, each one of :func:`served_options`), ``parameterised``,
+    ``correction_scale`` (4,), ``corrected_options`` (option names), ``mask_unavailable``
+    (parameterised actions only),
     ``max_option_time`` (s of simulated time after which a running option is stopped and
     fails; default 60), ``reward_type`` ("sparse" | "dense" | "stage"),
     ``library`` (an option library file; default ``configs/options/<robot>.yaml``) and
@@ -163,10 +201,11 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
         if not self.options:
             raise EnvSpecError("options must name at least one option")
         self._robot: SimulatedRobot | None = None
+        self._episode = EpisodeGuard()
         self.human_gripper = bool(human_gripper)
         self._check_names()
         self.parameterised = bool(parameterised)
-        self.correction_scale = self._check_scale(correction_scale)
+        self.correction_scale = check_correction_scale(correction_scale)
         fine = tuple(name for name in self.options if name.startswith("fine("))
         self.corrected_options = fine if corrected_options is None else tuple(corrected_options)
         unknown = sorted(set(self.corrected_options) - set(self.options))
@@ -179,10 +218,7 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
         if self.mask_unavailable and not self.parameterised:
             raise EnvSpecError("mask_unavailable needs parameterised=True (option scores)")
         self._available = np.ones(n, dtype=bool)
-        if self.parameterised:
-            self.action_space: spaces.Space[Any] = spaces.Box(-1.0, 1.0, (n + 4,), np.float32)
-        else:
-            self.action_space = spaces.Discrete(n)
+        self.action_space: spaces.Space[Any] = option_action_space(n, self.parameterised)
         self.observation_space = spaces.Dict(
             {
                 **self.low.observation_space.spaces,
@@ -190,20 +226,34 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
             }
         )
         self.render_mode = self.low.render_mode
+        self.metadata = {**self.metadata, "render_fps": self.low.metadata["render_fps"]}
+        self._next_frame = 0.0
         self.model = self.low.model
         self.data = self.low.data
 
-    @staticmethod
-    def _check_scale(scale: Any) -> np.ndarray:
-        array = np.asarray(scale, dtype=float)
-        if array.shape != (4,) or not np.all(np.isfinite(array)) or np.any(array < 0.0):
-            raise EnvSpecError(
-                f"correction_scale must be four finite numbers >= 0 (dx, dy, dz in m, dyaw in "
-                f"rad), got {scale!r}"
-            )
-        return array
+    def __deepcopy__(self, memo: dict[int, Any]) -> Any:
+        raise self._copy_refused()
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        raise self._copy_refused()
+
+    def _copy_refused(self) -> EnvCopyError:
+        return EnvCopyError(
+            f"{type(self).__name__} cannot be copied or pickled: its reach options plan with "
+            "OMPL, whose random generator is one per process, so no copy could plan as the "
+            "original does; make another env with the same arguments instead "
+            "(gymnasium.make(env.spec.id, **env.spec.kwargs)), reset it with the same seed and "
+            "replay the actions (env.low, the low-level env, copies faithfully)"
+        )
 
     def _check_names(self) -> None:
+        served = served_options(self.library)
+        for name in self.options:
+            if name not in served:
+                raise EnvSpecError(
+                    f"unknown option {name!r} in options; accepted ({self.library.robot} "
+                    f"library): {', '.join(served)}"
+                )
         probe = SimulatedRobot(self.low, self.library)
         try:
             self.low.reset(seed=0)
@@ -221,13 +271,32 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
         if self._robot is not None:
             self._robot.close()
         operator = Operator(np.random.default_rng([seed or 0, 1])) if self.human_gripper else None
-        self._robot = SimulatedRobot(self.low, self.library, operator=operator)
+        on_step = self._show if self.render_mode == "human" else None
+        self._robot = SimulatedRobot(self.low, self.library, on_step=on_step, operator=operator)
+        self._next_frame = float(self.data.time) + 1.0 / self.metadata["render_fps"]
+        self._episode.start()
         return self._observation(), info
 
+    def _show(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Called every 10 ms of simulated time during options, in human mode: a frame every
+        ``1 / render_fps`` s of simulated time (the viewer paces it to real time)."""
+        if data.time >= self._next_frame:
+            self._next_frame += 1.0 / self.metadata["render_fps"]
+            self.low.render()
+
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        """Run the chosen option to termination."""
-        assert self._robot is not None, "call reset() first"
-        index, correction = self._decode(action)
+        """Run the chosen option to termination.
+
+        Raises:
+            ResetNeeded: before the first reset or after the episode ended.
+            ValueError: an action outside the action space.
+        """
+        self._episode.check_step()
+        assert self._robot is not None
+        mask = self._available if self.mask_unavailable else None
+        index, correction = decode_option_action(
+            action, len(self.options), self.parameterised, self.correction_scale, mask
+        )
         robot = self._robot
         name = self.options[index]
         if name in self.corrected_options:
@@ -267,6 +336,10 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
             reward = float(sum(terms.values()))
         truncated = self.low.sim_unstable
         info["sim_unstable"] = truncated
+        if self.render_mode == "human":
+            info["window_closed"] = self.low.renderer.closed_by_user()
+            truncated = truncated or info["window_closed"]
+        self._episode.finish(success, truncated)
         return obs, reward, bool(success), bool(truncated), info
 
     def _observation(self) -> dict[str, np.ndarray]:
@@ -281,30 +354,6 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
         obs = self.low.observation()
         info = self.low.step_info(obs)
         return float(self.low.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
-
-    def _decode(self, action: Any) -> tuple[int, np.ndarray]:
-        if not self.parameterised:
-            index = np.asarray(action)
-            valid = index.shape == () and index.dtype.kind in "iu"
-            if not valid or not 0 <= int(index) < len(self.options):
-                raise ValueError(
-                    f"action must be an option index in [0, {len(self.options) - 1}], "
-                    f"got {action!r}"
-                )
-            return int(index), np.zeros(4)
-        vector = np.asarray(action, dtype=float)
-        if vector.shape != self.action_space.shape:
-            raise ValueError(
-                f"action must have shape {self.action_space.shape}, got {vector.shape}"
-            )
-        if not np.all(np.isfinite(vector)):
-            raise ValueError(f"action contains NaN or infinite values: {vector}")
-        vector = np.clip(vector, -1.0, 1.0)
-        n = len(self.options)
-        scores = vector[:n]
-        if self.mask_unavailable and self._available.any():
-            scores = np.where(self._available, scores, -np.inf)
-        return int(np.argmax(scores)), vector[n:] * self.correction_scale
 
     @property
     def trajectory(self) -> TrajectoryLog:

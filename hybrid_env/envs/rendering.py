@@ -1,7 +1,17 @@
-"""Drawing the low-level env's work cell: offscreen images or the interactive MuJoCo viewer."""
+"""Drawing the low-level env's work cell: offscreen images or the interactive MuJoCo viewer.
+
+The viewer (``render_mode="human"``) is paced to the env's ``render_fps``
+(:class:`FramePacer`): each frame waits out the rest of its frame period, so an env stepping
+faster than real time plays in real time (one that is slower is never delayed). Offscreen
+images are not paced. The viewer's window is opened on first use, after the display was probed
+(:func:`hybrid_env.display.require_display`); when the user closes it,
+:meth:`EnvRenderer.closed_by_user` says so once and lets the next frame open a new window.
+"""
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from typing import Any
 
 import mujoco
@@ -11,24 +21,68 @@ from hybrid_env.display import require_display
 from hybrid_env.envs.arguments import NoDisplayEnvError
 
 
+class FramePacer:
+    """Holds a loop to ``fps`` frames per second of wall-clock time.
+
+    Frames are due every ``1 / fps`` s from the first; :meth:`wait` sleeps until the next one is
+    due. A frame that comes late starts the schedule anew from itself (no catching up).
+
+    Args:
+        fps: frames per second (> 0).
+        clock: the wall clock (s).
+        sleep: sleeps for a number of seconds.
+    """
+
+    def __init__(
+        self,
+        fps: float,
+        clock: Callable[[], float] = time.perf_counter,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        self.period = 1.0 / fps
+        self._clock = clock
+        self._sleep = sleep
+        self._due: float | None = None
+
+    def wait(self) -> None:
+        """Sleep until this frame is due (the first frame is due at once)."""
+        now = self._clock()
+        if self._due is not None and self._due > now:
+            self._sleep(self._due - now)
+            self._due += self.period
+        else:
+            self._due = now + self.period
+
+    def restart(self) -> None:
+        """Forget the schedule: the next frame is due at once."""
+        self._due = None
+
+
 class EnvRenderer:
     """Renders an env's model and data; the renderer and the viewer are opened on first use.
 
     Args:
         model: the env's compiled model.
         data: the env's data (the viewer shows it live).
+        fps: frames per second (wall clock) of the viewer.
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, fps: float) -> None:
         self.model = model
         self.data = data
         self._renderer: mujoco.Renderer | None = None
         self._viewer: Any = None
+        self._pacer = FramePacer(fps)
 
     def render(self, render_mode: str, width: int, height: int, camera: str) -> np.ndarray | None:
-        """Sync the viewer (``"human"``, returns ``None``) or render an image from ``camera``:
-        RGB uint8 (H, W, 3) for ``"rgb_array"``, depth float32 (H, W) m for ``"depth_array"``;
-        ``width`` and ``height`` (pixels) size the renderer when it is opened."""
+        """Sync the viewer (``"human"``, paced; returns ``None``) or render an image from
+        ``camera``: RGB uint8 (H, W, 3) for ``"rgb_array"``, depth float32 (H, W) m for
+        ``"depth_array"``; ``width`` and ``height`` (pixels) size the renderer when it is
+        opened.
+
+        Raises:
+            NoDisplayEnvError: ``"human"`` where no window can be opened.
+        """
         if render_mode == "human":
             return self._render_human()
         if self._renderer is None:
@@ -38,14 +92,26 @@ class EnvRenderer:
         self._renderer.update_scene(self.data, camera=camera)
         return self._renderer.render()
 
+    def closed_by_user(self) -> bool:
+        """Whether the user closed the viewer's window since the last call; a closed window is
+        released, and the next ``"human"`` frame opens a new one."""
+        if self._viewer is None or self._viewer.is_running():
+            return False
+        self._close_viewer()
+        return True
+
     def close(self) -> None:
         """Release the renderer and the viewer."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        self._close_viewer()
+
+    def _close_viewer(self) -> None:
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
+        self._pacer.restart()
 
     def _render_human(self) -> None:
         if self._viewer is None:
@@ -57,5 +123,7 @@ class EnvRenderer:
             import mujoco.viewer
 
             self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
-        self._viewer.sync()
+        if self._viewer.is_running():
+            self._viewer.sync()
+            self._pacer.wait()
         return None

@@ -1,0 +1,54 @@
+"""The low-level env's ``info`` dict: the reward terms and the facts of the step.
+
+The keys are listed in :class:`~hybrid_env.envs.assembly.IiwaBlockAssemblyEnv`'s docstring
+("Rewards"). Units: m, rad, N.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from hybrid_env.envs.monitor import SimulationMonitor
+from hybrid_env.envs.rewards import is_success, pose_errors, reward_terms
+
+
+def step_info(
+    monitor: SimulationMonitor,
+    k: int,
+    obs: dict[str, np.ndarray],
+    reward_type: str,
+    terms: tuple[float, float, float] | None = None,
+) -> dict[str, Any]:
+    """The ``info`` of a step that observed ``obs`` while block ``k`` is being placed.
+
+    Args:
+        monitor: the env's simulation monitor (contacts, rest, peak force, saturation).
+        k: the current block.
+        obs: the step's observation (its ``achieved_goal`` and ``desired_goal``).
+        reward_type: ``"sparse"`` or ``"dense"``, for the reward terms.
+        terms: the reward terms (position, orientation, success) to report instead of those
+            of ``reward_type`` (a reset reports zeros).
+    """
+    at_rest = monitor.at_rest(k)
+    released = not monitor.touching_gripper(k)
+    position_error, orientation_error = pose_errors(obs["achieved_goal"], obs["desired_goal"])
+    flags = {"block_at_rest": at_rest, "released": released}
+    success = bool(is_success(obs["achieved_goal"], obs["desired_goal"], flags))
+    if terms is None:
+        terms = reward_terms(reward_type, position_error, orientation_error, success)
+    return {
+        "reward_position": terms[0],
+        "reward_orientation": terms[1],
+        "reward_success": terms[2],
+        "position_error": float(position_error),
+        "orientation_error": float(orientation_error),
+        "peak_contact_force": monitor.peak_force,
+        "controller_saturated": monitor.saturated,
+        "is_success": success,
+        "block_at_rest": at_rest,
+        "released": released,
+        "sim_unstable": False,
+        "blocks_placed": k + int(success),
+    }
