@@ -65,6 +65,9 @@ class EnvRenderer:
         model: the env's compiled model.
         data: the env's data (the viewer shows it live).
         fps: frames per second (wall clock) of the viewer.
+
+    Attributes:
+        pacer: paces the viewer's frames.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, fps: float) -> None:
@@ -72,7 +75,7 @@ class EnvRenderer:
         self.data = data
         self._renderer: mujoco.Renderer | None = None
         self._viewer: Any = None
-        self._pacer = FramePacer(fps)
+        self.pacer = FramePacer(fps)
 
     def render(self, render_mode: str, width: int, height: int, camera: str) -> np.ndarray | None:
         """Sync the viewer (``"human"``, paced; returns ``None``) or render an image from
@@ -111,7 +114,7 @@ class EnvRenderer:
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
-        self._pacer.restart()
+        self.pacer.restart()
 
     def _render_human(self) -> None:
         if self._viewer is None:
@@ -125,5 +128,5 @@ class EnvRenderer:
             self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
         if self._viewer.is_running():
             self._viewer.sync()
-            self._pacer.wait()
+            self.pacer.wait()
         return None

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from scipy.signal import butter, sosfiltfilt
 
+import hybrid_env.display
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.grasping import PLACE_CLEARANCE, nominal_block_pose_in_tcp
@@ -360,7 +361,7 @@ def test_interactive_keys_record_and_toggle_the_gripper(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     keys = {1: GRIPPER_KEY, 2: RECORD_KEY, 40: RECORD_KEY, 41: 65}
-    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setattr(hybrid_env.display, "display_problem", lambda: None)
     monkeypatch.setattr(
         mujoco.viewer,
         "launch_passive",
