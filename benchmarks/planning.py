@@ -23,17 +23,17 @@ import json
 import platform
 import sys
 import time
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from hybrid_env.collision import WorkCellChecker, sample_free_configurations
+from hybrid_env.resources import config_path
 from hybrid_env.robot import ARM_JOINTS
 from hybrid_env.scene import build_scene
-from skills.cli import make_parser, run_main
+from skills.cli import make_parser, run_main, write_output
 from skills.configurations import ConfigurationStore
-from skills.fileio import atomic_write_text
+from skills.file_arguments import output_file
 from skills.planning import (
     PLANNER_NAMES,
     JointSpacePlanner,
@@ -43,7 +43,7 @@ from skills.planning import (
 )
 
 ROBOT = "iiwa14"
-CONFIG_FILE = Path(__file__).resolve().parents[1] / "configs" / "configurations" / f"{ROBOT}.yaml"
+CONFIG_FILE = config_path("configurations", f"{ROBOT}.yaml")
 GOALS: tuple[str, ...] = ("grasp", "assembly")
 PLANNING_MARGIN = 0.015
 DENSE_STEP = 0.005
@@ -164,7 +164,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     """Run the benchmark, print a table and write the JSON file; returns the report."""
     parser = make_parser("benchmarks.planning", __doc__)
     parser.add_argument("--quick", action="store_true", help="few starts, for a smoke test")
-    parser.add_argument("--json", type=Path, required=True, help="output JSON file")
+    parser.add_argument("--json", type=output_file(".json"), required=True, help="output JSON file")
     args = parser.parse_args(argv)
     seed_ompl(SEED)
     n_starts, n_timing = (3, 2000) if args.quick else (30, 20000)
@@ -206,7 +206,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
         },
     }
     _print_table(report)
-    atomic_write_text(args.json, json.dumps(report, indent=2) + "\n")
+    write_output(args.json, json.dumps(report, indent=2) + "\n")
     return report
 
 

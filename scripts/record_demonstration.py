@@ -6,10 +6,25 @@ from ``--seed`` (:mod:`hybrid_env.teaching`)::
 
     python -m scripts.record_demonstration --robot iiwa14 --kind grasp --seed 0
 
-Interactive (``--interactive``, needs a display): the MuJoCo viewer opens with the arm in
-gravity-compensation mode at the kind's start configuration; double-click the gripper and drag
-it with Ctrl + right mouse button. F10 starts a recording, F10 again stops it and writes the
-file; F12 toggles the gripper; close the window to quit.
+Interactive (``--interactive``, needs a display)::
+
+    python -m scripts.record_demonstration --kind grasp --interactive [--out PATH.npz]
+
+The MuJoCo viewer opens framed on the arm and the work cell, the arm in gravity-compensation
+mode at the kind's start configuration. Viewer keys (also shown in the window)::
+
+    F10                              start a recording; again: stop it and write the file
+    F12                              open / close the gripper
+    double-click the gripper         select it
+    Ctrl + right mouse drag          pull it (Ctrl + left drag twists it)
+    left / right drag, scroll        orbit / pan / zoom the view
+    Tab / Shift + Tab                show the viewer's left / right panel
+    close the window, or Ctrl + Q    quit (a recording still running is stopped and written)
+
+The bottom left corner of the window shows that gravity compensation is on, whether a
+recording runs (``recording: ON`` with its duration so far, s), the gripper (open
+or closed) and the last file written (duration, path length, samples); ``--sample-rate`` sets
+the recording rate (Hz).
 
 Kinds and where they start (stored configurations of ``configs/configurations/<robot>.yaml``):
 ``grasp`` (from ``grasp`` down to the feeder block's grasp), ``place`` (from ``assembly`` down
@@ -24,8 +39,9 @@ The committed demonstrations are reproduced by::
         python -m scripts.record_demonstration --robot $robot --kind $kind --seed 0
     done; done
 
-Exit status: 0 on success, 1 when the recording failed or a file was rejected, 2 for a usage
-error.
+Exit status: 0 on success, 1 when the recording failed or a file's contents were rejected, 2
+for a usage error or a rejected argument (a seed or rate out of range, a missing configuration
+file, a demonstration file that cannot be written: all checked before anything runs).
 """
 
 from __future__ import annotations
@@ -38,6 +54,7 @@ import numpy as np
 
 from hybrid_env.display import NoDisplayError
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
+from hybrid_env.resources import config_path
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import Scene
 from hybrid_env.teaching import (
@@ -49,14 +66,16 @@ from hybrid_env.teaching import (
     demonstrate,
     teach_interactive,
 )
+from hybrid_env.teaching.recording import MIN_SAMPLE_RATE
+from skills.arguments import check_value, finite_float, seed_integer
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.demonstrations import Demonstration
 from skills.errors import FileFormatError
+from skills.file_arguments import existing_file, output_file
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIG_DIR = ROOT / "configs" / "configurations"
-DEMONSTRATION_DIR = ROOT / "configs" / "demonstrations"
+CONFIG_DIR = config_path("configurations")
+DEMONSTRATION_DIR = config_path("demonstrations")
 
 
 def default_out(robot: str, kind: str) -> Path:
@@ -95,29 +114,26 @@ def summary(demonstration: Demonstration) -> str:
     )
 
 
-def _seed(text: str) -> int:
-    """A non-negative integer seed, for argparse."""
-    try:
-        seed = int(text)
-    except ValueError:
-        seed = -1
-    if seed < 0:
-        raise argparse.ArgumentTypeError(f"the seed must be an integer >= 0, got {text!r}")
-    return seed
-
-
 def _parser() -> argparse.ArgumentParser:
     parser = make_parser("scripts.record_demonstration", __doc__)
     parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14", help="the robot")
     parser.add_argument("--kind", choices=KINDS, required=True, help="what is demonstrated")
-    parser.add_argument("--seed", type=_seed, default=0, help="seed of the simulated operator")
-    parser.add_argument("--out", type=Path, help="demonstration file (default per robot, kind)")
     parser.add_argument(
-        "--configurations", type=Path, help="configuration file (default per robot)"
+        "--seed", type=seed_integer(), default=0, help="seed of the simulated operator"
+    )
+    parser.add_argument(
+        "--out",
+        type=output_file(".npz", what="demonstration file"),
+        help="demonstration file (default per robot, kind)",
+    )
+    parser.add_argument(
+        "--configurations",
+        type=existing_file(".yaml", ".yml", what="configuration file"),
+        help="configuration file (default per robot)",
     )
     parser.add_argument(
         "--sample-rate",
-        type=float,
+        type=finite_float(MIN_SAMPLE_RATE, unit="Hz"),
         default=DEFAULT_SAMPLE_RATE,
         help="recording rate (Hz), at least 100",
     )
@@ -133,7 +149,11 @@ def run(args: argparse.Namespace) -> None:
     Raises:
         CommandFailedError: a failed recording or a rejected file.
     """
-    out = args.out or default_out(args.robot, args.kind)
+    out = args.out or check_value(
+        "--out",
+        output_file(".npz", what="demonstration file"),
+        str(default_out(args.robot, args.kind)),
+    )
     env = IiwaBlockAssemblyEnv(robot=args.robot)
     try:
         configurations = load_configurations(env.scene, args.configurations)

@@ -1,10 +1,24 @@
 """Store a named joint configuration of the arm in the robot's configuration file.
 
-Interactive (the default when a display exists): the MuJoCo viewer opens on the work cell with
-the arm in gravity-compensation mode (τ = g(q) + C(q, q̇) q̇ − d q̇, from Pinocchio). Double-click
-a link to select it and drag it with Ctrl + right mouse button (Ctrl + left rotates); press
-Enter to store the current joints under NAME (again to overwrite); close the window to quit.
-The arm starts at NAME's stored value if there is one, else at ``HOME_Q``.
+Interactive (the default when a display exists)::
+
+    python -m scripts.store_configuration NAME [--damping D]
+
+The MuJoCo viewer opens framed on the arm and the work cell, the arm in gravity-compensation
+mode (τ = g(q) + C(q, q̇) q̇ − d q̇, from Pinocchio, d = ``--damping`` N·m·s/rad), starting at
+NAME's stored value if there is one, else at ``HOME_Q``. Viewer keys (also shown in the window)::
+
+    Enter (or keypad Enter)          store the current joints under NAME (again: overwrite)
+    double-click a link              select it
+    Ctrl + right mouse drag          pull the selected link (Ctrl + left drag twists it)
+    left / right drag, scroll        orbit / pan / zoom the view
+    Tab / Shift + Tab                show the viewer's left / right panel
+    close the window, or Ctrl + Q    quit
+
+The bottom left corner of the window shows that gravity compensation is on and what Enter did
+(``stored NAME at HH:MM:SS``, or why not: in collision, outside the joint limits); the terminal
+prints the stored joints (rad) and TCP pose. A configuration taught this way is reachable with
+``python -m scripts.move_to NAME``.
 
 Headless::
 
@@ -36,15 +50,16 @@ files ``configs/configurations/iiwa14.yaml`` and ``iiwa7.yaml`` are reproduced b
         python -m scripts.store_configuration --robot $robot --preset $name
     done; done
 
-Exit status: 0 on success, 1 when a value or file is rejected (the file is then untouched),
-2 for a usage error.
+Exit status: 0 on success, 1 when a value or the file's contents are rejected (the file is then
+untouched), 2 for a usage error or a rejected argument (a joint value that is not a finite
+number, a ``--file`` that cannot be written, or that does not exist for ``--list`` and
+``--remove``: all checked before anything runs).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -55,14 +70,18 @@ import pinocchio as pin
 from hybrid_env.collision import JointInputError, WorkCellChecker
 from hybrid_env.display import display_available
 from hybrid_env.grasping import grasp_tcp_in_block
+from hybrid_env.resources import config_path
 from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES
 from hybrid_env.scene import HOME_Q, Scene, build_scene
+from hybrid_env.viewer import DeskViewer, FramePacer, KeyBinding
+from skills.arguments import check_value, finite_float
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.configurations import ConfigurationError, ConfigurationStore
 from skills.errors import FileFormatError
+from skills.file_arguments import existing_file, output_file
 from skills.planning import IKSolver
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "configurations"
+CONFIG_DIR = config_path("configurations")
 PRESETS: tuple[str, ...] = ("home", "grasp", "assembly")
 PRESET_HEIGHT = 0.10
 """Height (m) of the ``grasp`` and ``assembly`` TCP above the block's grasp pose."""
@@ -73,6 +92,10 @@ STORE_KEYS: tuple[int, ...] = (257, 335)
 letter keys already toggle the viewer's rendering flags)."""
 DEFAULT_DAMPING = 3.0
 """Joint damping (N·m·s/rad) added by gravity-compensation mode to the model's own."""
+CONFIG_SUFFIXES: tuple[str, ...] = (".yaml", ".yml")
+"""Accepted suffixes of a configuration file."""
+FRAME_STEPS = 16
+"""Physics steps per viewer frame (16 ms of simulated time, shown in real time)."""
 
 
 def default_file(robot: str) -> Path:
@@ -200,6 +223,23 @@ class GravityCompensation:
         return bias - self._damping * qd
 
 
+def store_pressed(
+    scene: Scene, configurations: ConfigurationStore, name: str, q: np.ndarray, *, force: bool
+) -> str:
+    """What Enter does in the viewer: store ``q`` (rad) under ``name`` as :func:`store` does.
+
+    Returns:
+        The state line the viewer shows: when ``name`` was stored, or why it was not (also
+        printed on stderr).
+    """
+    try:
+        store(scene, configurations, name, q, force=force)
+    except CommandFailedError as exc:
+        print(f"not stored: {exc}", file=sys.stderr)
+        return f"not stored: {exc}"
+    return f"stored {name!r} at {time.strftime('%H:%M:%S')} in {configurations.path.name}"
+
+
 def interactive(
     scene: Scene,
     configurations: ConfigurationStore,
@@ -208,41 +248,36 @@ def interactive(
     force: bool,
     damping: float,
 ) -> None:
-    """Open the viewer with the arm in gravity-compensation mode; Enter stores the joints."""
-    import mujoco.viewer
+    """Open the viewer with the arm in gravity-compensation mode; Enter stores the joints.
 
+    The window frames the work cell and shows the keys and the state (gravity compensation,
+    what was stored); it returns once the window is closed (or Quit), the viewer shut down.
+    """
     model = scene.model
     data = mujoco.MjData(model)
-    start = configurations.get(name) if name in configurations else HOME_Q
+    known = name in configurations
+    start = configurations.get(name) if known else HOME_Q
+    stored = f"{name!r} is stored: the arm starts there" if known else f"{name!r} is not stored"
     scene.reset(data, start)
     compensation = GravityCompensation(scene, damping)
-    requested = threading.Event()
-
-    def on_key(keycode: int) -> None:
-        if keycode in STORE_KEYS:
-            requested.set()
-
+    gravity = f"gravity compensation: on (damping {damping:g} N m s/rad)"
+    bindings = [KeyBinding(STORE_KEYS, "Enter", f"store the joints as {name!r}")]
     print(f"drag the arm (double-click a link, Ctrl + right mouse); Enter stores {name!r}")
-    frame_steps = 16
-    with mujoco.viewer.launch_passive(model, data, key_callback=on_key) as viewer:
+    pacer = FramePacer(FRAME_STEPS * model.opt.timestep)
+    title = f"store_configuration {name}"
+    with DeskViewer(model, data, title=title, bindings=bindings, drag=True) as viewer:
+        viewer.show(gravity, stored)
         while viewer.is_running():
-            began = time.perf_counter()
             with viewer.lock():
-                for _ in range(frame_steps):
+                for _ in range(FRAME_STEPS):
                     q, qd = data.qpos[scene.arm_qpos], data.qvel[scene.arm_dof]
                     data.ctrl[scene.arm_actuators] = compensation.torque(q, qd)
                     mujoco.mj_step(model, data)
                 q = data.qpos[scene.arm_qpos].copy()
-            if requested.is_set():
-                requested.clear()
-                try:
-                    store(scene, configurations, name, q, force=force)
-                except CommandFailedError as exc:
-                    print(f"not stored: {exc}", file=sys.stderr)
+            for _ in viewer.pressed():
+                viewer.show(gravity, store_pressed(scene, configurations, name, q, force=force))
             viewer.sync()
-            remaining = frame_steps * model.opt.timestep - (time.perf_counter() - began)
-            if remaining > 0.0:
-                time.sleep(remaining)
+            pacer.wait()
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -251,10 +286,16 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14", help="the robot")
     parser.add_argument("--file", type=Path, help="configuration file (default per robot)")
     source = parser.add_mutually_exclusive_group()
-    source.add_argument("--joints", type=float, nargs=7, metavar="Q", help="joint positions (rad)")
+    source.add_argument(
+        "--joints",
+        type=finite_float(unit="rad"),
+        nargs=7,
+        metavar="Q",
+        help="joint positions (rad)",
+    )
     source.add_argument(
         "--tcp-pose",
-        type=float,
+        type=finite_float(),
         nargs=7,
         metavar=("X", "Y", "Z", "QW", "QX", "QY", "QZ"),
         help="TCP pose in the world frame: position (m), quaternion (w, x, y, z)",
@@ -267,7 +308,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--damping",
-        type=float,
+        type=finite_float(0.0, unit="N·m·s/rad"),
         default=DEFAULT_DAMPING,
         help="joint damping (N·m·s/rad) of the interactive gravity-compensation mode",
     )
@@ -280,8 +321,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     Raises:
         CommandFailedError: a rejected value or file.
     """
+    path = args.file or default_file(args.robot)
+    if args.list or args.remove is not None:
+        check_value("--file", existing_file(*CONFIG_SUFFIXES, what="configuration file"), str(path))
+    else:
+        check_value("--file", output_file(*CONFIG_SUFFIXES, what="configuration file"), str(path))
     scene = build_scene(robot=args.robot, n_blocks=1, block_seed=0)
-    configurations = open_store(scene, args.file or default_file(args.robot))
+    configurations = open_store(scene, path)
     if args.list:
         for name in configurations.names():
             entry = configurations.entry(name)
@@ -304,8 +350,6 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     elif args.preset is not None:
         q = preset_configuration(scene, args.preset)
     elif display_available():
-        if not (np.isfinite(args.damping) and args.damping >= 0.0):
-            parser.error(f"--damping must be a finite value >= 0, got {args.damping}")
         interactive(scene, configurations, name, force=args.allow_collision, damping=args.damping)
         return
     else:

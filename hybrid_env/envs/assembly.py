@@ -108,9 +108,9 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
 
     ## Rendering
     ``rgb_array`` and ``depth_array`` return images at once. ``human`` shows the MuJoCo viewer
-    (a display is probed first: none usable raises ``NoDisplayEnvError``), synced at every
-    step and paced to ``render_fps`` (= ``control_freq``): the episode plays in real time.
-    When the user closes the window, the step that notices returns ``truncated=True`` with
+    (a display is probed first: none usable raises ``NoDisplayEnvError``), synced every step
+    and paced to ``render_fps`` (= ``control_freq``, real time where the machine keeps up).
+    Closing the window makes the step return ``truncated=True`` with
     ``info["window_closed"] = True``; the next reset opens a new window.
 
     ## Copies

@@ -1,61 +1,23 @@
 """Drawing the low-level env's work cell: offscreen images or the interactive MuJoCo viewer.
 
-The viewer (``render_mode="human"``) is paced to the env's ``render_fps``
-(:class:`FramePacer`): each frame waits out the rest of its frame period, so an env stepping
-faster than real time plays in real time (one that is slower is never delayed). Offscreen
-images are not paced. The viewer's window is opened on first use, after the display was probed
-(:func:`hybrid_env.display.require_display`); when the user closes it,
-:meth:`EnvRenderer.closed_by_user` says so once and lets the next frame open a new window.
+The viewer (``render_mode="human"``, a :class:`~hybrid_env.viewer.DeskViewer` framed on the work
+cell) is paced to the env's ``render_fps`` (:class:`~hybrid_env.viewer.FramePacer`): each frame
+waits out the rest of its frame period, so an env stepping faster than real time plays in real
+time (a loop that falls more than a frame behind starts its schedule again). Offscreen images
+are not paced. The window is opened
+on first use, after the display was probed (:func:`hybrid_env.display.require_display`); when
+the user closes it, :meth:`EnvRenderer.closed_by_user` says so once and lets the next frame open
+a new window.
 """
 
 from __future__ import annotations
-
-import time
-from collections.abc import Callable
-from typing import Any
 
 import mujoco
 import numpy as np
 
 from hybrid_env.display import require_display
 from hybrid_env.envs.arguments import NoDisplayEnvError
-
-
-class FramePacer:
-    """Holds a loop to ``fps`` frames per second of wall-clock time.
-
-    Frames are due every ``1 / fps`` s from the first; :meth:`wait` sleeps until the next one is
-    due. A frame that comes late starts the schedule anew from itself (no catching up).
-
-    Args:
-        fps: frames per second (> 0).
-        clock: the wall clock (s).
-        sleep: sleeps for a number of seconds.
-    """
-
-    def __init__(
-        self,
-        fps: float,
-        clock: Callable[[], float] = time.perf_counter,
-        sleep: Callable[[float], None] = time.sleep,
-    ) -> None:
-        self.period = 1.0 / fps
-        self._clock = clock
-        self._sleep = sleep
-        self._due: float | None = None
-
-    def wait(self) -> None:
-        """Sleep until this frame is due (the first frame is due at once)."""
-        now = self._clock()
-        if self._due is not None and self._due > now:
-            self._sleep(self._due - now)
-            self._due += self.period
-        else:
-            self._due = now + self.period
-
-    def restart(self) -> None:
-        """Forget the schedule: the next frame is due at once."""
-        self._due = None
+from hybrid_env.viewer import DeskViewer, FramePacer
 
 
 class EnvRenderer:
@@ -65,17 +27,15 @@ class EnvRenderer:
         model: the env's compiled model.
         data: the env's data (the viewer shows it live).
         fps: frames per second (wall clock) of the viewer.
-
-    Attributes:
-        pacer: paces the viewer's frames.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, fps: float) -> None:
         self.model = model
         self.data = data
+        self.frame_period = 1.0 / fps
         self._renderer: mujoco.Renderer | None = None
-        self._viewer: Any = None
-        self.pacer = FramePacer(fps)
+        self._viewer: DeskViewer | None = None
+        self._pacer = FramePacer(self.frame_period)
 
     def render(self, render_mode: str, width: int, height: int, camera: str) -> np.ndarray | None:
         """Sync the viewer (``"human"``, paced; returns ``None``) or render an image from
@@ -114,7 +74,6 @@ class EnvRenderer:
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
-        self.pacer.restart()
 
     def _render_human(self) -> None:
         if self._viewer is None:
@@ -123,10 +82,9 @@ class EnvRenderer:
                 "use render_mode='rgb_array' headless",
                 error=NoDisplayEnvError,
             )
-            import mujoco.viewer
-
-            self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
+            self._viewer = DeskViewer(self.model, self.data, title="render_mode='human'").open()
+            self._pacer = FramePacer(self.frame_period)
         if self._viewer.is_running():
             self._viewer.sync()
-            self.pacer.wait()
+            self._pacer.wait()
         return None

@@ -15,6 +15,7 @@ is written atomically.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import re
@@ -25,6 +26,8 @@ from typing import Any
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.training.config import TrainConfig, algorithm_class, parse_config
 from hybrid_env.training.curves import CurvePoint
+from skills.arguments import Parse
+from skills.file_arguments import loadable, zip_archive
 from skills.fileio import atomic_write, atomic_write_text, read_json
 
 CHECKPOINT_KIND = "training_checkpoint"
@@ -122,3 +125,32 @@ def load_replay_buffer(model: Any, path: str | os.PathLike[str]) -> bool:
         return False
     model.load_replay_buffer(str(buffer))
     return True
+
+
+SB3_MEMBERS: tuple[str, ...] = ("data", "policy.pth")
+"""Members every Stable-Baselines3 model zip holds: its parameters (JSON) and policy weights."""
+
+
+def policy_checkpoint(env: str | None = None) -> Parse[str]:
+    """The ``type=`` of a policy checkpoint argument: a complete SB3 zip with its sidecar that
+    loads as :class:`hybrid_env.training.strategy.LoadedPolicy` does, of the env ``env`` (any
+    if None), returned as the text given. Checked before any episode: a corrupt, truncated or
+    foreign file is refused."""
+
+    def load(path: Path) -> None:
+        config, _ = read_sidecar(path)
+        if env is not None and config.env != env:
+            raise argparse.ArgumentTypeError(
+                f"checkpoint {path} is a policy of {config.env}; expected one of {env}"
+            )
+        from hybrid_env.training.strategy import LoadedPolicy
+
+        LoadedPolicy.load(path)
+
+    check = loadable(zip_archive(*SB3_MEMBERS, what="checkpoint"), load, "checkpoint")
+
+    def parse(text: str) -> str:
+        check(text)
+        return text
+
+    return parse
