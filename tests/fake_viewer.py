@@ -12,6 +12,8 @@ import mujoco
 import mujoco.viewer
 import pytest
 
+import hybrid_env.display
+
 
 class FakeHandle:
     """Stands in for the passive viewer's handle: presses ``keys[frame]`` at that frame's sync
@@ -73,6 +75,6 @@ def install(monkeypatch: pytest.MonkeyPatch, keys: dict[int, int], frames: int) 
         handles.append(handle)
         return handle
 
-    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setattr(hybrid_env.display, "display_problem", lambda: None)
     monkeypatch.setattr(mujoco.viewer, "launch_passive", launch)
     return handles

@@ -256,7 +256,8 @@ CASES: list[Case] = [
     Case(LOW, {"nosuch": 1}, "TypeError", r"unexpected keyword argument 'nosuch'", "unknown"),
     # ---------------------------------------------------------------- the options env
     Case(OPT, {"options": []}, "EnvSpecError", r"options must name at least one option", "missing"),
-    Case(OPT, {"options": ["dance"]}, "OptionSpecError", r"option 'dance' is not of the form kind\(argument\)", "malformed"),
+    Case(OPT, {"options": ["dance"]}, "EnvSpecError", r"unknown option 'dance' in options; accepted \(iiwa14 library\): reach\(home\)", "malformed"),
+    Case(OPT, {"options": ["reach(nosuch)"]}, "EnvSpecError", r"unknown option 'reach\(nosuch\)' in options; accepted .*fine\(grasp\)", "unknown"),
     Case(OPT, {"correction_scale": (1.0,)}, "EnvSpecError", r"correction_scale must be four finite numbers >= 0", "truncated"),
     Case(OPT, {"correction_scale": (float("nan"), 1.0, 1.0, 1.0)}, "EnvSpecError", r"correction_scale must be four finite numbers >= 0", "out of range"),
     Case(OPT, {"corrected_options": ["fine(nosuch)"]}, "EnvSpecError", r"corrected_options \['fine\(nosuch\)'\] are not among the options", "unknown"),
