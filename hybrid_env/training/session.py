@@ -56,17 +56,6 @@ from hybrid_env.training.envs import make_env, make_vec_env
 from hybrid_env.training.interrupts import StopRequest
 from skills.fileio import atomic_write_text
 
-RESUME_FIXED: tuple[str, ...] = (
-    "algorithm",
-    "env",
-    "env_kwargs",
-    "max_episode_steps",
-    "observation_keys",
-    "policy",
-    "her",
-)
-"""Config entries that a resumed run must share with its checkpoint."""
-
 
 class RunFolderError(HybridEnvError, OSError):
     """A run folder that cannot be created or written in."""
