@@ -29,6 +29,10 @@ ARM_JOINTS: tuple[str, ...] = tuple(f"joint{i}" for i in range(1, 8))
 GRIPPER_PREFIX = "gripper/"
 FINGER_JOINT = GRIPPER_PREFIX + "finger"
 GRIPPER_ACTUATOR = GRIPPER_PREFIX + "open"
+GRIPPER_OPEN = 1.0
+"""Command (the gripper actuator's ``ctrl``) that opens the gripper fully."""
+GRIPPER_CLOSED = 0.0
+"""Command (the gripper actuator's ``ctrl``) that lets the elastic band close the gripper."""
 TCP_SITE = GRIPPER_PREFIX + "tcp"
 FLANGE_SITE = "flange"
 VELOCITY_LIMITS_NUMERIC = "velocity_limits"

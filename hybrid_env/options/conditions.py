@@ -20,10 +20,6 @@ from hybrid_env.grasping import grasp_tcp_in_block
 if TYPE_CHECKING:
     from hybrid_env.options.robot import SimulatedRobot
 
-GRIPPER_OPEN = 1.0
-"""Gripper actuator command that opens the hand."""
-GRIPPER_CLOSED = 0.0
-"""Gripper actuator command that lets the band close the hand."""
 GRIPPER_OPEN_ABOVE = 0.5
 """A gripper command (or a demonstration's gripper state) above this opens, below it closes."""
 GRASP_LIFT = 0.02

@@ -37,9 +37,16 @@ from typing_extensions import TypedDict
 
 from hybrid_env.blocks import Block, make_patch
 from hybrid_env.errors import HybridEnvError
-from hybrid_env.options.conditions import GRIPPER_CLOSED, GRIPPER_OPEN, GRIPPER_OPEN_ABOVE
+from hybrid_env.options.conditions import GRIPPER_OPEN_ABOVE
 from hybrid_env.resources import config_path
-from hybrid_env.robot import ARM_JOINTS, ROBOT_NAMES, Robot, check_robot_name
+from hybrid_env.robot import (
+    ARM_JOINTS,
+    GRIPPER_CLOSED,
+    GRIPPER_OPEN,
+    ROBOT_NAMES,
+    Robot,
+    check_robot_name,
+)
 from skills.configurations import ConfigurationStore
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP

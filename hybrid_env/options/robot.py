@@ -28,7 +28,7 @@ from hybrid_env.grasping import (
     nominal_block_pose_in_tcp,
 )
 from hybrid_env.options.base import SimulatedOption
-from hybrid_env.options.conditions import GRASP_LIFT, GRIPPER_CLOSED, GRIPPER_OPEN
+from hybrid_env.options.conditions import GRASP_LIFT
 from hybrid_env.options.configurations import block_configuration
 from hybrid_env.options.errors import OptionSpecError
 from hybrid_env.options.fine import FineOption
@@ -45,6 +45,7 @@ from hybrid_env.options.library import TARGETS, FineSkill, OptionLibrary
 from hybrid_env.options.log import LOG_INTERVAL, TrajectoryLog
 from hybrid_env.options.move import MoveOption
 from hybrid_env.options.reach import ReachOption
+from hybrid_env.robot import GRIPPER_CLOSED, GRIPPER_OPEN
 from hybrid_env.scene import HOME_Q, TABLE_TOP
 from skills import spatial as quat
 from skills.options import Option

@@ -32,13 +32,7 @@ from hybrid_env.teaching.errors import (
     UnknownDemonstrationError,
 )
 from hybrid_env.teaching.hand import SimulatedHand
-from hybrid_env.teaching.hand_path import (
-    GRIPPER_CLOSED,
-    GRIPPER_OPEN,
-    HandPath,
-    Waypoint,
-    plan_hand_path,
-)
+from hybrid_env.teaching.hand_path import HandPath, Waypoint, plan_hand_path
 from hybrid_env.teaching.human import AWKWARD, AWKWARD_APPROACH, FOCUSED, HumanStyle
 from hybrid_env.teaching.interactive import teach_interactive
 from hybrid_env.teaching.poses import grasp_pose, place_pose
@@ -60,8 +54,6 @@ __all__ = [
     "AWKWARD_APPROACH",
     "DEFAULT_SAMPLE_RATE",
     "FOCUSED",
-    "GRIPPER_CLOSED",
-    "GRIPPER_OPEN",
     "KINDS",
     "START_CONFIGURATIONS",
     "DemonstratorError",

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.signal import butter, sosfiltfilt
 
+from hybrid_env.robot import GRIPPER_CLOSED
 from hybrid_env.teaching.errors import HumanModelError
 from hybrid_env.teaching.human import (
     TREMOR_BAND,
@@ -29,12 +30,6 @@ from hybrid_env.teaching.human import (
 from skills import spatial as quat
 from skills.dmp import orientation
 from skills.spatial import FloatArray, minimum_jerk, slerp
-
-GRIPPER_OPEN = 1.0
-"""Gripper command (the actuator's ``ctrl``) that opens the gripper fully."""
-
-GRIPPER_CLOSED = 0.0
-"""Gripper command (the actuator's ``ctrl``) that lets the elastic band close the gripper."""
 
 
 @dataclass(frozen=True)

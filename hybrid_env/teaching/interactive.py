@@ -26,7 +26,7 @@ from pathlib import Path
 from numpy.typing import ArrayLike
 
 from hybrid_env.display import require_display
-from hybrid_env.teaching.hand_path import GRIPPER_CLOSED, GRIPPER_OPEN
+from hybrid_env.robot import GRIPPER_CLOSED, GRIPPER_OPEN
 from hybrid_env.teaching.recording import (
     DEFAULT_JOINT_DAMPING,
     DEFAULT_SAMPLE_RATE,

@@ -27,9 +27,10 @@ from numpy.typing import ArrayLike
 
 from hybrid_env.fine import tcp_pose
 from hybrid_env.grasping import APPROACH_HEIGHT
+from hybrid_env.robot import GRIPPER_CLOSED, GRIPPER_OPEN
 from hybrid_env.teaching.errors import TeachingSpecError, UnknownDemonstrationError
 from hybrid_env.teaching.hand import SimulatedHand
-from hybrid_env.teaching.hand_path import GRIPPER_CLOSED, GRIPPER_OPEN, Waypoint, plan_hand_path
+from hybrid_env.teaching.hand_path import Waypoint, plan_hand_path
 from hybrid_env.teaching.human import AWKWARD, AWKWARD_APPROACH, FOCUSED, HumanStyle
 from hybrid_env.teaching.poses import carry_waypoints, grasp_pose, place_pose
 from hybrid_env.teaching.recording import (

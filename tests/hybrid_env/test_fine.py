@@ -14,7 +14,7 @@ import pytest
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.fine import run_dmp
 from hybrid_env.grasping import APPROACH_HEIGHT
-from hybrid_env.teaching.hand_path import GRIPPER_OPEN
+from hybrid_env.robot import GRIPPER_OPEN
 from hybrid_env.teaching.recording import start_at
 from scripts import record_demonstration, train_dmp
 from skills import spatial as quat

@@ -17,20 +17,14 @@ from scipy.signal import butter, sosfiltfilt
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.grasping import PLACE_CLEARANCE, nominal_block_pose_in_tcp
-from hybrid_env.robot import ROBOT_NAMES
+from hybrid_env.robot import GRIPPER_CLOSED, GRIPPER_OPEN, ROBOT_NAMES
 from hybrid_env.teaching.errors import (
     HumanModelError,
     TeachingSpecError,
     UnknownDemonstrationError,
 )
 from hybrid_env.teaching.hand import SimulatedHand
-from hybrid_env.teaching.hand_path import (
-    GRIPPER_CLOSED,
-    GRIPPER_OPEN,
-    HandPath,
-    Waypoint,
-    plan_hand_path,
-)
+from hybrid_env.teaching.hand_path import HandPath, Waypoint, plan_hand_path
 from hybrid_env.teaching.human import FOCUSED, HumanStyle
 from hybrid_env.teaching.interactive import GRIPPER_KEY, RECORD_KEY, teach_interactive
 from hybrid_env.teaching.poses import MAX_CARRY_ARC, carry_waypoints, grasp_pose, place_pose
