@@ -92,7 +92,7 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
 def resume_command(args: argparse.Namespace, checkpoint: Path) -> str:
     """The shell command that resumes the run of ``args`` (this command's parsed arguments)
     from ``checkpoint``: the same config and overrides, ``--resume CHECKPOINT``."""
-    words = ["python", "-m", "scripts.train", "--config", args.config]
+    words = ["python", "-m", "scripts.train", "--config", str(args.config)]
     for item in args.set:
         words += ["--set", item]
     if args.no_progress:

@@ -342,6 +342,7 @@ def test_interactive_keys_record_and_toggle_the_gripper(
     assert "recording: ON (0 s)" in shown
     final = handle.overlay()
     assert "gravity compensation: on" in final and "recording: off" in final
-    assert "gripper: open" in final and f"wrote {out}:" in final
+    # the overlay wraps long lines: a long temporary path may be split over two
+    assert "gripper: open" in final and f"wrote {out}:" in final.replace("\n", "")
     assert f"{len(demo)} samples" in final
     assert env14.loop.controller is env14.controller
