@@ -22,6 +22,7 @@ from typing import Any
 
 from benchmarks.compare_strategies.report import training_text
 from hybrid_env.evaluation import episode_key, finite_median
+from hybrid_env.scene.contacts import PEAK_FORCE_KEYS
 from skills.cli import CommandError, make_parser, run_main
 from skills.file_arguments import existing_file, loadable
 from skills.fileio import atomic_write_text
@@ -52,7 +53,8 @@ def results_table(document: dict[str, Any]) -> str:
         rows.setdefault(key, {})[cell["condition"]] = cell
     titles = [CONDITION_TITLES.get(name, name) for name in conditions]
     header = ["strategy", "robot", "perception", *titles]
-    header += ["position error (mm)", "orientation error (°)", "peak force (N)", "setup"]
+    header += ["position error (mm)", "orientation error (°)"]
+    header += ["peak force: environment / block / person / self (N)", "setup"]
     lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
     episodes = {episode_key(r): r for r in document["episodes"]}
     for (strategy, robot, perception), cells in rows.items():
@@ -64,9 +66,12 @@ def results_table(document: dict[str, Any]) -> str:
         members = [r for k, r in episodes.items() if k[:3] == (strategy, robot, perception)]
         position = finite_median([1000.0 * r["position_error"] for r in members])
         orientation = finite_median([math.degrees(r["orientation_error"]) for r in members])
-        forces = [
-            r["peak_contact_force"] for r in members if math.isfinite(r["peak_contact_force"])
-        ]
+        forces = " / ".join(
+            f"{max(finite):.0f}" if finite else "—"
+            for finite in (
+                [r[key] for r in members if math.isfinite(r[key])] for key in PEAK_FORCE_KEYS
+            )
+        )
         setup = next(iter(cells.values()))["setup"]
         effort = (
             f"{len(setup['configurations'])} configurations, "
@@ -84,7 +89,7 @@ def results_table(document: dict[str, Any]) -> str:
                     *counts,
                     f"{position:.2f}",
                     f"{orientation:.2f}",
-                    f"{max(forces):.0f}" if forces else "—",
+                    forces,
                     effort,
                 ]
             )

@@ -59,7 +59,9 @@ class EpisodeResult:
         orientation_error: final block orientation error (rad), the largest over the blocks.
         duration: simulated time of the episode (s).
         compute_time: wall-clock time of the episode (s).
-        peak_contact_force: largest robot contact normal force (N).
+        peak_forces: largest robot contact normal force (N) of the episode per category, keyed
+            ``peak_force_<category>`` (environment, block, person, self;
+            :mod:`hybrid_env.scene.contacts`).
         run: the behaviour tree's result and tick log (the runs of all blocks, in order).
         trajectory: the TCP path with the kind of option that drove each point.
         n_blocks: blocks in the patch.
@@ -75,7 +77,7 @@ class EpisodeResult:
     orientation_error: float
     duration: float
     compute_time: float
-    peak_contact_force: float
+    peak_forces: dict[str, float]
     run: TreeRun
     trajectory: TrajectoryLog
     n_blocks: int = 1
@@ -172,7 +174,7 @@ def run_episode(
         orientation_error=float(orientation_error),
         duration=float(env.data.time),
         compute_time=compute_time,
-        peak_contact_force=env.peak_contact_force,
+        peak_forces=env.peak_forces,
         run=_combine(runs),
         trajectory=sim.log,
         n_blocks=n_blocks,

@@ -51,6 +51,7 @@ from hybrid_env.execution import (
 )
 from hybrid_env.perception import PERCEPTION_MODES
 from hybrid_env.robot import ROBOT_NAMES
+from hybrid_env.scene.contacts import PEAK_FORCE_KEYS
 from hybrid_env.training.checkpoints import policy_checkpoint, read_sidecar
 from hybrid_env.training.config import LOW_LEVEL_ENV
 from skills.arguments import finite_float, float_list, integer, seed_integer
@@ -161,8 +162,8 @@ def table(cells: dict[str, dict[str, Any]]) -> str:
     """The figures as a Markdown table, one row per strategy."""
     rows = [
         "| strategy | success (95 % Wilson) | position error median / max (mm) | orientation "
-        "error median (deg) | execution time median (s) | peak contact max (N) | compute per "
-        "decision median (ms) |",
+        "error median (deg) | execution time median (s) | peak force max: environment / block "
+        "/ person / self (N) | compute per decision median (ms) |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, cell in cells.items():
@@ -172,7 +173,7 @@ def table(cells: dict[str, dict[str, Any]]) -> str:
             f"{cell['position_error_mm_median']:.1f} / {cell['position_error_mm_max']:.1f}",
             f"{cell['orientation_error_deg_median']:.2f}",
             f"{cell['duration_s_median']:.1f}",
-            f"{cell['peak_contact_force_n_max']:.1f}",
+            " / ".join(f"{cell[f'{key}_n_max']:.1f}" for key in PEAK_FORCE_KEYS),
             f"{cell['compute_per_decision_ms_median']:.0f}",
         )
         rows.append(f"| {name} | {success} | {' | '.join(figures)} |")

@@ -37,6 +37,7 @@ from hybrid_env.perception import PERCEPTION_MODES
 from hybrid_env.plots import plot_trajectory
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.scene import Scene, build_scene
+from hybrid_env.scene.contacts import forces_text
 from hybrid_env.strategies import STRATEGIES, EpisodeResult, run_episode
 from skills.arguments import finite_float, integer, seed_integer
 from skills.cli import make_parser, run_main, write_output
@@ -144,7 +145,7 @@ def episode_summary(result: EpisodeResult) -> dict[str, object]:
         "orientation_error_deg": round(float(np.degrees(result.orientation_error)), 3),
         "simulated_time_s": round(result.duration, 3),
         "compute_time_s": round(result.compute_time, 3),
-        "peak_contact_force_n": round(result.peak_contact_force, 2),
+        **{f"{key}_n": round(value, 2) for key, value in result.peak_forces.items()},
         "tree": {
             "status": result.run.status,
             "ticks": result.run.ticks,
@@ -240,7 +241,7 @@ def _main(argv: list[str] | None) -> int:
             f"{result.blocks_placed}/{result.n_blocks} placed, worst block "
             f"{result.position_error * 1e3:.1f} mm, {np.degrees(result.orientation_error):.1f}° "
             f"from its slot; {result.duration:.1f} s simulated in {result.compute_time:.1f} s; "
-            f"peak contact {result.peak_contact_force:.0f} N; {result.run.reason}"
+            f"peak contact (N) {forces_text(result.peak_forces)}; {result.run.reason}"
         )
     successes = sum(r["success"] for r in records)
     report = {"episodes": records, "successes": successes, "episodes_run": len(records)}

@@ -14,7 +14,10 @@ DETERMINISTIC = (
     "duration",
     "path_length",
     "mean_squared_jerk",
-    "peak_contact_force",
+    "peak_force_environment",
+    "peak_force_block",
+    "peak_force_person",
+    "peak_force_self",
     "decisions",
 )
 """The episode fields that do not depend on the machine or its load."""

@@ -49,6 +49,7 @@ from hybrid_env.execution import (
 from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
 from hybrid_env.resources import config_path
 from hybrid_env.robot import ROBOT_NAMES
+from hybrid_env.scene.contacts import PEAK_FORCE_KEYS
 from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
 from skills.cli import CommandError
 from skills.demonstrations import Demonstration
@@ -141,7 +142,7 @@ def failed_record(task: dict[str, Any], error: BaseException) -> EpisodeRecord:
         orientation_error=nan,
         duration=nan,
         compute_time=nan,
-        peak_contact_force=nan,
+        **dict.fromkeys(PEAK_FORCE_KEYS, nan),
         path_length=nan,
         mean_squared_jerk=nan,
         decisions=0,

@@ -16,11 +16,15 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from hybrid_env.evaluation import COLLISION_FORCE, EpisodeRecord
+from hybrid_env.scene.contacts import PEAK_FORCE_KEYS
 from skills.fileio import atomic_write, atomic_write_text
 
 FIGURE_CELL = ("position_only", "uniform16")
 """(perception, condition) of the cell whose first episode per strategy gets a TCP path plot."""
-COLLISION_NOTE = f"collisions: episodes whose peak robot contact force exceeds {COLLISION_FORCE} N"
+COLLISION_NOTE = (
+    f"collisions: episodes whose peak robot contact force with the environment, a person or "
+    f"itself exceeds {COLLISION_FORCE} N"
+)
 
 
 def training_text(setup: dict[str, Any]) -> str:
@@ -54,8 +58,7 @@ CSV_FIELDS: tuple[str, ...] = (
     "path_length_m_mean",
     "mean_squared_jerk_m2_s6_median",
     "mean_squared_jerk_m2_s6_mean",
-    "peak_contact_force_n_median",
-    "peak_contact_force_n_max",
+    *(f"{key}_n_{stat}" for key in PEAK_FORCE_KEYS for stat in ("median", "max")),
     "collisions",
     "compute_per_decision_ms_median",
     "compute_per_decision_ms_mean",
@@ -86,12 +89,14 @@ def markdown_table(cells: Sequence[dict[str, Any]]) -> str:
     header = (
         "| strategy | robot | perception | offsets | assembled (95 % Wilson) | position error "
         "median / mean (mm) | orientation error median (°) | simulated time (s) | TCP path (m) "
-        "| mean sq. jerk (m²/s⁶) | peak force max (N) | collisions | setup: configs / demos "
+        "| mean sq. jerk (m²/s⁶) | peak force max: environment / block / person / self (N) "
+        "| collisions | setup: configs / demos "
         "(s, m) | compute per decision (ms) |"
     )
     lines = [header, "|" + " --- |" * 14]
     for c in cells:
         low, high = c["success_ci95"]
+        max_forces = " / ".join(f"{c[key + '_n_max']:.1f}" for key in PEAK_FORCE_KEYS)
         setup = c["setup"]
         lines.append(
             f"| {c['strategy']} | {c['robot']} | {c['perception']} | {c['condition']} "
@@ -99,7 +104,8 @@ def markdown_table(cells: Sequence[dict[str, Any]]) -> str:
             f"| {c['position_error_mm_median']:.2f} / {c['position_error_mm_mean']:.2f} "
             f"| {c['orientation_error_deg_median']:.2f} | {c['duration_s_median']:.1f} "
             f"| {c['path_length_m_median']:.2f} | {c['mean_squared_jerk_m2_s6_median']:.3g} "
-            f"| {c['peak_contact_force_n_max']:.1f} | {c['collisions']} "
+            f"| {max_forces} "
+            f"| {c['collisions']} "
             f"| {len(setup['configurations'])} / {setup['demonstration_count']} "
             f"({setup['demonstration_duration_s']:.1f} s, "
             f"{setup['demonstration_path_length_m']:.2f} m){training_text(setup)} "

@@ -5,7 +5,8 @@
     descriptions of the iiwa (iiwa_stack's iiwa_description and Drake's manipulation models), rounded, re-expressed in link frames
     that are aligned with the base frame at q = 0. Armature (reflected rotor inertia) and joint
     damping are chosen for a stable 1 kHz torque loop; they are model values, not datasheet ones.
-    All collision geometry is made of primitives. Units: metres, kilograms, radians, seconds.
+    All collision geometry is made of primitives; together they cover each link's volume, and links
+    clear each other over the whole legal joint range except where the real arm folds into its base. Units: metres, kilograms, radians, seconds.
     Joint velocity limits (rad/s) are stored in the custom numeric "velocity_limits" because
     MJCF has no joint velocity-limit attribute; torque limits are the motor ctrlrange.
   -->
@@ -51,7 +52,11 @@
                   <body name="link7" pos="0 0 0.081">
                     <inertial pos="0 0 0.02" mass="0.6" diaginertia="0.0012 0.0012 0.0008"/>
                     <joint name="joint7" axis="0 0 1" range="-3.05433 3.05433" armature="0.04" damping="0.1" actuatorfrcrange="-40 40"/>
-                    <geom name="link7_col" type="cylinder" size="0.045 0.0225" pos="0 0 0.0225" rgba="0.3 0.3 0.3 1"/>
+                    <!-- link 7 (the flange disc, radius 0.045, 0 to 0.045 above joint 7): its first 20 mm lie inside
+                         link6_col (every such point is within 0.05 m of link 6's end point), so link7_col
+                         covers only the rest; their union is the whole disc, and link7_col clears link5_col
+                         over joint 6's full range (tests/hybrid_env/test_self_collision.py) -->
+                    <geom name="link7_col" type="cylinder" size="0.045 0.0125" pos="0 0 0.0325" rgba="0.3 0.3 0.3 1"/>
                     <site name="flange" pos="0 0 0.045" size="0.01" rgba="0 0 1 1"/>
                   </body>
                 </body>

@@ -91,9 +91,9 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
     not touching the gripper), else −1. ``dense``: −(position error / 0.1 m) − (orientation
     error / π) + 1 on success. ``compute_reward(achieved_goal, desired_goal, info)`` reproduces
     the step reward; ``info`` holds ``reward_position``, ``reward_orientation``,
-    ``reward_success``, ``position_error`` (m), ``orientation_error`` (rad),
-    ``peak_contact_force`` (N, robot contacts during the step), ``controller_saturated``,
-    ``is_success``, ``block_at_rest``, ``released``, ``sim_unstable``, ``blocks_placed``.
+    ``reward_success``, ``position_error`` (m), ``orientation_error`` (rad), ``peak_force_<c>``
+    (N, the step's peak robot contact force on c: environment, block, person, self), ``is_success``,
+    ``controller_saturated``, ``block_at_rest``, ``released``, ``sim_unstable``, ``blocks_placed``.
 
     ## Starting state
     The arm at its home configuration plus uniform noise of ±0.02 rad per joint, at rest, the
@@ -282,10 +282,10 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         self.after_substep()
 
     @property
-    def peak_contact_force(self) -> float:
-        """Largest robot contact normal force (N) since the last :meth:`step` (or, for skills
-        that only call :meth:`physics_step`, since the episode started)."""
-        return self._monitor.peak_force
+    def peak_forces(self) -> dict[str, float]:
+        """Largest robot contact normal force (N) per category since the episode started,
+        keyed ``peak_force_<category>`` (:mod:`hybrid_env.scene.contacts`)."""
+        return self._monitor.episode_forces()
 
     @property
     def sim_unstable(self) -> bool:

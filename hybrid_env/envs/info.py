@@ -1,7 +1,8 @@
 """The low-level env's ``info`` dict: the reward terms and the facts of the step.
 
 The keys are listed in :class:`~hybrid_env.envs.assembly.IiwaBlockAssemblyEnv`'s docstring
-("Rewards"). Units: m, rad, N.
+("Rewards"); the peak contact forces of the step are ``peak_force_<category>`` per category of
+:mod:`hybrid_env.scene.contacts`. Units: m, rad, N.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ def step_info(
     """The ``info`` of a step that observed ``obs`` while block ``k`` is being placed.
 
     Args:
-        monitor: the env's simulation monitor (contacts, rest, peak force, saturation).
+        monitor: the env's simulation monitor (contacts, rest, peak forces, saturation).
         k: the current block.
         obs: the step's observation (its ``achieved_goal`` and ``desired_goal``).
         reward_type: ``"sparse"`` or ``"dense"``, for the reward terms.
@@ -44,7 +45,7 @@ def step_info(
         "reward_success": terms[2],
         "position_error": float(position_error),
         "orientation_error": float(orientation_error),
-        "peak_contact_force": monitor.peak_force,
+        **monitor.step_forces(),
         "controller_saturated": monitor.saturated,
         "is_success": success,
         "block_at_rest": at_rest,

@@ -1,11 +1,13 @@
 """What the low-level env measures of the simulator's truth, besides the observation.
 
-Per physics step: the peak normal force of robot contacts, whether a commanded torque reached
-its limit, and whether the simulation became unstable (MuJoCo's bad-qacc/qpos/qvel warnings,
-non-finite state). Per placed block: whether it touches a robot or gripper geom, whether it is
-at rest (slower than :data:`REST_SPEED` and :data:`REST_SPIN`) and whether it is placed
-(:func:`hybrid_env.envs.rewards.is_success` with those two facts). None of it is known to the
-robot: it serves rewards, success measurement and the ``info`` dict.
+Per physics step: the peak normal force of robot contacts by what the robot touches
+(:mod:`hybrid_env.scene.contacts`: environment, block, person, self), kept per env step and per
+episode, whether a commanded torque reached its limit, and whether the simulation became
+unstable (MuJoCo's bad-qacc/qpos/qvel warnings, non-finite state). Per placed block: whether it
+touches a robot or gripper geom, whether it is at rest (slower than :data:`REST_SPEED` and
+:data:`REST_SPIN`) and whether it is placed (:func:`hybrid_env.envs.rewards.is_success` with
+those two facts). None of it is known to the robot: it serves rewards, success measurement
+and the ``info`` dict.
 
 Units: N, N·m, m/s, rad/s.
 """
@@ -17,6 +19,7 @@ import numpy as np
 
 from hybrid_env.envs.rewards import is_success
 from hybrid_env.scene import Scene
+from hybrid_env.scene.contacts import CONTACT_CATEGORIES, ContactCategories, named_forces
 
 REST_SPEED = 0.005
 REST_SPIN = 0.05
@@ -43,8 +46,10 @@ class SimulationMonitor:
         torque_limit: the controller's torque saturation per joint (N·m).
 
     Attributes:
-        peak_force: largest robot contact normal force (N) since :meth:`start_step` (or
-            :meth:`start_episode`).
+        step_peaks: largest robot contact normal force (N) per contact category
+            (:data:`~hybrid_env.scene.contacts.CONTACT_CATEGORIES` order) since
+            :meth:`start_step` (or :meth:`start_episode`).
+        episode_peaks: the same since :meth:`start_episode`.
         saturated: whether a torque reached the limit since :meth:`start_step`.
         unstable: whether the simulation became unstable since :meth:`start_episode`.
     """
@@ -57,21 +62,24 @@ class SimulationMonitor:
         self._torque_limit = torque_limit * (1.0 - SATURATION_TOLERANCE)
         self._robot_geom = np.zeros(model.ngeom, dtype=bool)
         self._robot_geom[scene.robot_geoms] = True
+        self._categories = ContactCategories(scene)
         self._block_dof = np.array(
             [model.jnt_dofadr[model.body_jntadr[b]] for b in scene.block_bodies]
         )
-        self.peak_force = 0.0
+        self.step_peaks = np.zeros(len(CONTACT_CATEGORIES))
+        self.episode_peaks = np.zeros(len(CONTACT_CATEGORIES))
         self.saturated = False
         self.unstable = False
 
     def start_episode(self) -> None:
-        """Forget the instability and the peak force of the last episode."""
+        """Forget the instability and the peak forces of the last episode."""
         self.unstable = False
-        self.peak_force = 0.0
+        self.step_peaks[:] = 0.0
+        self.episode_peaks[:] = 0.0
 
     def start_step(self) -> None:
-        """Forget the peak force and the saturation of the last env step."""
-        self.peak_force = 0.0
+        """Forget the peak forces and the saturation of the last env step."""
+        self.step_peaks[:] = 0.0
         self.saturated = False
 
     def check_torque(self, tau: np.ndarray) -> None:
@@ -80,17 +88,21 @@ class SimulationMonitor:
             self.saturated = True
 
     def after_substep(self) -> None:
-        """Track the peak robot contact force and detect simulator instability."""
-        data = self._data
+        """Track the peak robot contact forces per category and detect simulator instability."""
         if self._warnings[_UNSTABLE_WARNINGS].any():
             self.unstable = True
-        ncon = data.ncon
-        if ncon:
-            geoms = data.contact.geom[:ncon]
-            robot = self._robot_geom[geoms[:, 0]] | self._robot_geom[geoms[:, 1]]
-            if robot.any():
-                normal = data.efc_force[data.contact.efc_address[:ncon][robot]]
-                self.peak_force = max(self.peak_force, float(np.max(np.abs(normal))))
+        if self._data.ncon:
+            peaks = self._categories.peak_forces(self._data)
+            np.maximum(self.step_peaks, peaks, out=self.step_peaks)
+            np.maximum(self.episode_peaks, peaks, out=self.episode_peaks)
+
+    def step_forces(self) -> dict[str, float]:
+        """:attr:`step_peaks` keyed ``peak_force_<category>`` (N)."""
+        return named_forces(self.step_peaks)
+
+    def episode_forces(self) -> dict[str, float]:
+        """:attr:`episode_peaks` keyed ``peak_force_<category>`` (N)."""
+        return named_forces(self.episode_peaks)
 
     def after_step(self) -> None:
         """Check the simulation state for non-finite values."""

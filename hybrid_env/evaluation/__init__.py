@@ -3,12 +3,13 @@
 - :mod:`~hybrid_env.evaluation.records`: :class:`EpisodeRecord`, one episode of the strategy
   comparison as the journal stores it (JSON), and the key that identifies an episode;
 - :mod:`~hybrid_env.evaluation.metrics`: the figures of one episode (errors, times, TCP path
-  length, mean squared jerk, contact force) from its :class:`hybrid_env.strategies.EpisodeResult`;
+  length, mean squared jerk, contact forces) from its :class:`hybrid_env.strategies.EpisodeResult`;
 - :mod:`~hybrid_env.evaluation.cells`: the figures of a cell of episodes: success rate with its
   Wilson score interval, medians and means of the finite values, collisions.
 """
 
 from hybrid_env.evaluation.cells import (
+    COLLISION_CATEGORIES,
     COLLISION_FORCE,
     CONFIDENCE_LEVEL,
     aggregate,
@@ -32,6 +33,7 @@ from hybrid_env.evaluation.records import (
 )
 
 __all__ = [
+    "COLLISION_CATEGORIES",
     "COLLISION_FORCE",
     "CONFIDENCE_LEVEL",
     "KEY_FIELDS",

@@ -15,8 +15,14 @@ from typing import Any
 import numpy as np
 from scipy.stats import binomtest
 
+from hybrid_env.scene.contacts import CONTACT_CATEGORIES, peak_force_key
+
 COLLISION_FORCE = 150.0
-"""Peak robot contact force (N) above which an episode counts as a collision."""
+"""Peak robot contact force (N) with the environment, a person or itself above which an
+episode counts as a collision (robot–block forces, grasping and pressing blocks into their
+slots, do not count)."""
+COLLISION_CATEGORIES: tuple[str, ...] = ("environment", "person", "self")
+"""The contact categories whose peak force can make a collision."""
 CONFIDENCE_LEVEL = 0.95
 """Confidence level of the success rate's Wilson score interval."""
 
@@ -68,9 +74,10 @@ def aggregate(records: Sequence[Mapping[str, Any]], setup: dict[str, Any]) -> di
         ``episodes``, ``successes``, ``success_rate``, ``success_ci95`` ([low, high], the
         :data:`CONFIDENCE_LEVEL` Wilson interval), ``errors`` (episodes that raised), the
         median and mean of ``position_error_mm``, ``orientation_error_deg``, ``duration_s``,
-        ``path_length_m``, ``mean_squared_jerk_m2_s6``, ``peak_contact_force_n`` and
-        ``compute_per_decision_ms`` (as ``<name>_median``, ``<name>_mean``),
-        ``peak_contact_force_n_max``, ``collisions`` (peak force above
+        ``path_length_m``, ``mean_squared_jerk_m2_s6``, ``peak_force_<category>_n`` for each
+        contact category (environment, block, person, self) and ``compute_per_decision_ms``
+        (as ``<name>_median``, ``<name>_mean``), ``peak_force_<category>_n_max``,
+        ``collisions`` (episodes with a :data:`COLLISION_CATEGORIES` peak force above
         :data:`COLLISION_FORCE`) and ``setup``.
     """
     n = len(records)
@@ -81,11 +88,14 @@ def aggregate(records: Sequence[Mapping[str, Any]], setup: dict[str, Any]) -> di
     per_decision = [
         1000.0 * record["compute_time"] / max(record["decisions"], 1) for record in records
     ]
-    forces = [
-        record["peak_contact_force"]
-        for record in records
-        if math.isfinite(record["peak_contact_force"])
-    ]
+    forces = {
+        category: [
+            record[peak_force_key(category)]
+            for record in records
+            if math.isfinite(record[peak_force_key(category)])
+        ]
+        for category in CONTACT_CATEGORIES
+    }
     cell: dict[str, Any] = {
         "episodes": n,
         "successes": successes,
@@ -99,11 +109,15 @@ def aggregate(records: Sequence[Mapping[str, Any]], setup: dict[str, Any]) -> di
         ("duration_s", [record["duration"] for record in records]),
         ("path_length_m", [record["path_length"] for record in records]),
         ("mean_squared_jerk_m2_s6", [record["mean_squared_jerk"] for record in records]),
-        ("peak_contact_force_n", forces),
+        *((f"{peak_force_key(c)}_n", values) for c, values in forces.items()),
         ("compute_per_decision_ms", per_decision),
     ):
         cell[f"{name}_median"], cell[f"{name}_mean"] = median_mean(values)
-    cell["peak_contact_force_n_max"] = float(max(forces)) if forces else math.nan
-    cell["collisions"] = sum(force > COLLISION_FORCE for force in forces)
+    for category, values in forces.items():
+        cell[f"{peak_force_key(category)}_n_max"] = float(max(values)) if values else math.nan
+    cell["collisions"] = sum(
+        any(record[peak_force_key(c)] > COLLISION_FORCE for c in COLLISION_CATEGORIES)
+        for record in records
+    )
     cell["setup"] = setup
     return cell

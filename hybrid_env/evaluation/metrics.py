@@ -1,4 +1,4 @@
-"""The figures of one episode: errors, times, TCP path length and jerk, contact force."""
+"""The figures of one episode: errors, times, TCP path length and jerk, contact forces."""
 
 from __future__ import annotations
 
@@ -37,9 +37,10 @@ def episode_metrics(result: EpisodeResult, period: float = SAMPLE_PERIOD) -> dic
 
     Returns:
         ``success``, ``position_error`` (m), ``orientation_error`` (rad), ``duration``
-        (simulated s), ``compute_time`` (wall-clock s), ``peak_contact_force`` (N),
-        ``path_length`` (m), ``mean_squared_jerk`` (m²/s⁶), ``decisions`` (leaf results),
-        ``tree_status``, ``tree_reason``, ``ticks`` and ``blocks_placed``, in this order.
+        (simulated s), ``compute_time`` (wall-clock s), ``peak_force_environment``,
+        ``peak_force_block``, ``peak_force_person``, ``peak_force_self`` (N), ``path_length``
+        (m), ``mean_squared_jerk`` (m²/s⁶), ``decisions`` (leaf results), ``tree_status``,
+        ``tree_reason``, ``ticks`` and ``blocks_placed``, in this order.
     """
     positions = np.asarray(result.trajectory.positions, dtype=float).reshape(-1, 3)
     return {
@@ -48,7 +49,7 @@ def episode_metrics(result: EpisodeResult, period: float = SAMPLE_PERIOD) -> dic
         "orientation_error": result.orientation_error,
         "duration": result.duration,
         "compute_time": result.compute_time,
-        "peak_contact_force": float(result.peak_contact_force),
+        **{key: float(value) for key, value in result.peak_forces.items()},
         "path_length": path_length(positions),
         "mean_squared_jerk": mean_squared_jerk(positions, period),
         "decisions": len(result.run.log),

@@ -3,7 +3,9 @@
 :class:`EpisodeRecord` is the typed record; its JSON form (:meth:`EpisodeRecord.to_json`) is the
 line the journal of ``benchmarks.compare_strategies`` holds per episode and the entry of the
 ``episodes`` list of its JSON output. Records of earlier runs, written before the journal held
-``blocks``, ``perception_bias`` and ``checkpoint``, read with those fields' defaults.
+``blocks``, ``perception_bias`` and ``checkpoint``, read with those fields' defaults; records
+with the one ``peak_contact_force`` of all robot contacts (before the contact categories) are
+refused with a message saying so: their figure cannot be split into the categories.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from dataclasses import MISSING, dataclass, fields
 from typing import Any
 
 from hybrid_env.errors import HybridEnvError
+from hybrid_env.scene.contacts import PEAK_FORCE_KEYS
 
 KEY_FIELDS: tuple[str, ...] = ("strategy", "robot", "perception", "condition", "seed")
 """The fields that identify an episode."""
@@ -22,6 +25,9 @@ NO_BIAS: tuple[float, float, float] = (0.0, 0.0, 0.0)
 """A perception bias (m, world) of none."""
 OPTIONAL_FIELDS: tuple[str, ...] = ("error", "trajectory")
 """The fields :meth:`EpisodeRecord.to_json` leaves out when they are None."""
+SUMMED_FORCE_FIELD = "peak_contact_force"
+"""The field of records written before the contact categories: one peak over all robot
+contacts (self-collision and gripper–table included)."""
 
 
 class EpisodeRecordError(HybridEnvError, ValueError):
@@ -54,7 +60,12 @@ class EpisodeRecord:
         orientation_error: final block orientation error (rad), the worst block's.
         duration: simulated time of the episode (s).
         compute_time: wall-clock time of the episode (s).
-        peak_contact_force: largest robot contact force (N).
+        peak_force_environment: largest robot–environment contact normal force (N): table,
+            pedestal, floor, assembly-site cells.
+        peak_force_block: largest robot–block contact normal force (N), grasping included.
+        peak_force_person: largest robot–person contact normal force (N): the obstacle standing
+            for a body region (:mod:`hybrid_env.scene.person`); 0 without one.
+        peak_force_self: largest robot–robot (self-collision) contact normal force (N).
         path_length: length of the TCP path (m).
         mean_squared_jerk: mean squared jerk of the TCP path (m²/s⁶).
         decisions: behaviour-tree leaf results (or policy decisions).
@@ -78,7 +89,10 @@ class EpisodeRecord:
     orientation_error: float
     duration: float
     compute_time: float
-    peak_contact_force: float
+    peak_force_environment: float
+    peak_force_block: float
+    peak_force_person: float
+    peak_force_self: float
     path_length: float
     mean_squared_jerk: float
     decisions: int
@@ -114,6 +128,12 @@ class EpisodeRecord:
         Raises:
             EpisodeRecordError: a field missing or not a field of the record.
         """
+        if SUMMED_FORCE_FIELD in data:
+            raise EpisodeRecordError(
+                f"episode record has {SUMMED_FORCE_FIELD!r}, the one peak force of all robot "
+                f"contacts of journals written before the contact categories; it cannot be split "
+                f"into {', '.join(PEAK_FORCE_KEYS)}: run the episodes again (a new journal)"
+            )
         declared = fields(cls)
         names = {field.name for field in declared}
         unknown = sorted(set(data) - names)

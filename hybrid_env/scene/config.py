@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from hybrid_env.errors import SceneSpecError
 from hybrid_env.robot import check_robot_name
 from hybrid_env.scene.layout import check_on_table
+from hybrid_env.scene.person import PersonObstacle
 
 
 @dataclass(frozen=True)
@@ -22,6 +23,7 @@ class SceneConfig:
         assembly_position: (x, y) of the patch centre on the table (m, world).
         feeder_yaw: yaw (rad) of the blocks lying in the feeder.
         assembly_yaw: yaw (rad) of the patch; every target pose has this yaw.
+        obstacle: a fixed obstacle standing for a person's body region, or None (none).
     """
 
     robot: str = "iiwa14"
@@ -31,6 +33,7 @@ class SceneConfig:
     assembly_position: tuple[float, float] = (0.0, 0.6)
     feeder_yaw: float = -1.0
     assembly_yaw: float = 0.0
+    obstacle: PersonObstacle | None = None
 
     def __post_init__(self) -> None:
         check_robot_name(self.robot)
@@ -39,3 +42,7 @@ class SceneConfig:
         for name in ("feeder_yaw", "assembly_yaw"):
             if not math.isfinite(getattr(self, name)):
                 raise SceneSpecError(f"{name} must be a finite angle in radians")
+        if self.obstacle is not None and not isinstance(self.obstacle, PersonObstacle):
+            raise SceneSpecError(
+                f"obstacle must be a PersonObstacle or None, got {type(self.obstacle).__name__}"
+            )

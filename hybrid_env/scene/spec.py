@@ -4,7 +4,8 @@ Floor, a table with the robot mounted on a pedestal plate in its middle, a feede
 robot's right where the next block lies (the blocks still to come wait in a row behind it, along
 -x), and on its left an assembly site:
 a base plate on which the fixed cells of a Voronoi patch stand, leaving the slots that the
-robot's blocks fill. A front and a top camera.
+robot's blocks fill. A front and a top camera. Optionally a fixed obstacle standing for a
+person's body region (:mod:`.person`).
 
 Frames and units: world frame, z up, metres, radians; quaternions (w, x, y, z). The robot base
 stands at ``(0, 0, TABLE_TOP)`` with the world's orientation; the table top is the plane
@@ -21,6 +22,7 @@ from hybrid_env.errors import SceneSpecError
 from hybrid_env.robot import Robot
 from hybrid_env.scene.config import SceneConfig
 from hybrid_env.scene.layout import QUEUE_SPACING, TABLE_TOP, TABLE_X, TABLE_Y, yaw_quat
+from hybrid_env.scene.person import add_person
 from hybrid_env.scene.work_cell import ROBOT_PREFIX, Scene
 
 
@@ -212,6 +214,8 @@ def build_scene(config: SceneConfig | None = None, **overrides: object) -> Scene
     frame.attach_body(robot.spec().body("link0"), ROBOT_PREFIX, "")
     _add_feeder(spec, config, len(patch.targets))
     _add_blocks(spec, config, patch)
+    if config.obstacle is not None:
+        add_person(spec, config.obstacle)
     scene = Scene(config=config, patch=patch, robot=robot, model=spec.compile())
     scene.move_layout(scene.feeder_xy, scene.assembly_xy)
     return scene

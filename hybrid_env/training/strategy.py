@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from hybrid_env.options import TrajectoryLog
+from hybrid_env.scene.contacts import PEAK_FORCE_KEYS
 from hybrid_env.strategies import LEARNED_OPTIONS, EpisodeResult
 from hybrid_env.training.checkpoints import read_sidecar
 from hybrid_env.training.config import (
@@ -119,14 +120,14 @@ def run_learned_episode(
     obs, info = env.reset(seed=seed)
     log: list[TickRecord] = []
     low_level = TrajectoryLog()
-    peak = 0.0
+    peaks = dict.fromkeys(PEAK_FORCE_KEYS, 0.0)
     done = False
     start = time.perf_counter()
     while not done:
         action, _ = policy.model.predict(obs, deterministic=True)
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
-        peak = max(peak, float(info["peak_contact_force"]))
+        peaks = {key: max(peaks[key], float(info[key])) for key in PEAK_FORCE_KEYS}
         name = info.get("option", "action")
         log.append(
             TickRecord(len(log) + 1, name, info.get("outcome", "success"), info.get("reason", ""))
@@ -149,7 +150,7 @@ def run_learned_episode(
         orientation_error=float(info["orientation_error"]),
         duration=float(base.data.time),
         compute_time=compute_time,
-        peak_contact_force=peak,
+        peak_forces=peaks,
         run=TreeRun(status, len(log), reason, tuple(log)),
         trajectory=trajectory,
         n_blocks=1,

@@ -42,7 +42,10 @@ def _journaled(strategy: str, seed: int, success: bool) -> EpisodeRecord:
         orientation_error=0.01 if success else 0.6,
         duration=20.0,
         compute_time=5.0,
-        peak_contact_force=40.0,
+        peak_force_environment=40.0,
+        peak_force_block=20.0,
+        peak_force_person=0.0,
+        peak_force_self=0.0,
         path_length=3.0,
         mean_squared_jerk=1.0,
         decisions=10,
@@ -157,12 +160,14 @@ def test_a_crashed_episode_is_a_failure_with_its_error() -> None:
     record = failed_record(task, RuntimeError("simulator exploded"))
     assert record.success is False and "simulator exploded" in str(record.error)
     good = replace(record, success=True, position_error=0.001, orientation_error=0.01)
-    good = replace(good, duration=20.0, compute_time=5.0, peak_contact_force=40.0)
+    good = replace(good, duration=20.0, compute_time=5.0, peak_force_environment=40.0)
+    good = replace(good, peak_force_block=20.0, peak_force_person=0.0, peak_force_self=0.0)
     good = replace(good, path_length=3.0, mean_squared_jerk=1.0, decisions=10, error=None)
     cell = aggregate([good.to_json(), record.to_json()], setup={})
     assert cell["successes"] == 1 and cell["episodes"] == 2 and cell["errors"] == 1
     assert cell["position_error_mm_median"] == pytest.approx(1.0)
-    assert cell["peak_contact_force_n_max"] == pytest.approx(40.0)
+    assert cell["peak_force_environment_n_max"] == pytest.approx(40.0)
+    assert cell["peak_force_block_n_max"] == pytest.approx(20.0)
 
 
 @pytest.mark.slow

@@ -36,7 +36,10 @@ RECORD: dict[str, Any] = {
     "orientation_error": 0.004,
     "duration": 21.5,
     "compute_time": 6.25,
-    "peak_contact_force": 41.0,
+    "peak_force_environment": 41.0,
+    "peak_force_block": 22.0,
+    "peak_force_person": 0.0,
+    "peak_force_self": 0.0,
     "path_length": 3.1,
     "mean_squared_jerk": 12.5,
     "decisions": 9,
@@ -94,16 +97,21 @@ def test_episode_metrics_of_a_result() -> None:
         orientation_error=0.01,
         duration=20.0,
         compute_time=4.0,
-        peak_contact_force=np.float64(55.0),
+        peak_forces={
+            "peak_force_environment": np.float64(55.0),
+            "peak_force_block": 20.0,
+            "peak_force_person": 0.0,
+            "peak_force_self": 0.0,
+        },
         run=run,
         trajectory=SimpleNamespace(positions=positions),
         blocks_placed=1,
     )
     metrics = episode_metrics(result)  # type: ignore[arg-type]
-    assert list(metrics) == list(RECORD)[5:18]
+    assert list(metrics) == list(RECORD)[5:21]
     assert metrics["success"] is True and metrics["decisions"] == 3 and metrics["ticks"] == 7
     assert metrics["path_length"] == pytest.approx(t[-1])
-    assert type(metrics["peak_contact_force"]) is float
+    assert type(metrics["peak_force_environment"]) is float
 
 
 def test_medians_and_means_skip_non_finite_values() -> None:
@@ -146,16 +154,24 @@ def test_a_record_with_a_missing_or_unknown_field_is_refused() -> None:
         EpisodeRecord.from_json({k: v for k, v in RECORD.items() if k != "ticks"})
     with pytest.raises(EpisodeRecordError, match=r"unknown episode record fields \['colour'\]"):
         EpisodeRecord.from_json(RECORD | {"colour": "red"})
+    # a journal line written before the contact categories: refused, saying why
+    old = {k: v for k, v in RECORD.items() if not k.startswith("peak_force")}
+    with pytest.raises(EpisodeRecordError, match=r"'peak_contact_force'.*run the episodes again"):
+        EpisodeRecord.from_json(old | {"peak_contact_force": 41.0})
 
 
 def test_a_cell_aggregates_its_records() -> None:
-    failed = EpisodeRecord.from_json(RECORD | {"success": False, "peak_contact_force": 200.0})
-    records = [RECORD, failed.to_json(), RECORD | {"position_error": math.nan, "error": "E: x"}]
-    cell = aggregate(records, setup={"configurations": []})
-    assert cell["episodes"] == 3 and cell["successes"] == 2 and cell["errors"] == 1
-    assert cell["success_ci95"] == list(wilson_interval(2, 3))
+    failed = EpisodeRecord.from_json(RECORD | {"success": False, "peak_force_self": 200.0})
+    gripping = RECORD | {"peak_force_block": 400.0}
+    errored = RECORD | {"position_error": math.nan, "error": "E: x"}
+    cell = aggregate([RECORD, failed.to_json(), errored, gripping], setup={"configurations": []})
+    assert cell["episodes"] == 4 and cell["successes"] == 3 and cell["errors"] == 1
+    assert cell["success_ci95"] == list(wilson_interval(3, 4))
     assert cell["position_error_mm_median"] == pytest.approx(1.2)
-    assert cell["collisions"] == 1 and cell["peak_contact_force_n_max"] == 200.0
+    # a self-collision counts as a collision, a hard grip on the block does not
+    assert cell["collisions"] == 1 and cell["peak_force_self_n_max"] == 200.0
+    assert cell["peak_force_block_n_max"] == 400.0 and cell["peak_force_block_n_median"] == 22.0
+    assert cell["peak_force_environment_n_max"] == 41.0 and cell["peak_force_person_n_max"] == 0
     assert cell["compute_per_decision_ms_median"] == pytest.approx(1000.0 * 6.25 / 9)
     empty = aggregate([], setup={})
     assert empty["episodes"] == 0 and math.isnan(empty["success_rate"])

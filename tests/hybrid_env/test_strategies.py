@@ -17,8 +17,8 @@ def test_hybrid_assembles_with_position_only_perception_and_16cm_offsets(seed):
     assert result.position_error < 0.005 and np.degrees(result.orientation_error) < 5.0
     kinds = set(result.trajectory.kinds)
     assert {"plan", "dmp"} <= kinds
-    # impedance control keeps the contacts of a clean assembly gentle
-    assert result.peak_contact_force < 100.0
+    # impedance control keeps the contacts of a clean assembly gentle; the arm never hits itself
+    assert max(result.peak_forces.values()) < 100.0 and result.peak_forces["peak_force_self"] == 0
 
 
 @pytest.mark.slow
@@ -52,7 +52,7 @@ def test_hybrid_builds_a_three_block_patch():
     assert result.success and result.blocks_placed == 3, result.run.reason
     # every block (the worst one counts) in its slot; later ones dropped the last centimetres
     assert result.position_error < 0.005 and np.degrees(result.orientation_error) < 5.0
-    assert result.peak_contact_force < 100.0
+    assert max(result.peak_forces.values()) < 100.0
 
 
 @pytest.mark.slow
@@ -101,7 +101,7 @@ def test_a_20_newton_push_during_a_reach_is_absorbed_and_the_assembly_succeeds()
     assert push.applied == pytest.approx(20.0)
     assert result.success, result.run.reason
     # the impedance-controlled arm meets nothing hard: contacts stay those of grasping and placing
-    assert result.peak_contact_force < 60.0
+    assert max(result.peak_forces.values()) < 60.0
 
 
 @pytest.mark.slow

@@ -82,7 +82,8 @@ def test_the_learned_policy_corrects_the_calibration_bias_that_the_hybrid_misses
     assert learned["successes"] == 1
     assert learned["position_error_mm_median"] < 5.0
     assert learned["orientation_error_deg_median"] < 5.0
-    assert learned["peak_contact_force_n_max"] < 150.0
+    assert learned["peak_force_environment_n_max"] < 150.0
+    assert learned["peak_force_self_n_max"] == 0.0
     assert learned["setup"]["training_env_steps"] == 2234
     assert learned["setup"]["configurations"] == ["grasp", "assembly"]
     episode = next(e for e in document["episodes"] if e["strategy"] == "learned_options")
