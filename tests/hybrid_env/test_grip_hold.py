@@ -1,0 +1,129 @@
+"""A block held far inside its friction cone stays in the hand through a reach at the joint
+speed limit, and a pull on it slides it only near the pads' friction capacity μ·N."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from simtools import joint_pd_step, min_jerk, rotation_of, solve_ik
+
+from hybrid_env.scene import HOME_Q, Scene, build_scene
+
+SWING = 2.4
+"""Joint-1 swing (rad) from the feeder side towards the assembly side."""
+MAX_SHIFT = 1e-3
+"""Largest in-hand shift (m) of the block over the swing."""
+HELD_BELOW = 0.8
+"""Fraction of the friction capacity μ·N under which a pull leaves the block in the hand: the
+grasped faces of the Voronoi block are 4.6° from parallel, and the internal tangential forces
+of that wedge take up part of the cone (it starts to slide between 0.8 and 0.9 μ·N)."""
+SLIDES_ABOVE = 1.1
+"""Fraction of the friction capacity μ·N above which a pull slides the block."""
+
+
+def grasp_frame(scene: Scene, lift: float) -> tuple[np.ndarray, np.ndarray]:
+    """World TCP position (m) and rotation grasping block 0 in the feeder, ``lift`` m higher."""
+    block = scene.patch.blocks[scene.patch.targets[0]]
+    position, quat = scene.feeder_pose(0)
+    block_rot = rotation_of(quat)
+    yaw = block.grasp_yaw
+    rz = np.array(
+        [[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]]
+    )
+    tcp = position + block_rot @ block.grasp_point + [0, 0, lift]
+    return tcp, block_rot @ rz @ np.diag([1.0, -1.0, -1.0])
+
+
+def block_in_tcp(scene: Scene, data: mujoco.MjData) -> np.ndarray:
+    """Position (m) of block 0 in the TCP frame."""
+    rotation = data.site_xmat[scene.tcp_site].reshape(3, 3)
+    return rotation.T @ (data.xpos[scene.block_bodies[0]] - data.site_xpos[scene.tcp_site])
+
+
+def pad_normal_force(scene: Scene, data: mujoco.MjData) -> float:
+    """Sum (N) of the normal forces of the pads' contacts with block 0."""
+    force = np.zeros(6)
+    total = 0.0
+    block = scene.block_geoms[0]
+    for k in range(data.ncon):
+        geoms = data.contact.geom[k]
+        if block in geoms and np.isin(geoms, scene.pad_geoms).any():
+            mujoco.mj_contactForce(scene.model, data, k, force)
+            total += force[0]
+    return total
+
+
+@pytest.fixture(scope="module")
+def held() -> tuple[Scene, mujoco.MjData, np.ndarray]:
+    """The iiwa 14 holding block 0 15 cm above the feeder, at rest; and that configuration."""
+    scene = build_scene(robot="iiwa14")
+    data = mujoco.MjData(scene.model)
+    at, rotation = grasp_frame(scene, 0.0)
+    q_at = solve_ik(scene, at, rotation, HOME_Q)
+    q_above = solve_ik(scene, grasp_frame(scene, 0.15)[0], rotation, q_at)
+    scene.reset(data, q_at)
+    data.qpos[scene.finger_qpos] = scene.model.jnt_range[scene.model.dof_jntid[scene.finger_dof], 1]
+    mujoco.mj_forward(scene.model, data)
+    data.ctrl[scene.gripper_actuator] = 0.0
+    for _ in range(600):
+        joint_pd_step(scene, data, q_at)
+    for i in range(900):
+        joint_pd_step(scene, data, min_jerk(q_at, q_above, min(1.0, (i + 1) / 600)))
+    assert pad_normal_force(scene, data) > 15.0, "the gripper does not squeeze the block"
+    return scene, data, q_above
+
+
+def test_the_block_stays_within_1_mm_of_its_grasp_through_a_reach_at_the_speed_limit(
+    held: tuple[Scene, mujoco.MjData, np.ndarray],
+) -> None:
+    scene, data, q_above = held
+    data = mujoco.MjData(scene.model)
+    mujoco.mj_copyData(data, scene.model, held[1])
+    start = block_in_tcp(scene, data)
+    for _ in range(1000):
+        joint_pd_step(scene, data, q_above)
+    # held at rest under gravity alone the block does not creep at all
+    assert np.linalg.norm(block_in_tcp(scene, data) - start) < 1e-5
+    # a minimum-jerk swing of joint 1 peaks at 1.875 · SWING / T: the velocity limit
+    limit = scene.robot.limits.velocity[0]
+    duration = 1.875 * SWING / limit
+    goal = q_above.copy()
+    goal[0] += SWING
+    steps = int(duration / scene.model.opt.timestep)
+    shift, peak = 0.0, 0.0
+    for i in range(steps + 300):
+        joint_pd_step(scene, data, min_jerk(q_above, goal, min(1.0, (i + 1) / steps)))
+        shift = max(shift, float(np.linalg.norm(block_in_tcp(scene, data) - start)))
+        peak = max(peak, abs(float(data.qvel[scene.arm_dof[0]])))
+    assert peak == pytest.approx(limit, rel=0.1)
+    assert shift < MAX_SHIFT, f"the block moved {shift * 1e3:.2f} mm in the hand"
+
+
+@pytest.mark.parametrize(("factor", "slides"), [(HELD_BELOW, False), (SLIDES_ABOVE, True)])
+def test_a_pull_slides_the_block_only_beyond_the_friction_capacity(
+    held: tuple[Scene, mujoco.MjData, np.ndarray], factor: float, slides: bool
+) -> None:
+    """A pull along the approach axis (world down here, with gravity) of
+    ``factor`` · μ·N minus the block's weight, for 0.3 s."""
+    scene, _, q_above = held
+    data = mujoco.MjData(scene.model)
+    mujoco.mj_copyData(data, scene.model, held[1])
+    model = scene.model
+    body = scene.block_bodies[0]
+    pads = model.geom_friction[scene.pad_geoms, 0]
+    block_friction = model.geom_friction[scene.block_geoms[0], 0]
+    assert np.all(pads > block_friction), "the pads' friction is the pair's (the larger one)"
+    capacity = float(pads[0]) * pad_normal_force(scene, data)
+    weight = float(model.body_subtreemass[body]) * -float(model.opt.gravity[2])
+    start = block_in_tcp(scene, data)
+    data.xfrc_applied[body, 2] = -(factor * capacity - weight)
+    for _ in range(300):
+        joint_pd_step(scene, data, q_above)
+    shift = float(np.linalg.norm(block_in_tcp(scene, data) - start))
+    if slides:
+        assert shift > 0.01, f"the block moved only {shift * 1e3:.2f} mm"
+    else:
+        assert shift < 1e-3, f"the block moved {shift * 1e3:.2f} mm"
