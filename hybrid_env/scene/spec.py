@@ -25,9 +25,6 @@ from hybrid_env.scene.layout import QUEUE_SPACING, TABLE_TOP, TABLE_X, TABLE_Y, 
 from hybrid_env.scene.person import add_person
 from hybrid_env.scene.work_cell import ROBOT_PREFIX, Scene
 
-NOSLIP_ITERATIONS = 10
-"""Iterations of MuJoCo's noslip solver after the main solver (0 would disable it)."""
-
 
 def _look_at(position: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
     """Quaternion (w, x, y, z) of a camera at ``position`` looking at ``target``."""
@@ -48,9 +45,6 @@ def _add_world(spec: mujoco.MjSpec) -> None:
     # friction drops from about 1 cm/s to well below 1 mm/s (MuJoCo's documented remedy for slip)
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 10.0
-    # the noslip solver re-solves the friction forces without the soft-constraint regulariser:
-    # a block held under gravity alone no longer creeps at all (0.08 mm/s before)
-    spec.option.noslip_iterations = NOSLIP_ITERATIONS
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
     spec.add_texture(

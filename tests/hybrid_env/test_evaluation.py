@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from hybrid_env.evaluation import (
-    NO_BIAS,
     EpisodeRecord,
     EpisodeRecordError,
     aggregate,
@@ -134,19 +133,15 @@ def test_a_record_round_trips_its_json_exactly() -> None:
     assert json.dumps(again) == json.dumps(failed)
 
 
-def test_the_committed_results_read_as_records() -> None:
-    current = json.loads((ROOT / "docs" / "results" / "learned_bias.json").read_text())
-    for episode in current["episodes"]:
-        assert json.dumps(EpisodeRecord.from_json(episode).to_json()) == json.dumps(episode)
-    # written before the journal held the perception bias and the checkpoint
-    earlier = json.loads((ROOT / "docs" / "results" / "patch3.json").read_text())
-    for episode in earlier["episodes"]:
-        record = EpisodeRecord.from_json(episode)
-        assert record.perception_bias == NO_BIAS and record.checkpoint is None
-        assert record.to_json() == episode | {
-            "perception_bias": [0.0, 0.0, 0.0],
-            "checkpoint": None,
-        }
+def test_the_committed_results_predate_the_contact_categories_and_are_refused() -> None:
+    """The committed results hold one summed ``peak_contact_force``: every episode is refused
+    with the message that says so (their figures cannot be split into the categories)."""
+    for name in ("learned_bias.json", "patch3.json"):
+        document = json.loads((ROOT / "docs" / "results" / name).read_text())
+        assert document["episodes"]
+        for episode in document["episodes"]:
+            with pytest.raises(EpisodeRecordError, match=r"'peak_contact_force'.*again"):
+                EpisodeRecord.from_json(episode)
 
 
 def test_a_record_with_a_missing_or_unknown_field_is_refused() -> None:

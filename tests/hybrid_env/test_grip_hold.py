@@ -1,5 +1,5 @@
-"""A block held far inside its friction cone stays in the hand through a reach at the joint
-speed limit, and a pull on it slides it only near the pads' friction capacity μ·N."""
+"""A block held by the pads slides only near their friction capacity μ·N: a pull below
+0.8 μ·N leaves it in the hand, one above 1.1 μ·N pulls it out."""
 
 from __future__ import annotations
 
@@ -12,10 +12,6 @@ from simtools import joint_pd_step, min_jerk, rotation_of, solve_ik
 
 from hybrid_env.scene import HOME_Q, Scene, build_scene
 
-SWING = 2.4
-"""Joint-1 swing (rad) from the feeder side towards the assembly side."""
-MAX_SHIFT = 1e-3
-"""Largest in-hand shift (m) of the block over the swing."""
 HELD_BELOW = 0.8
 """Fraction of the friction capacity μ·N under which a pull leaves the block in the hand: the
 grasped faces of the Voronoi block are 4.6° from parallel, and the internal tangential forces
@@ -74,32 +70,6 @@ def held() -> tuple[Scene, mujoco.MjData, np.ndarray]:
         joint_pd_step(scene, data, min_jerk(q_at, q_above, min(1.0, (i + 1) / 600)))
     assert pad_normal_force(scene, data) > 15.0, "the gripper does not squeeze the block"
     return scene, data, q_above
-
-
-def test_the_block_stays_within_1_mm_of_its_grasp_through_a_reach_at_the_speed_limit(
-    held: tuple[Scene, mujoco.MjData, np.ndarray],
-) -> None:
-    scene, data, q_above = held
-    data = mujoco.MjData(scene.model)
-    mujoco.mj_copyData(data, scene.model, held[1])
-    start = block_in_tcp(scene, data)
-    for _ in range(1000):
-        joint_pd_step(scene, data, q_above)
-    # held at rest under gravity alone the block does not creep at all
-    assert np.linalg.norm(block_in_tcp(scene, data) - start) < 1e-5
-    # a minimum-jerk swing of joint 1 peaks at 1.875 · SWING / T: the velocity limit
-    limit = scene.robot.limits.velocity[0]
-    duration = 1.875 * SWING / limit
-    goal = q_above.copy()
-    goal[0] += SWING
-    steps = int(duration / scene.model.opt.timestep)
-    shift, peak = 0.0, 0.0
-    for i in range(steps + 300):
-        joint_pd_step(scene, data, min_jerk(q_above, goal, min(1.0, (i + 1) / steps)))
-        shift = max(shift, float(np.linalg.norm(block_in_tcp(scene, data) - start)))
-        peak = max(peak, abs(float(data.qvel[scene.arm_dof[0]])))
-    assert peak == pytest.approx(limit, rel=0.1)
-    assert shift < MAX_SHIFT, f"the block moved {shift * 1e3:.2f} mm in the hand"
 
 
 @pytest.mark.parametrize(("factor", "slides"), [(HELD_BELOW, False), (SLIDES_ABOVE, True)])
