@@ -38,6 +38,17 @@ def solve_ik(
     return sol.x
 
 
+def grasp_frame(scene: Scene, lift: float) -> tuple[np.ndarray, np.ndarray]:
+    """World TCP position (m) and rotation grasping block 0 in the feeder, ``lift`` m higher."""
+    block = scene.patch.blocks[scene.patch.targets[0]]
+    position, quat = scene.feeder_pose(0)
+    block_rot = rotation_of(quat)
+    yaw = block.grasp_yaw
+    rz = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+    tcp = position + block_rot @ block.grasp_point + [0, 0, lift]
+    return tcp, block_rot @ rz @ np.diag([1.0, -1.0, -1.0])
+
+
 def min_jerk(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
     """Minimum-jerk interpolation between ``q0`` and ``q1`` at normalised time ``s`` in [0, 1]."""
     return q0 + (q1 - q0) * spatial.minimum_jerk(s)

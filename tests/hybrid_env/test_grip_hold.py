@@ -3,12 +3,10 @@
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 import pytest
-from simtools import joint_pd_step, min_jerk, rotation_of, solve_ik
+from simtools import grasp_frame, joint_pd_step, min_jerk, solve_ik
 
 from hybrid_env.scene import HOME_Q, Scene, build_scene
 
@@ -18,19 +16,6 @@ grasped faces of the Voronoi block are 4.6° from parallel, and the internal tan
 of that wedge take up part of the cone (it starts to slide between 0.8 and 0.9 μ·N)."""
 SLIDES_ABOVE = 1.1
 """Fraction of the friction capacity μ·N above which a pull slides the block."""
-
-
-def grasp_frame(scene: Scene, lift: float) -> tuple[np.ndarray, np.ndarray]:
-    """World TCP position (m) and rotation grasping block 0 in the feeder, ``lift`` m higher."""
-    block = scene.patch.blocks[scene.patch.targets[0]]
-    position, quat = scene.feeder_pose(0)
-    block_rot = rotation_of(quat)
-    yaw = block.grasp_yaw
-    rz = np.array(
-        [[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]]
-    )
-    tcp = position + block_rot @ block.grasp_point + [0, 0, lift]
-    return tcp, block_rot @ rz @ np.diag([1.0, -1.0, -1.0])
 
 
 def block_in_tcp(scene: Scene, data: mujoco.MjData) -> np.ndarray:

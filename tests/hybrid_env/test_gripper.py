@@ -5,24 +5,10 @@ import math
 import mujoco
 import numpy as np
 import pytest
-from simtools import joint_pd_step, min_jerk, rotation_of, solve_ik
+from simtools import grasp_frame, joint_pd_step, min_jerk, solve_ik
 
 from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.scene import HOME_Q, build_scene
-
-
-def _grasp_frame(scene, lift: float) -> tuple[np.ndarray, np.ndarray]:
-    """World TCP position and rotation grasping block 0 in the feeder, ``lift`` m higher."""
-    block = scene.patch.blocks[scene.patch.targets[0]]
-    position, quat = scene.feeder_pose(0)
-    block_rot = rotation_of(quat)
-    yaw = block.grasp_yaw
-    rz = np.array(
-        [[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]]
-    )
-    rx_pi = np.diag([1.0, -1.0, -1.0])
-    tcp = position + block_rot @ block.grasp_point + [0, 0, lift]
-    return tcp, block_rot @ rz @ rx_pi
 
 
 def _relative_block_pose(scene, data) -> tuple[np.ndarray, np.ndarray]:
@@ -45,8 +31,8 @@ def test_closed_gripper_holds_a_block_while_the_wrist_swings(robot):
     scene = build_scene(robot=robot, block_seed=2)
     data = mujoco.MjData(scene.model)
     scene.reset(data)
-    above, rot = _grasp_frame(scene, lift=0.1)
-    at, _ = _grasp_frame(scene, lift=0.0)
+    above, rot = grasp_frame(scene, lift=0.1)
+    at, _ = grasp_frame(scene, lift=0.0)
     q_above = solve_ik(scene, above, rot, HOME_Q)
     q_at = solve_ik(scene, at, rot, q_above)
     _run(scene, data, HOME_Q, q_above, 1.5, gripper=1.0)
