@@ -5,6 +5,8 @@ import torch
 
 # headless rendering for every test; must be set before mujoco is first imported
 os.environ.setdefault("MUJOCO_GL", "egl")
+# a local Ray instance (or cluster) binds the loopback interface only; read when ray is imported
+os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
 
 
 @pytest.fixture(autouse=True)

@@ -20,7 +20,9 @@ An example (version 1); the fields, their bounds and their defaults are those of
     max_episode_steps: 20                # TimeLimit in env steps (default: the registered one)
     observation_keys: [stage]            # the observation entries the policy sees (default: all)
     n_envs: 2                            # parallel training envs
-    vec_env: subproc                     # subproc (one process each) | dummy
+    vec_env: subproc                     # subproc (one process each) | ray | dummy
+    ray_address: 127.0.0.1:6379          # vec_env: ray only (default: RAY_ADDRESS, else local)
+    ray_num_cpus: 1                      # vec_env: ray only: CPUs reserved per env actor
     seed: 0                              # model and env seeds (env i: seed + i)
     budget: {timesteps: 6000, wall_clock_s: 1800}
     policy: {net_arch: [64, 64], activation_fn: tanh}
@@ -31,6 +33,8 @@ An example (version 1); the fields, their bounds and their defaults are those of
     output: runs                         # where run folders go
 
 Env steps count every env's steps: with ``n_envs: 2`` one vectorised step is two env steps.
+With ``vec_env: ray`` every env lives in a Ray actor, on any node of the cluster
+(:mod:`~hybrid_env.training.ray_vec_env`).
 """
 
 from __future__ import annotations
@@ -40,10 +44,18 @@ import inspect
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import Field, PrivateAttr, ValidationInfo, field_validator, with_config
+from pydantic import (
+    Field,
+    PrivateAttr,
+    StringConstraints,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+    with_config,
+)
 from typing_extensions import TypedDict
 
 from hybrid_env.errors import (
@@ -56,7 +68,9 @@ from hybrid_env.errors import (
     UnknownHyperparameterError,
 )
 from hybrid_env.training.activations import ActivationName
+from hybrid_env.training.ray_vec_env import ADDRESS_PATTERN
 from skills.schema import STRICT, Issue, PathText, StrictModel, validate
+from skills.schema_types import Accepts
 
 OPTIONS_ENV = "hybrid_env/IiwaBlockAssemblyOptions-v0"
 LOW_LEVEL_ENV = "hybrid_env/IiwaBlockAssembly-v0"
@@ -88,6 +102,12 @@ RESERVED_HYPERPARAMETERS: frozenset[str] = frozenset(
     }
 )
 """Constructor arguments that the config sets elsewhere or that YAML cannot express."""
+RayAddress = Annotated[
+    str,
+    StringConstraints(pattern=ADDRESS_PATTERN),
+    Accepts("auto, local, HOST:PORT or ray://HOST:PORT"),
+]
+"""A Ray cluster's address (see :func:`hybrid_env.training.ray_vec_env.connect`)."""
 
 
 class Budget(StrictModel, frozen=True):
@@ -149,6 +169,8 @@ class TrainConfig(StrictModel, frozen=True):
         max_episode_steps: the TimeLimit in env steps (None: the registered one).
         observation_keys: the observation entries the policy sees (None: all).
         n_envs, vec_env, seed: the parallel training envs, their kind and the first seed.
+        ray_address, ray_num_cpus: with ``vec_env: ray``, the cluster (None: ``RAY_ADDRESS``,
+            else a local instance) and the CPUs reserved for each env's actor.
         budget, evaluation, checkpoint: see their classes.
         policy, hyperparameters: the policy's and the algorithm's constructor arguments.
         her_settings: hindsight experience replay (None: none); :attr:`her` as a dict.
@@ -164,7 +186,9 @@ class TrainConfig(StrictModel, frozen=True):
     max_episode_steps: int | None = Field(None, ge=1)
     observation_keys: tuple[ObservationKey, ...] | None = Field(None, min_length=1, strict=False)
     n_envs: int = Field(1, ge=1)
-    vec_env: Literal["subproc", "dummy"] = "subproc"
+    vec_env: Literal["subproc", "ray", "dummy"] = "subproc"
+    ray_address: RayAddress | None = None
+    ray_num_cpus: float = Field(1.0, gt=0)
     seed: int = Field(0, ge=0)
     budget: Budget
     policy: PolicyKwargs = Field(default_factory=dict)
@@ -200,6 +224,16 @@ class TrainConfig(StrictModel, frozen=True):
     def is_goal_env(self) -> bool:
         """Whether the env is goal-conditioned with a vectorised ``compute_reward`` (HER)."""
         return self.env == LOW_LEVEL_ENV
+
+    @model_validator(mode="after")
+    def _ray_settings_need_ray(self) -> TrainConfig:
+        settings = sorted({"ray_address", "ray_num_cpus"} & self.model_fields_set)
+        if settings and self.vec_env != "ray":
+            raise IncompatibleConfigError(
+                f"has {', '.join(settings)}, a setting of vec_env: ray, "
+                f"but vec_env is {self.vec_env}"
+            )
+        return self
 
     @field_validator("env_kwargs")
     @classmethod

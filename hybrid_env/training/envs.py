@@ -5,7 +5,8 @@ Every env is ``gymnasium.make(config.env, max_episode_steps=..., **env_kwargs)``
 ``FilterObservation`` to ``observation_keys`` (if set), then SB3's ``Monitor``. In a worker
 process of its own (``SubprocVecEnv``) each env also seeds OMPL's process-wide random number
 generator, so that its plans repeat (see :func:`skills.planning.seed_ompl`), and ignores SIGINT:
-a Ctrl-C is the main process's to handle (:mod:`~hybrid_env.training.interrupts`).
+a Ctrl-C is the main process's to handle (:mod:`~hybrid_env.training.interrupts`). So does each
+env in a Ray actor of its own (:class:`~hybrid_env.training.ray_vec_env.RayVecEnv`).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 import hybrid_env  # noqa: F401  (registers the env ids)
 from hybrid_env.training.config import TrainConfig
 from hybrid_env.training.interrupts import ignore_interrupts, start_fork_server
+from hybrid_env.training.ray_vec_env import RayVecEnv
 
 START_METHOD = "forkserver"
 """How ``SubprocVecEnv`` starts its workers (SB3's default on Linux), named so that the fork
@@ -71,14 +73,17 @@ def env_factory(config: TrainConfig, planner_seed: int | None) -> Callable[[], g
 
 
 def make_vec_env(config: TrainConfig, n_envs: int, seed: int) -> VecEnv:
-    """``n_envs`` envs of ``config`` (``SubprocVecEnv`` or ``DummyVecEnv`` as configured),
-    seeded ``seed``, ``seed + 1``, ... at their first reset."""
-    if config.vec_env == "subproc":
+    """``n_envs`` envs of ``config`` (``SubprocVecEnv``, ``RayVecEnv`` or ``DummyVecEnv`` as
+    configured), seeded ``seed``, ``seed + 1``, ... at their first reset."""
+    if config.vec_env == "dummy":
+        envs: VecEnv = DummyVecEnv([env_factory(config, None) for _ in range(n_envs)])
+    else:
         # OMPL turns a seed of 0 into 1: planner seeds start at 1
         factories = [env_factory(config, seed + i + 1) for i in range(n_envs)]
-        start_fork_server(WORKER_MODULES)
-        envs: VecEnv = SubprocVecEnv(factories, start_method=START_METHOD)
-    else:
-        envs = DummyVecEnv([env_factory(config, None) for _ in range(n_envs)])
+        if config.vec_env == "ray":
+            envs = RayVecEnv(factories, config.ray_num_cpus, config.ray_address)
+        else:
+            start_fork_server(WORKER_MODULES)
+            envs = SubprocVecEnv(factories, start_method=START_METHOD)
     envs.seed(seed)
     return envs

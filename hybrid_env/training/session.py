@@ -9,10 +9,11 @@ without a stored replay buffer (``checkpoint.replay_buffer: false``) fills a fre
 ``learning_starts`` env steps before it trains again.
 
 Everything is checked before the first file is written: the config (when loaded), one env built
-in this process, the checkpoint to resume (:func:`~.checkpoints.check_checkpoint`), then the run
-folder (created, and ``config.yaml`` written into it). From then on SIGINT (Ctrl-C) and SIGTERM
-stop the run at its next env step (:mod:`~hybrid_env.training.interrupts`), with a checkpoint of
-that step written as a periodic one is; the result says which signal stopped it.
+in this process, the Ray cluster with ``vec_env: ray`` (:func:`~.ray_vec_env.connect`), the
+checkpoint to resume (:func:`~.checkpoints.check_checkpoint`), then the run folder (created,
+and ``config.yaml`` written into it). From then on SIGINT (Ctrl-C) and SIGTERM stop the run at
+its next env step (:mod:`~hybrid_env.training.interrupts`), with a checkpoint of that step
+written as a periodic one is; the result says which signal stopped it.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ from hybrid_env.training.config import TrainConfig, algorithm_class
 from hybrid_env.training.curves import CurvePoint, LearningCurve, plot_curves
 from hybrid_env.training.envs import make_env, make_vec_env
 from hybrid_env.training.interrupts import StopRequest
+from hybrid_env.training.ray_vec_env import connect
 from skills.fileio import atomic_write_text
 
 
@@ -139,9 +141,12 @@ def train(
         CheckpointError: ``resume`` names no usable checkpoint.
         RunFolderError: the run folder cannot be written.
         HybridEnvError: an env argument is invalid (raised by the env, before training).
+        RayConnectionError: with ``vec_env: ray``, the cluster cannot be reached.
     """
     torch.set_num_threads(torch_threads)
     observation_space, action_space = check_env(config)
+    if config.vec_env == "ray":
+        connect(config.ray_address)
     checkpoint = None
     if resume is not None:
         checkpoint = resolve_resume(config, resume, observation_space, action_space)
