@@ -167,13 +167,13 @@ def test_an_unreachable_or_malformed_address_is_refused_before_training(
 
 
 def _tiny(output: Path, steps: int, **extra) -> dict:
-    """Overrides of the SAC config for a run of ``steps`` env steps on Ray (two training envs,
-    checkpoints and evaluations every 48 steps)."""
+    """Overrides of the SAC config for a run of ``steps`` env steps on Ray (one training and
+    one evaluation env, each an actor; checkpoints and evaluations every 48 steps)."""
     return {
         "max_episode_steps": EPISODE,
         "vec_env": "ray",
         "ray_num_cpus": 0.5,
-        "n_envs": N_ENVS,
+        "n_envs": 1,
         "hyperparameters": {"buffer_size": 2000, "learning_starts": 24, "batch_size": 16},
         "budget": {"timesteps": steps, "wall_clock_s": None},
         "evaluation": {"every_steps": 48, "episodes": 1, "n_envs": 1},
