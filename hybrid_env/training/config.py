@@ -68,7 +68,6 @@ from hybrid_env.errors import (
     UnknownHyperparameterError,
 )
 from hybrid_env.training.activations import ActivationName
-from hybrid_env.training.ray_vec_env import ADDRESS_PATTERN
 from skills.schema import STRICT, Issue, PathText, StrictModel, validate
 from skills.schema_types import Accepts
 
@@ -102,6 +101,9 @@ RESERVED_HYPERPARAMETERS: frozenset[str] = frozenset(
     }
 )
 """Constructor arguments that the config sets elsewhere or that YAML cannot express."""
+ADDRESS_PATTERN = r"^(auto|local|(ray://)?[A-Za-z0-9_.\-]+:[0-9]{1,5})$"
+"""The Ray addresses accepted: ``auto`` (the cluster this machine belongs to), ``local`` (a new
+local instance), ``HOST:PORT`` (a head node's GCS) or ``ray://HOST:PORT`` (Ray Client)."""
 RayAddress = Annotated[
     str,
     StringConstraints(pattern=ADDRESS_PATTERN),

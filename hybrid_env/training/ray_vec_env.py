@@ -38,10 +38,8 @@ from stable_baselines3.common.vec_env.patch_gym import _patch_env
 from stable_baselines3.common.vec_env.subproc_vec_env import _stack_obs
 
 from hybrid_env.errors import HybridEnvError
+from hybrid_env.training.config import ADDRESS_PATTERN
 
-ADDRESS_PATTERN = r"^(auto|local|(ray://)?[A-Za-z0-9_.\-]+:[0-9]{1,5})$"
-"""The Ray addresses accepted: ``auto`` (the cluster this machine belongs to), ``local`` (a new
-local instance), ``HOST:PORT`` (a head node's GCS) or ``ray://HOST:PORT`` (Ray Client)."""
 ADDRESS_VARIABLE = "RAY_ADDRESS"
 """The environment variable naming the cluster when the config names none."""
 CONNECT_TIMEOUT_S = 5.0

@@ -145,7 +145,7 @@ def train(
     """
     torch.set_num_threads(torch_threads)
     observation_space, action_space = check_env(config)
-    if config.vec_env == "ray":
+    if config.vec_env == "ray":  # before StopRequest: ray.init sets a SIGTERM handler of its own
         connect(config.ray_address)
     checkpoint = None
     if resume is not None:
