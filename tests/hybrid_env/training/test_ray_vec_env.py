@@ -6,6 +6,7 @@ through auto-resets must equal ``DummyVecEnv``'s to 1e-12. The last test kills a
 """
 
 import os
+import shutil
 import signal
 import socket
 import tempfile
@@ -53,6 +54,7 @@ def local_ray():
     ray.init(address="local", num_cpus=4, include_dashboard=False, _temp_dir=folder)
     yield ray.get_runtime_context().gcs_address
     ray.shutdown()
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 @pytest.fixture(scope="module")
