@@ -4,9 +4,10 @@ The fine option of the published system: the DMP starts from the measured TCP po
 toward the perceived goal position with the demonstrated goal orientation (a position-only
 perception gives no orientation, and the DMP keeps the one it learnt). It is integrated at every
 1 ms physics step; phase stopping slows the phase when the TCP lags the reference (a person
-holding the arm, a contact). Its pose and twist are the controller's reference and feed-forward.
-The run ends when the phase has decayed and the TCP is within tolerance of the goal, or at a
-time-out.
+holding the arm, a contact). Its pose and twist are the controller's reference and feed-forward,
+set through the env's reference guard. The run ends when the phase has decayed and the TCP is
+within tolerance of the goal, at a time-out, or when the guard has held the reference back for
+its ``hold_time`` (a goal the arm cannot reach: it has pressed with a bounded force).
 
 Frames and units: world frame; metres, radians, seconds; quaternions (w, x, y, z).
 """
@@ -121,7 +122,7 @@ class DMPFollower:
             self.state = state
             twist[:3] = state.velocity
             twist[3:] = state.angular_velocity
-            sim.controller.set_reference(state.position, state.quaternion, twist)
+            sim.set_reference(state.position, state.quaternion, twist)
             sim.physics_step()
             self._position, self._quat = tcp_pose(sim)
             i = self._count
@@ -133,6 +134,8 @@ class DMPFollower:
             self._count = i + 1
             if sim.sim_unstable:
                 self._finish(False, "the simulation became unstable")
+            elif sim.guard.exceeded:
+                self._finish(False, sim.guard.reason)
             elif state.phase < 0.01 and self._errors()[0] < self.position_tolerance:
                 p_err, o_err = self._errors()
                 if o_err < self.orientation_tolerance:
@@ -156,7 +159,7 @@ class DMPFollower:
 
     def _finish(self, success: bool, reason: str) -> None:
         self.done = True
-        self.sim.controller.set_reference(self._position, self._quat)
+        self.sim.set_reference(self._position, self._quat)
         p_err, o_err = self._errors()
         count = self._count
         self.outcome = FineOutcome(

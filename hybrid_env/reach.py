@@ -25,6 +25,11 @@ the path has been followed and holds the goal configuration while the joints set
 ``scripts.move_to`` asks, to reach any stored configuration, a taught one included); the
 default ``hold="path"`` keeps the controller that followed the path, as the options' reaches do.
 
+The reference goes through the env's reference guard (:mod:`hybrid_env.control.guard`); on
+the joint-space path the guard judges the path's TCP pose and, while it holds that back, the
+joint reference waits at the last sample it passed. A reach whose reference the guard has held
+back for its ``hold_time`` fails with the guard's reason.
+
 Frames and units: world frame; metres, radians, seconds; quaternions (w, x, y, z).
 """
 
@@ -39,6 +44,7 @@ import pinocchio as pin
 
 from hybrid_env.control import CartesianImpedanceController, ControlLoop, JointImpedanceController
 from hybrid_env.control.errors import check_choice
+from hybrid_env.control.guard import GuardedReference, ReferenceGuard
 from hybrid_env.scene import Scene
 from skills.planning import TimedPath
 
@@ -50,10 +56,17 @@ class ArmSimulation(Protocol):
     data: mujoco.MjData
     controller: CartesianImpedanceController
     loop: ControlLoop
+    guard: ReferenceGuard
 
     @property
     def sim_unstable(self) -> bool:
         """Whether the simulation became unstable."""
+        ...
+
+    def set_reference(
+        self, position: np.ndarray, quaternion: np.ndarray, twist: np.ndarray | None = None
+    ) -> GuardedReference:
+        """Set the controller's reference through :attr:`guard`."""
         ...
 
     def physics_step(self) -> None:
@@ -189,6 +202,7 @@ class TrajectoryFollower:
         if self.joint_space:
             self._joint = JointImpedanceController(robot.model, stiffness=JOINT_STIFFNESS)
             sim.loop.switch(self._joint, sim.data)
+        self._passed = 0
         self._holder: JointImpedanceController | None = None
         if hold == "joint" and self._joint is None:
             self._holder = JointImpedanceController(robot.model, stiffness=JOINT_STIFFNESS)
@@ -208,10 +222,9 @@ class TrajectoryFollower:
                 self._joint, self._holder = self._holder, None
                 sim.loop.switch(self._joint, data)
             if self._joint is not None:
-                moving = i < path_length
-                self._joint.set_reference(self._q_ref[k], self._qd_ref[k] if moving else None)
+                self._joint_reference(k, i < path_length)
             else:
-                controller.set_reference(
+                sim.set_reference(
                     self._positions[k], self._quats[k], self._twists[k] if i < path_length else zero
                 )
                 controller.set_nullspace(configuration=self._q_ref[k])
@@ -223,6 +236,8 @@ class TrajectoryFollower:
             self._peak = max(self._peak, float(np.max(np.abs(qd) / self._velocity_limit)))
             if sim.sim_unstable:
                 self._finish(False, "the simulation became unstable")
+            elif sim.guard.exceeded:
+                self._finish(False, sim.guard.reason)
             elif i >= path_length - 1:
                 error = float(np.max(np.abs(q - self._goal)))
                 if error < self.tolerance and float(np.max(np.abs(qd))) < SETTLED_SPEED:
@@ -234,6 +249,18 @@ class TrajectoryFollower:
                         f"{self.settle_timeout} s after the path ended (error {error:.4f} rad)",
                     )
         return self.outcome
+
+    def _joint_reference(self, k: int, moving: bool) -> None:
+        """Set the joint controller's reference to path sample ``k``, unless the guard holds
+        the sample's TCP pose back: then it stays at the last sample the guard passed (the
+        guarded pose goes to the idle Cartesian controller, which a switch resets)."""
+        assert self._joint is not None
+        self.sim.set_reference(self._positions[k], self._quats[k])
+        if not self.sim.guard.limiting:
+            self._passed = k
+        held = self._passed != k
+        qd = self._qd_ref[k] if moving and not held else None
+        self._joint.set_reference(self._q_ref[self._passed], qd)
 
     def _finish(self, success: bool, reason: str) -> None:
         self.done = True

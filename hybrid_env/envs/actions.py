@@ -1,9 +1,9 @@
 """The low-level env's action: what it does to the impedance reference, the gripper and the gains.
 
-An action moves the controller's reference pose by at most :data:`MAX_POSITION_STEP` and
-:data:`MAX_ROTATION_STEP` per env step, commands the gripper and, in the ``"variable"``
-impedance mode, sets the stiffness and damping ratios (see the action table of
-:class:`~hybrid_env.envs.assembly.IiwaBlockAssemblyEnv`).
+An action moves the controller's desired reference pose by at most :data:`MAX_POSITION_STEP`
+and :data:`MAX_ROTATION_STEP` per env step (the env's reference guard then bounds it), commands
+the gripper and, in the ``"variable"`` impedance mode, sets the stiffness and damping ratios
+(see the action table of :class:`~hybrid_env.envs.assembly.IiwaBlockAssemblyEnv`).
 
 Frames and units: world frame; metres, radians; quaternions (w, x, y, z).
 """
@@ -14,7 +14,6 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from hybrid_env.scene import TABLE_TOP
 from skills import spatial as quat
 
 MAX_POSITION_STEP = 0.02
@@ -22,13 +21,6 @@ MAX_POSITION_STEP = 0.02
 
 MAX_ROTATION_STEP = 0.1
 """Largest change (rad) of the reference orientation per env step (axis-angle norm 1.0)."""
-
-MAX_REFERENCE_LEAD = 0.05
-"""Farthest (m) the reference position may run ahead of the TCP (anti-windup)."""
-
-WORKSPACE_LOW = np.array([-0.6, -0.9, TABLE_TOP + 0.015])
-WORKSPACE_HIGH = np.array([0.7, 0.9, TABLE_TOP + 0.6])
-"""Box (m, world) that bounds the reference position."""
 
 ENV_START_STIFFNESS = np.array([800.0, 800.0, 800.0, 60.0, 60.0, 60.0])
 """Default of the env's ``stiffness``: the Cartesian stiffness every episode starts with, kept
@@ -68,20 +60,17 @@ def checked_action(action: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     return np.clip(action, -1.0, 1.0)
 
 
-def moved_reference(
-    ref_pos: np.ndarray, ref_quat: np.ndarray, tcp: np.ndarray, action: np.ndarray
+def stepped_reference(
+    ref_pos: np.ndarray, ref_quat: np.ndarray, action: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The reference pose after ``action`` (clipped): position (m) and quaternion (w, x, y, z).
+    """The desired reference after ``action`` (clipped): position (m) and quaternion (w, x, y, z).
 
-    The position moves by ``MAX_POSITION_STEP · action[:3]`` within the workspace box and at most
-    :data:`MAX_REFERENCE_LEAD` from the TCP position ``tcp`` (m); the orientation turns by the
-    world-frame rotation vector ``MAX_ROTATION_STEP · action[3:6]``.
+    The position moves by ``MAX_POSITION_STEP · action[:3]``, the orientation turns by the
+    world-frame rotation vector ``MAX_ROTATION_STEP · action[3:6]``. The env's
+    :class:`~hybrid_env.control.guard.ReferenceGuard` then keeps it within the workspace box and
+    at most :data:`~hybrid_env.control.guard.MAX_REFERENCE_LEAD` ahead of the TCP.
     """
-    target = np.clip(ref_pos + MAX_POSITION_STEP * action[:3], WORKSPACE_LOW, WORKSPACE_HIGH)
-    lead = target - tcp
-    distance = float(np.linalg.norm(lead))
-    if distance > MAX_REFERENCE_LEAD:
-        target = tcp + lead * (MAX_REFERENCE_LEAD / distance)
+    target = ref_pos + MAX_POSITION_STEP * action[:3]
     rotation = MAX_ROTATION_STEP * action[3:6]
     angle = float(np.linalg.norm(rotation))
     if angle > MIN_ROTATION:

@@ -10,14 +10,8 @@ import numpy as np
 import pinocchio as pin
 
 from hybrid_env.control import CartesianImpedanceController, ControlLoop, FilterFactors
-from hybrid_env.envs.actions import (
-    ENV_START_STIFFNESS,
-    action_space,
-    checked_action,
-    commanded_impedance,
-    gripper_command,
-    moved_reference,
-)
+from hybrid_env.control.guard import GuardLimits, ReferenceGuard
+from hybrid_env.envs.actions import ENV_START_STIFFNESS, action_space
 from hybrid_env.envs.arguments import (
     RENDER_MODES,
     check_choices,
@@ -29,6 +23,7 @@ from hybrid_env.envs.episode import EpisodeGuard
 from hybrid_env.envs.info import step_info
 from hybrid_env.envs.monitor import SimulationMonitor
 from hybrid_env.envs.observation import Observer, observation_space
+from hybrid_env.envs.reference import GuardedReferenceInput, guard_limits
 from hybrid_env.envs.rendering import EnvRenderer
 from hybrid_env.envs.rewards import compute_reward, is_success
 from hybrid_env.perception import PerceivedPose, Perception
@@ -41,7 +36,9 @@ NULLSPACE_FILTER = 0.1
 """Per-cycle filter factor of the controller's nullspace target (a 10 ms time constant)."""
 
 
-class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.ndarray]):
+class IiwaBlockAssemblyEnv(
+    GuardedReferenceInput, FaithfulCopies, gym.Env[dict[str, np.ndarray], np.ndarray]
+):
     """KUKA LBR iiwa block assembly through a Cartesian impedance controller.
 
     ## Description
@@ -63,8 +60,9 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
     | 13-18 | (variable) damping ratios, linear in [0.5, 2.0] | — |
 
     Out-of-range actions are clipped; NaN or infinite actions raise ``ValueError`` before they
-    reach the simulator. The reference position stays within a workspace box over the table and
-    at most 5 cm ahead of the TCP.
+    reach the simulator. The reference goes through the env's reference guard (``guard``, as
+    every skill's :meth:`set_reference`): within a workspace box over the table, at most 5 cm
+    and 0.5 rad ahead of the TCP, at most 150 N and 30 N·m of stiffness wrench per axis.
 
     ## Observation space
     ``Dict`` with ``observation`` (49,), ``achieved_goal`` (7,) and ``desired_goal`` (7,),
@@ -124,7 +122,8 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
     ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"), ``control_freq`` (Hz;
     1 / control_freq must be a whole number of 1 ms physics steps), ``impedance_mode``
     ("fixed" | "variable"), ``stiffness`` (6, fixed mode), ``render_mode`` ("human",
-    "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top").
+    "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top"),
+    ``reference_guard`` (a :class:`~hybrid_env.control.guard.GuardLimits` or its fields).
 
     ## Version history
     * v0: initial version.
@@ -151,6 +150,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         width: int = 480,
         height: int = 480,
         camera: str = "front",
+        reference_guard: GuardLimits | dict[str, Any] | None = None,
     ) -> None:
         check_choices(reward_type, impedance_mode, render_mode, camera, width, height)
         self.scene: Scene = build_scene(
@@ -167,6 +167,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         self.reward_type = reward_type
         self.impedance_mode = impedance_mode
         self.stiffness = np.asarray(stiffness, dtype=float)
+        self.guard = ReferenceGuard(guard_limits(reference_guard))
         # the nullspace target follows streamed joint paths (reach option), so it is filtered
         # as fast as the reference (10 ms) rather than the controller's cautious default
         self.controller = CartesianImpedanceController(
@@ -174,6 +175,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
             self.scene.robot.tcp_frame,
             stiffness=self.stiffness,
             filters=FilterFactors(nullspace=NULLSPACE_FILTER),
+            max_wrench=self.guard.limits.max_wrench,
         )
         self.loop = ControlLoop(self.scene, self.controller)
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
@@ -257,6 +259,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         self._ref_pos = self.data.site_xpos[self.scene.tcp_site].copy()
         mujoco.mju_mat2Quat(self._ref_quat, self.data.site_xmat[self.scene.tcp_site])
         self._current = 0
+        self.guard.reset()
         self._monitor.start_episode()
 
     def before_substep(self) -> None:
@@ -383,15 +386,3 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
     def close(self) -> None:
         """Release the renderer and the viewer."""
         self.renderer.close()
-
-    # ------------------------------------------------------------------ internals
-    def _apply_action(self, action: np.ndarray) -> None:
-        action = checked_action(action, self.action_space.shape)
-        tcp = self.data.site_xpos[self.scene.tcp_site]
-        self._ref_pos, self._ref_quat = moved_reference(self._ref_pos, self._ref_quat, tcp, action)
-        self.controller.set_reference(self._ref_pos, self._ref_quat)
-        self.data.ctrl[self.scene.gripper_actuator] = gripper_command(action)
-        if self.impedance_mode == "variable":
-            stiffness, damping = commanded_impedance(action)
-            self.controller.set_stiffness(stiffness)
-            self.controller.set_damping_ratio(damping)

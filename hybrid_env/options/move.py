@@ -37,7 +37,8 @@ class MoveOption(SimulatedOption):
     """A straight Cartesian move of the TCP to a pose (minimum jerk).
 
     The move takes the distance over :data:`MOVE_SPEED`, at least :data:`MIN_MOVE_DURATION`,
-    and fails when the TCP is not within the tolerance :data:`MOVE_SETTLE_TIME` after that.
+    and fails when the TCP is not within the tolerance :data:`MOVE_SETTLE_TIME` after that, or
+    when the env's reference guard has held its reference back for the guard's ``hold_time``.
 
     Args:
         robot: the robot.
@@ -100,11 +101,11 @@ class MoveOption(SimulatedOption):
         for _ in range(self.steps_per_tick):
             s = min(1.0, self._elapsed * robot.dt / self._duration)
             blend = float(quat.minimum_jerk(s))
-            robot.controller.set_reference(
-                self._start + blend * (self.target - self._start), self._quat
-            )
+            robot.set_reference(self._start + blend * (self.target - self._start), self._quat)
             robot.physics_step()
             self._elapsed += 1
+            if robot.guard.exceeded:
+                return OptionResult.failure(f"{self.name}: {robot.guard.reason}")
         error = float(np.linalg.norm(robot.data.site_xpos[robot.scene.tcp_site] - self.target))
         if self._elapsed * robot.dt >= self._duration and error < self.tolerance:
             return OptionResult.success(f"{self.name}: within {error * 1e3:.1f} mm")

@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 
 from hybrid_env.collision import WorkCellChecker
+from hybrid_env.control.guard import GuardedReference
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.envs.rewards import is_success
 from hybrid_env.fine import tcp_pose
@@ -108,6 +109,7 @@ class SimulatedRobot:
         self.data = env.data
         self.controller = env.controller
         self.loop = env.loop
+        self.guard = env.guard
         self.dt = env.model.opt.timestep
         robot = self.scene.robot
         self.checker = WorkCellChecker(self.scene)
@@ -132,6 +134,13 @@ class SimulatedRobot:
     def sim_unstable(self) -> bool:
         """Whether the simulation became unstable."""
         return self.env.sim_unstable
+
+    def set_reference(
+        self, position: np.ndarray, quaternion: np.ndarray, twist: np.ndarray | None = None
+    ) -> GuardedReference:
+        """Set the controller's reference through the env's guard (see
+        :meth:`~hybrid_env.envs.assembly.IiwaBlockAssemblyEnv.set_reference`)."""
+        return self.env.set_reference(position, quaternion, twist)
 
     def physics_step(self) -> None:
         """One physics step of the env, logging the TCP every 10 ms."""
@@ -229,7 +238,7 @@ class SimulatedRobot:
 
     def hold_here(self) -> None:
         """Make the current TCP pose the reference (the robot stops where it is)."""
-        self.controller.set_reference(*tcp_pose(self))
+        self.set_reference(*tcp_pose(self))
 
     def plan(self, goal: np.ndarray) -> Any:
         """Plan from the current joints to ``goal`` (rad) in the current scene (holding the

@@ -127,7 +127,7 @@ def run_episode(
             profile, rate = float(spatial.minimum_jerk(s)), float(spatial.minimum_jerk_rate(s))
             twist[2] = task.lift * rate / task.lift_time if i < lift_steps else 0.0
             reference = held_position + np.array([0.0, 0.0, task.lift * profile])
-            sim.controller.set_reference(reference, held_quat, twist)
+            sim.set_reference(reference, held_quat, twist)
             sim.physics_step()
             if sim.sim_unstable:
                 break

@@ -1,0 +1,305 @@
+"""The one guarded path from a skill's desired reference to the Cartesian impedance controller.
+
+Every skill (the DMP follower, the path follower, the straight move, the low-level env's RL
+actions) hands its desired reference pose to a :class:`ReferenceGuard` before the controller
+sees it. Given the desired pose ``(p_d, q_d)`` and the measured TCP pose ``(p, q)`` the guard
+
+1. keeps the reference position inside the workspace box (nothing below the table top plus a
+   margin): :math:`p_w = \\mathrm{clip}(p_d, low, high)`;
+2. bounds the lead :math:`l = p_w - p` by scaling it, direction kept, by
+   :math:`s = \\min(1, L / |l|, \\min_i F_i / (K_i |l_i|))`: the lead limit ``L`` and the force
+   limit ``F`` that the stiffness ``K`` may produce (:math:`K_i |l_i| ≤ F_i`, the part of the
+   controller's wrench limit ``max_wrench`` that the lead sets);
+3. bounds the rotation lead :math:`r` (the world-frame rotation vector of :math:`q_d ⊗ q^{-1}`,
+   as the controller's pose error) by the angle limit and the torque limit alike.
+
+A held-back reference is passed without its feed-forward twist (the damping term would push on
+where the reference no longer goes). The guard reports which constraint limits it now
+(:class:`Limitation`: its name, the desired value and the limit), for how long it has limited
+without a break, and the pressing wrench estimate :math:`K ⊙ (l, r)` (N, N·m) of the clamped
+lead. A skill whose reference has been held back for longer than ``hold_time`` fails with
+:attr:`ReferenceGuard.reason`.
+
+Frames and units: world frame; metres, radians, seconds, N, N·m; quaternions (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Annotated
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from hybrid_env.control.errors import GainError
+from hybrid_env.control.impedance import CartesianImpedanceController
+from hybrid_env.scene.layout import TABLE_TOP
+from skills import spatial
+from skills.schema import StrictModel
+
+MAX_REFERENCE_LEAD = 0.05
+"""Default farthest (m) the reference position may run ahead of the measured TCP."""
+MAX_ROTATION_LEAD = 0.5
+"""Default largest angle (rad) between the reference and the measured TCP orientation."""
+MAX_FORCE = 150.0
+"""Default largest force (N) per world axis that the stiffness may make of the lead."""
+MAX_TORQUE = 30.0
+"""Default largest torque (N·m) per world axis that the rotational stiffness may make."""
+WORKSPACE_MARGIN = 0.015
+"""Height (m) above the table top of the lowest reference position."""
+WORKSPACE_LOW = [-0.6, -0.9, TABLE_TOP + WORKSPACE_MARGIN]
+WORKSPACE_HIGH = [0.7, 0.9, TABLE_TOP + 0.6]
+"""Default box (m, world) that bounds the reference position."""
+HOLD_TIME = 0.5
+"""Default time (s) a skill's reference may be held back without a break before it fails."""
+INSIDE = 1e-9
+"""Distance (m) by which a desired position may lie outside the box and count as inside."""
+TIME_TOLERANCE = 1e-9
+"""Time (s) by which :attr:`ReferenceGuard.limited_for` may fall short of the hold time and
+count as reaching it (sums of 1 ms timesteps are not exact)."""
+
+Positive = Annotated[float, Field(gt=0.0)]
+Triple = Annotated[list[float], Field(min_length=3, max_length=3)]
+
+
+class GuardLimits(StrictModel, frozen=True):
+    """The guard's limits (see the module documentation); ``inf`` switches a limit off.
+
+    Attributes:
+        max_lead: ``L``, largest reference lead (m).
+        max_rotation_lead: largest reference rotation lead (rad).
+        max_force: ``F`` per world axis (N); also the controller's ``max_wrench`` (x, y, z).
+        max_torque: per world axis (N·m); also the controller's ``max_wrench`` (rx, ry, rz).
+        workspace_low, workspace_high: the box (m, world) of the reference position.
+        hold_time: how long (s) a skill's reference may be held back before it fails.
+    """
+
+    max_lead: Positive = MAX_REFERENCE_LEAD
+    max_rotation_lead: Positive = MAX_ROTATION_LEAD
+    max_force: Positive = MAX_FORCE
+    max_torque: Positive = MAX_TORQUE
+    workspace_low: Triple = WORKSPACE_LOW
+    workspace_high: Triple = WORKSPACE_HIGH
+    hold_time: Positive = HOLD_TIME
+
+    @model_validator(mode="after")
+    def _box(self) -> GuardLimits:
+        if not all(lo < hi for lo, hi in zip(self.workspace_low, self.workspace_high, strict=True)):
+            raise GainError(
+                f"workspace_low {self.workspace_low} must lie below workspace_high "
+                f"{self.workspace_high} on every axis"
+            )
+        return self
+
+    @property
+    def max_wrench(self) -> np.ndarray:
+        """The controller's wrench limit ``W`` (6,): :attr:`max_force` then :attr:`max_torque`."""
+        return np.repeat([self.max_force, self.max_torque], 3)
+
+
+@dataclass(frozen=True)
+class Limitation:
+    """A constraint that held the reference back.
+
+    Attributes:
+        constraint: ``"workspace"``, ``"lead"``, ``"wrench"``, ``"rotation_lead"`` or
+            ``"torque"``.
+        value: what the desired reference asked (m, rad, N or N·m; for the workspace the
+            desired coordinate outside the box).
+        limit: the limit it met, in the same unit.
+        unit: ``"m"``, ``"rad"``, ``"N"`` or ``"N·m"``.
+        axis: the world axis (0-2) of a workspace or wrench limit, else None.
+    """
+
+    constraint: str
+    value: float
+    limit: float
+    unit: str
+    axis: int | None = None
+
+    def describe(self) -> str:
+        """One phrase, e.g. ``"workspace limit: z 0.650 m below 0.765 m"``."""
+        if self.constraint == "workspace":
+            side = "below" if self.value < self.limit else "above"
+            name = "xyz"[self.axis or 0]
+            return f"workspace limit: {name} {self.value:.3f} m {side} {self.limit:.3f} m"
+        where = f" along {'xyz'[self.axis]}" if self.axis is not None else ""
+        return (
+            f"{self.constraint.replace('_', ' ')} limit{where}: "
+            f"{self.value:.3f} {self.unit} > {self.limit:.3f} {self.unit}"
+        )
+
+
+@dataclass(frozen=True)
+class GuardedReference:
+    """The reference the controller gets: position (m), quaternion (w, x, y, z), twist (6,)."""
+
+    position: np.ndarray
+    quaternion: np.ndarray
+    twist: np.ndarray | None
+
+
+class ReferenceGuard:
+    """Clamps desired references against the measured TCP (see the module documentation).
+
+    Args:
+        limits: the limits.
+    """
+
+    def __init__(self, limits: GuardLimits | None = None) -> None:
+        self.limits = limits or GuardLimits()
+        self._low = np.array(self.limits.workspace_low)
+        self._high = np.array(self.limits.workspace_high)
+        self._force = self.limits.max_wrench[:3]
+        self._torque = self.limits.max_wrench[3:]
+        self._lead = np.zeros(3)
+        self._rotation = np.zeros(3)
+        self._stiffness = np.zeros(6)
+        self._since: float | None = None
+        self._time = 0.0
+        self.limitations: tuple[Limitation, ...] = ()
+        """What held the last reference back (empty when nothing did)."""
+
+    def reset(self) -> None:
+        """Forget the limiting history (a new episode)."""
+        self._since = None
+        self._time = 0.0
+        self.limitations = ()
+        self._lead[:] = 0.0
+        self._rotation[:] = 0.0
+
+    @property
+    def limiting(self) -> bool:
+        """Whether the last reference was held back."""
+        return bool(self.limitations)
+
+    @property
+    def limited_for(self) -> float:
+        """How long (s) the references have been held back without a break, up to the last."""
+        return 0.0 if self._since is None else self._time - self._since
+
+    @property
+    def exceeded(self) -> bool:
+        """Whether the references have been held back for :attr:`GuardLimits.hold_time`."""
+        return self._since is not None and self.limited_for >= self.limits.hold_time - TIME_TOLERANCE
+
+    @property
+    def pressing_wrench(self) -> np.ndarray:
+        """``K ⊙ (l, r)`` of the last clamped lead (N, then N·m; world axes): what the
+        impedance presses with while the TCP is held where it is."""
+        return self._stiffness * np.concatenate((self._lead, self._rotation))
+
+    @property
+    def reason(self) -> str:
+        """Why a skill fails on the guard: the constraint, its value and limit, how long."""
+        if not self.limitations:
+            return "the reference guard is not limiting"
+        force = float(np.linalg.norm(self.pressing_wrench[:3]))
+        return (
+            f"the reference guard held the reference back for {self.limited_for:.2f} s "
+            f"({'; '.join(limit.describe() for limit in self.limitations)}; "
+            f"pressing with about {force:.0f} N)"
+        )
+
+    def command(
+        self,
+        controller: CartesianImpedanceController,
+        position: np.ndarray,
+        quaternion: np.ndarray,
+        twist: np.ndarray | None,
+        tcp_position: np.ndarray,
+        tcp_quaternion: np.ndarray,
+        time: float,
+    ) -> GuardedReference:
+        """Guard a desired reference (see :meth:`apply`, at ``controller``'s target stiffness)
+        and set it as ``controller``'s reference; returns what the controller got."""
+        guarded = self.apply(
+            position,
+            quaternion,
+            twist,
+            tcp_position,
+            tcp_quaternion,
+            controller.target("stiffness"),
+            time,
+        )
+        controller.set_reference(guarded.position, guarded.quaternion, guarded.twist)
+        return guarded
+
+    def apply(
+        self,
+        position: np.ndarray,
+        quaternion: np.ndarray,
+        twist: np.ndarray | None,
+        tcp_position: np.ndarray,
+        tcp_quaternion: np.ndarray,
+        stiffness: np.ndarray,
+        time: float,
+    ) -> GuardedReference:
+        """The guarded reference for a desired one, given the measured TCP pose.
+
+        Args:
+            position, quaternion, twist: the desired reference (m; w, x, y, z; m/s and rad/s
+                or None).
+            tcp_position, tcp_quaternion: the measured TCP pose.
+            stiffness: the controller's stiffness ``K`` (6,): N/m, then N·m/rad.
+            time: the simulated time (s), for :attr:`limited_for`.
+        """
+        found: list[Limitation] = []
+        inside = np.clip(position, self._low, self._high)
+        outside = np.abs(inside - position)
+        if outside.max() > INSIDE:
+            axis = int(np.argmax(outside))
+            found.append(
+                Limitation("workspace", float(position[axis]), float(inside[axis]), "m", axis)
+            )
+        lead = inside - tcp_position
+        scale = self._scale(lead, stiffness[:3], self.limits.max_lead, self._force, found, False)
+        self._lead = lead * scale
+        rotation = spatial.rotation_vector(
+            spatial.multiply(quaternion, spatial.conjugate(tcp_quaternion))
+        )
+        turn = self._scale(
+            rotation, stiffness[3:], self.limits.max_rotation_lead, self._torque, found, True
+        )
+        self._rotation = rotation * turn
+        self._stiffness = np.array(stiffness, dtype=float)
+        self.limitations = tuple(found)
+        self._time = time
+        if not found:
+            self._since = None
+            return GuardedReference(inside, quaternion, twist)
+        if self._since is None:
+            self._since = time
+        held = quaternion
+        if turn < 1.0:
+            held = spatial.multiply(spatial.from_rotation_vector(self._rotation), tcp_quaternion)
+        return GuardedReference(tcp_position + self._lead, held, None)
+
+    @staticmethod
+    def _scale(
+        lead: np.ndarray,
+        stiffness: np.ndarray,
+        max_norm: float,
+        max_wrench: np.ndarray,
+        found: list[Limitation],
+        rotational: bool,
+    ) -> float:
+        """The factor ``s ≤ 1`` that brings ``lead`` within its norm and wrench limits; the
+        binding limit, if any, is added to ``found``."""
+        norm = float(np.linalg.norm(lead))
+        by_norm = max_norm / norm if norm > max_norm else math.inf
+        wrench = np.abs(stiffness * lead)
+        with np.errstate(divide="ignore"):
+            ratio = np.where(wrench > 0.0, max_wrench / wrench, math.inf)
+        axis = int(np.argmin(ratio))
+        scale = min(1.0, by_norm, float(ratio[axis]))
+        if scale >= 1.0:
+            return 1.0
+        if by_norm <= ratio[axis]:
+            name, unit = ("rotation_lead", "rad") if rotational else ("lead", "m")
+            found.append(Limitation(name, norm, max_norm, unit))
+        else:
+            name, unit = ("torque", "N·m") if rotational else ("wrench", "N")
+            found.append(Limitation(name, float(wrench[axis]), float(max_wrench[axis]), unit, axis))
+        return scale
