@@ -182,7 +182,8 @@ class ReferenceGuard:
     @property
     def exceeded(self) -> bool:
         """Whether the references have been held back for :attr:`GuardLimits.hold_time`."""
-        return self._since is not None and self.limited_for >= self.limits.hold_time - TIME_TOLERANCE
+        held = self.limited_for >= self.limits.hold_time - TIME_TOLERANCE
+        return self._since is not None and held
 
     @property
     def pressing_wrench(self) -> np.ndarray:

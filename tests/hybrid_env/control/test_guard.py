@@ -48,8 +48,8 @@ them), so the 8 mm lead limit binds while the fingers press on the table."""
 def test_a_reference_within_every_limit_passes_unchanged_with_its_twist() -> None:
     guard = ReferenceGuard()
     twist = np.arange(6.0)
-    out = guard.apply(TCP + [0.03, 0.0, 0.0], IDENTITY, twist, TCP, IDENTITY, K, 0.0)
-    np.testing.assert_array_equal(out.position, TCP + [0.03, 0.0, 0.0])
+    out = guard.apply(TCP + np.array([0.03, 0.0, 0.0]), IDENTITY, twist, TCP, IDENTITY, K, 0.0)
+    np.testing.assert_array_equal(out.position, TCP + np.array([0.03, 0.0, 0.0]))
     assert out.twist is twist and not guard.limiting and guard.limited_for == 0.0
     np.testing.assert_allclose(guard.pressing_wrench, [24.0, 0, 0, 0, 0, 0], atol=1e-12)
 
@@ -68,7 +68,7 @@ def test_the_lead_is_clamped_to_its_limit_along_its_direction() -> None:
 def test_a_stiff_controller_gets_the_lead_that_makes_the_force_limit() -> None:
     guard = ReferenceGuard()
     stiff = np.array([5000.0, 5000.0, 5000.0, 60.0, 60.0, 60.0])
-    out = guard.apply(TCP + [0.0, 0.04, 0.0], IDENTITY, None, TCP, IDENTITY, stiff, 0.0)
+    out = guard.apply(TCP + np.array([0.0, 0.04, 0.0]), IDENTITY, None, TCP, IDENTITY, stiff, 0.0)
     assert out.position[1] - TCP[1] == pytest.approx(MAX_FORCE / 5000.0)
     (limit,) = guard.limitations
     assert (limit.constraint, limit.axis, limit.value) == ("wrench", 1, pytest.approx(200.0))
@@ -108,7 +108,7 @@ def test_the_workspace_keeps_the_reference_above_the_table_and_times_the_limitin
 
 
 def test_limits_are_validated() -> None:
-    with pytest.raises(GainError, match="reference_guard: workspace_low .* must lie below"):
+    with pytest.raises(GainError, match=r"reference_guard: workspace_low .* must lie below"):
         IiwaBlockAssemblyEnv(reference_guard={"workspace_low": [0.0, 0.0, 2.0]})
     with pytest.raises(EnvSpecError, match="reference_guard: field 'max_lead' must be a number"):
         IiwaBlockAssemblyEnv(reference_guard={"max_lead": -1.0})
@@ -150,7 +150,7 @@ def test_a_reference_driven_below_the_table_presses_with_the_lead_bound(
     lowest = math.inf
     steps = 0
     while not env.guard.exceeded:
-        desired = start - [0.0, 0.0, speed * steps * 1e-3]
+        desired = start - np.array([0.0, 0.0, speed * steps * 1e-3])
         reference = env.set_reference(desired, quat, twist)
         lowest = min(lowest, float(reference.position[2]))
         env.physics_step()
