@@ -1,6 +1,6 @@
 """Torque control of the arm: Cartesian impedance, joint impedance, the stiff PD baseline and
-gravity compensation, with target filtering, torque-rate limits and a loop that runs a controller
-at every physics step."""
+gravity compensation, with target filtering, torque-rate limits, the arm's joint sensors and a loop
+that runs a controller at every physics step."""
 
 from hybrid_env.control.errors import (
     ControlError,
@@ -30,6 +30,7 @@ from hybrid_env.control.joint import (
 )
 from hybrid_env.control.loop import ArmBinding, ControlLoop, TorqueController
 from hybrid_env.control.payload import add_mujoco_payload, with_payload
+from hybrid_env.control.sensors import JointSensors, SensedState
 
 __all__ = [
     "CONTROLLER_DEFAULT_STIFFNESS",
@@ -45,8 +46,10 @@ __all__ = [
     "GainError",
     "GravityCompensation",
     "JointImpedanceController",
+    "JointSensors",
     "JointStateError",
     "OptionError",
+    "SensedState",
     "TargetError",
     "TorqueController",
     "TorqueLimiter",

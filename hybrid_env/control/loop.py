@@ -1,8 +1,11 @@
 """Running a torque controller on a simulated arm, once per physics step.
 
-:class:`ControlLoop` reads the arm's joint positions and velocities from ``MjData`` (the arm's
-``qpos`` and ``dof`` addresses), asks the controller for torques and writes them to the arm's
-motors (``data.ctrl``). The env calls :meth:`ControlLoop.apply` before every ``mj_step``.
+:class:`ControlLoop` reads the arm's joint positions and velocities through its joint sensors
+(:class:`~hybrid_env.control.sensors.JointSensors`: exact by default, or with a real robot's
+encoder and torque-sensor noise), asks the controller for torques and writes them to the arm's
+motors (``data.ctrl``), at once or one cycle later (``latency_cycles=1``: the torque computed at
+cycle k acts from cycle k+1). :attr:`ControlLoop.sensed` is what the robot sensed at the last
+cycle. The env calls :meth:`ControlLoop.apply` before every ``mj_step``.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import mujoco
 import numpy as np
 
 from hybrid_env.control.errors import ControllerModelError
+from hybrid_env.control.sensors import JointSensors, SensedState
 
 
 class TorqueController(Protocol):
@@ -69,13 +73,21 @@ class ControlLoop:
     Args:
         scene: the arm's addresses in the model (e.g. a :class:`hybrid_env.scene.Scene`).
         controller: the torque controller (Cartesian, joint impedance, gravity compensation).
+        sensors: the arm's joint sensors; ``None`` for exact ones (the simulator's values).
+        latency_cycles: control cycles from computing a torque to applying it, 0 or 1.
 
     Raises:
-        ControllerModelError: the controller's joint count differs from the arm's, or the
-            addresses do not agree in number.
+        ControllerModelError: the controller's joint count differs from the arm's, the
+            addresses do not agree in number, or a latency other than 0 or 1.
     """
 
-    def __init__(self, scene: ArmBinding, controller: TorqueController) -> None:
+    def __init__(
+        self,
+        scene: ArmBinding,
+        controller: TorqueController,
+        sensors: JointSensors | None = None,
+        latency_cycles: int = 0,
+    ) -> None:
         n = len(scene.arm_qpos)
         if len(scene.arm_dof) != n or len(scene.arm_actuators) != n:
             raise ControllerModelError(
@@ -86,15 +98,35 @@ class ControlLoop:
             raise ControllerModelError(
                 f"the controller drives {len(controller.last_torque)} joints, the arm has {n}"
             )
+        if latency_cycles not in (0, 1):
+            raise ControllerModelError(f"latency_cycles must be 0 or 1, got {latency_cycles!r}")
         self._model = scene.model
         self._qpos = _index(scene.arm_qpos)
         self._dof = _index(scene.arm_dof)
         self._ctrl = _index(scene.arm_actuators)
         self.controller = controller
+        self.sensors = sensors or JointSensors(scene.model, scene.arm_qpos, scene.arm_dof)
+        self.latency_cycles = int(latency_cycles)
+
+    @property
+    def sensed(self) -> SensedState:
+        """What the arm's sensors read at the last cycle (or at :meth:`start`): joint positions
+        (rad), velocities (rad/s) and joint-torque-sensor readings (N·m). Its arrays change
+        at every cycle; copy them to keep them."""
+        return self.sensors.sensed
+
+    def start(self, data: mujoco.MjData, seed: int = 0) -> None:
+        """Take the sensors' first reading of the arm (at rest, e.g. after a reset) and restart
+        their noise from ``seed``."""
+        self.sensors.start(data, seed)
 
     def state(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """The arm's joint positions (rad) and velocities (rad/s), copies."""
-        return data.qpos[self._qpos].copy(), data.qvel[self._dof].copy()
+        """The arm's joint positions (rad) and velocities (rad/s) as the controller knows them,
+        copies: the simulator's values with exact sensors, else the last reading (of the last
+        cycle or of :meth:`start`)."""
+        if self.sensors.exact:
+            return data.qpos[self._qpos].copy(), data.qvel[self._dof].copy()
+        return self.sensors.sensed.q.copy(), self.sensors.sensed.qd.copy()
 
     def reset(self, data: mujoco.MjData) -> None:
         """Reset the controller at the arm's current state (it then holds the arm there)."""
@@ -108,13 +140,18 @@ class ControlLoop:
         self.controller = controller
 
     def apply(self, data: mujoco.MjData) -> np.ndarray:
-        """Compute the torques for the current state and write them to ``data.ctrl``.
+        """Read the sensors, compute the torques and write them to ``data.ctrl`` (with one cycle
+        of latency, the torques computed at the last cycle).
 
         Returns:
-            The commanded torques (N·m).
+            The torques computed now (N·m).
         """
-        tau = self.controller.compute(data.qpos[self._qpos], data.qvel[self._dof])
-        data.ctrl[self._ctrl] = tau
+        sensed = self.sensors.read(data)
+        if self.latency_cycles:
+            data.ctrl[self._ctrl] = self.controller.last_torque
+        tau = self.controller.compute(sensed.q, sensed.qd)
+        if not self.latency_cycles:
+            data.ctrl[self._ctrl] = tau
         return tau
 
     def step(self, data: mujoco.MjData, n_steps: int = 1) -> np.ndarray:

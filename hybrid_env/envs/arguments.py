@@ -11,6 +11,7 @@ import numpy as np
 from hybrid_env.display import NoDisplayError
 from hybrid_env.envs.rewards import REWARD_TYPES
 from hybrid_env.errors import HybridEnvError
+from hybrid_env.robot_model import RobotModel, RobotModelError, robot_model
 
 IMPEDANCE_MODES: tuple[str, ...] = ("fixed", "variable")
 RENDER_MODES: tuple[str, ...] = ("human", "rgb_array", "depth_array")
@@ -109,3 +110,15 @@ def offset_range(
             f"{name} must be a range >= 0 m or [[x_lo, x_hi], [y_lo, y_hi]], got {value!r}"
         )
     return arr
+
+
+def check_robot_model(value: str | RobotModel) -> RobotModel:
+    """The env's ``robot_model``: ``"ideal"``, ``"realistic"`` or a :class:`RobotModel`.
+
+    Raises:
+        EnvSpecError: another name or value (the message lists what is accepted).
+    """
+    try:
+        return robot_model(value)
+    except RobotModelError as exc:
+        raise EnvSpecError(str(exc)) from exc

@@ -7,9 +7,8 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import mujoco
 import numpy as np
-import pinocchio as pin
 
-from hybrid_env.control import CartesianImpedanceController, ControlLoop, FilterFactors
+from hybrid_env.control import CartesianImpedanceController, FilterFactors
 from hybrid_env.envs.actions import (
     ENV_START_STIFFNESS,
     action_space,
@@ -21,6 +20,7 @@ from hybrid_env.envs.actions import (
 from hybrid_env.envs.arguments import (
     RENDER_MODES,
     check_choices,
+    check_robot_model,
     control_substeps,
     offset_range,
 )
@@ -32,6 +32,7 @@ from hybrid_env.envs.observation import Observer, observation_space
 from hybrid_env.envs.rendering import EnvRenderer
 from hybrid_env.envs.rewards import compute_reward, is_success
 from hybrid_env.perception import PerceivedPose, Perception
+from hybrid_env.robot_model import RobotModel, control_loop, power_up, sensor_seed
 from hybrid_env.scene import HOME_Q, Scene, SceneConfig, build_scene
 
 START_Q_NOISE = 0.02
@@ -118,7 +119,9 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
     original from its current state (:mod:`hybrid_env.envs.copies`), with its own window.
 
     ## Arguments
-    ``robot`` ("iiwa14" | "iiwa7"), ``perception`` ("exact" | "position_only"),
+    ``robot`` ("iiwa14" | "iiwa7"), ``robot_model`` ("ideal" | "realistic" | a ``RobotModel``:
+    friction, sensor noise, latency and payload the controller does not know, see
+    :mod:`hybrid_env.robot_model`), ``perception`` ("exact" | "position_only"),
     ``perception_noise`` (m, std), ``perception_bias`` (3, m), ``pick_offset`` and
     ``place_offset`` (a number r for ±r m in x and y, or [[x_lo, x_hi], [y_lo, y_hi]]),
     ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"), ``control_freq`` (Hz;
@@ -127,7 +130,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
     "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top").
 
     ## Version history
-    * v0: initial version.
+    * v0: initial version; ``robot_model`` added within v0.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 20}
@@ -151,11 +154,12 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         width: int = 480,
         height: int = 480,
         camera: str = "front",
+        robot_model: str | RobotModel = "ideal",
     ) -> None:
         check_choices(reward_type, impedance_mode, render_mode, camera, width, height)
-        self.scene: Scene = build_scene(
-            SceneConfig(robot=robot, n_blocks=n_blocks, block_seed=block_seed)
-        )
+        self.robot_model = check_robot_model(robot_model)
+        config = SceneConfig(robot, n_blocks, block_seed, robot_model=self.robot_model)
+        self.scene: Scene = build_scene(config)
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.n_substeps = control_substeps(control_freq, self.model.opt.timestep)
@@ -175,7 +179,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
             stiffness=self.stiffness,
             filters=FilterFactors(nullspace=NULLSPACE_FILTER),
         )
-        self.loop = ControlLoop(self.scene, self.controller)
+        self.loop = control_loop(self.scene, self.controller, self.robot_model)
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
         self._observer = Observer(self.scene, self.data, self.perception)
         self.render_mode = render_mode
@@ -250,10 +254,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         self._observer.draw_errors(rng)
         self.controller.set_stiffness(self.stiffness)
         self.controller.set_damping_ratio(1.0)
-        q, qd = self.loop.state(self.data)
-        robot = self.scene.robot
-        # every episode starts the torque-rate limit from the holding torque, as after power-up
-        self.controller.reset(q, qd, tau=pin.nonLinearEffects(robot.model, robot.data, q, qd))
+        power_up(self.loop, self.controller, self.data, sensor_seed(self.robot_model, rng))
         self._ref_pos = self.data.site_xpos[self.scene.tcp_site].copy()
         mujoco.mju_mat2Quat(self._ref_quat, self.data.site_xmat[self.scene.tcp_site])
         self._current = 0

@@ -9,8 +9,9 @@ the original does, to the last bit:
   ``MjData`` (``mj_copyData``: the physics state and every quantity derived from it, the
   solver's warm start, the warnings);
 - the numbers of the env's parts (:data:`PARTS`, through :func:`numeric_state`): the
-  controller's filtered targets and gains and its torque limiter, the monitor's flags, the
-  episode's perception errors, the layout, whether an episode runs;
+  controller's filtered targets and gains and its torque limiter, the control loop's sensor
+  readings and noise, the monitor's flags, the episode's perception errors, the layout, whether
+  an episode runs;
 - the env's episode state (:data:`EPISODE_STATE`): the reference pose, the current block, the
   last observation, the random generator, the spaces (with their generators), the spec.
 
@@ -34,7 +35,7 @@ import numpy as np
 
 from hybrid_env.errors import HybridEnvError
 
-PARTS: tuple[str, ...] = ("scene", "controller", "_monitor", "_observer", "_episode")
+PARTS: tuple[str, ...] = ("scene", "controller", "loop", "_monitor", "_observer", "_episode")
 """The env's parts whose numbers a copy takes over (:func:`numeric_state`)."""
 EPISODE_STATE: tuple[str, ...] = (
     "_ref_pos",

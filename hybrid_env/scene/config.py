@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from hybrid_env.errors import SceneSpecError
 from hybrid_env.robot import check_robot_name
+from hybrid_env.robot_model import IDEAL, RobotModel
 from hybrid_env.scene.layout import check_on_table
 
 
@@ -22,6 +23,8 @@ class SceneConfig:
         assembly_position: (x, y) of the patch centre on the table (m, world).
         feeder_yaw: yaw (rad) of the blocks lying in the feeder.
         assembly_yaw: yaw (rad) of the patch; every target pose has this yaw.
+        robot_model: how the simulated robot differs from its controller's model (friction,
+            payload; see :mod:`hybrid_env.robot_model`).
     """
 
     robot: str = "iiwa14"
@@ -31,6 +34,7 @@ class SceneConfig:
     assembly_position: tuple[float, float] = (0.0, 0.6)
     feeder_yaw: float = -1.0
     assembly_yaw: float = 0.0
+    robot_model: RobotModel = IDEAL
 
     def __post_init__(self) -> None:
         check_robot_name(self.robot)

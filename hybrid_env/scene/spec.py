@@ -19,6 +19,7 @@ import numpy as np
 from hybrid_env.blocks import BlockPatch, make_patch, prism_vertices
 from hybrid_env.errors import SceneSpecError
 from hybrid_env.robot import Robot
+from hybrid_env.robot_model import apply_robot_model
 from hybrid_env.scene.config import SceneConfig
 from hybrid_env.scene.layout import QUEUE_SPACING, TABLE_TOP, TABLE_X, TABLE_Y, yaw_quat
 from hybrid_env.scene.work_cell import ROBOT_PREFIX, Scene
@@ -213,5 +214,8 @@ def build_scene(config: SceneConfig | None = None, **overrides: object) -> Scene
     _add_feeder(spec, config, len(patch.targets))
     _add_blocks(spec, config, patch)
     scene = Scene(config=config, patch=patch, robot=robot, model=spec.compile())
+    apply_robot_model(
+        scene.model, scene.arm_dof, scene.arm_actuators, scene.tcp_site, config.robot_model
+    )
     scene.move_layout(scene.feeder_xy, scene.assembly_xy)
     return scene
