@@ -54,6 +54,8 @@ class EpisodeResult:
 
     Attributes:
         strategy, robot, perception, seed: what ran.
+        robot_model: the simulated robot's model (``"ideal"`` or ``"realistic"``, see
+            :mod:`hybrid_env.robot_model`).
         success: every block ended within 5 mm and 5° of its slot, released, at rest.
         position_error: final block position error (m), the largest over the blocks.
         orientation_error: final block orientation error (rad), the largest over the blocks.
@@ -80,6 +82,7 @@ class EpisodeResult:
     trajectory: TrajectoryLog
     n_blocks: int = 1
     blocks_placed: int = 0
+    robot_model: str = "ideal"
 
 
 def check_strategy(name: str) -> str:
@@ -104,6 +107,7 @@ def run_episode(
     n_blocks: int = 1,
     block_seed: int = 0,
     perception_bias: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    robot_model: str = "ideal",
 ) -> EpisodeResult:
     """Run one seeded episode of ``strategy``.
 
@@ -123,9 +127,12 @@ def run_episode(
         block_seed: seed of the Voronoi patch.
         perception_bias: a systematic error (m, world) of every perceived position, as a
             camera calibration error; position-only perception only.
+        robot_model: ``"ideal"`` (the simulated robot is the controller's model) or
+            ``"realistic"`` (friction, sensor noise, latency, payload it does not know).
 
     Raises:
         StrategyError: an unknown strategy, or ``dmp_only`` with more than one block.
+        EnvSpecError: an unknown robot model.
     """
     check_strategy(strategy)
     if strategy == "dmp_only" and n_blocks != 1:
@@ -143,6 +150,7 @@ def run_episode(
         n_blocks=n_blocks,
         block_seed=block_seed,
         perception_bias=tuple(perception_bias),
+        robot_model=robot_model,
     ).unwrapped
     env.reset(seed=seed)
     operator = Operator(np.random.default_rng([seed, 1])) if human_gripper else None
@@ -177,6 +185,7 @@ def run_episode(
         trajectory=sim.log,
         n_blocks=n_blocks,
         blocks_placed=placed,
+        robot_model=robot_model,
     )
     env.close()
     return result

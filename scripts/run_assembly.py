@@ -11,8 +11,13 @@ moved by a seeded offset, and writes to ``--out``:
 
 It prints a success summary. Usage::
 
-    python -m scripts.run_assembly [--robot iiwa14] [--strategy hybrid] [--perception position_only]
-        [--offset 0.16] [--blocks 1] [--seed 0] [--episodes 1] [--no-video] [--out outputs]
+    python -m scripts.run_assembly [--robot iiwa14] [--robot-model ideal] [--strategy hybrid]
+        [--perception position_only] [--offset 0.16] [--blocks 1] [--seed 0] [--episodes 1]
+        [--no-video] [--out outputs]
+
+``--robot-model realistic`` runs a simulated robot its controller does not know exactly (joint
+friction, encoder and torque-sensor noise, one cycle of latency, an unknown payload; see
+:mod:`hybrid_env.robot_model`).
 
 ``--blocks 3`` builds a patch of three blocks, one tree run per block (use ``--offset 0.08``: a
 ±16 cm offset can put the patch's outer slots beyond the arm's reach).
@@ -36,6 +41,7 @@ import numpy as np
 from hybrid_env.perception import PERCEPTION_MODES
 from hybrid_env.plots import plot_trajectory
 from hybrid_env.robot import ROBOT_NAMES
+from hybrid_env.robot_model import ROBOT_MODELS
 from hybrid_env.scene import Scene, build_scene
 from hybrid_env.strategies import STRATEGIES, EpisodeResult, run_episode
 from skills.arguments import finite_float, integer, seed_integer
@@ -135,6 +141,7 @@ def episode_summary(result: EpisodeResult) -> dict[str, object]:
     return {
         "strategy": result.strategy,
         "robot": result.robot,
+        "robot_model": result.robot_model,
         "perception": result.perception,
         "seed": result.seed,
         "success": result.success,
@@ -166,6 +173,12 @@ def _main(argv: list[str] | None) -> int:
     """Parse the command line and run the episodes; 0 if every one succeeded, else 1."""
     parser = make_parser("scripts.run_assembly", __doc__)
     parser.add_argument("--robot", choices=ROBOT_NAMES, default="iiwa14", help="the robot")
+    parser.add_argument(
+        "--robot-model",
+        choices=ROBOT_MODELS,
+        default="ideal",
+        help="the simulated robot: its controller's model, or one with friction, noise, latency",
+    )
     parser.add_argument("--strategy", choices=STRATEGIES, default="hybrid", help="the strategy")
     parser.add_argument(
         "--perception", choices=PERCEPTION_MODES, default="position_only", help="the perception"
@@ -226,12 +239,14 @@ def _main(argv: list[str] | None) -> int:
             seed=seed,
             on_step=video,
             n_blocks=args.blocks,
+            robot_model=args.robot_model,
         )
         if video is not None:
             frames = video.close()
             print(f"wrote {video.path} ({frames} frames)")
         if index == 0:
-            title = f"{args.strategy}, {args.robot}, {args.perception}, seed {seed}"
+            robot = f"{args.robot} ({args.robot_model})"
+            title = f"{args.strategy}, {robot}, {args.perception}, seed {seed}"
             figure = plot_trajectory(result.trajectory, args.out / "tcp_trajectory.png", title)
             print(f"wrote {figure}")
         records.append(episode_summary(result))
