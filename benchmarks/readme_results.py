@@ -46,22 +46,23 @@ def results_table(document: dict[str, Any]) -> str:
     if document.get("benchmark") != "compare_strategies":
         raise ReadmeError("the JSON is not a benchmarks.compare_strategies output")
     conditions = list(document["grid"]["conditions"])
-    rows: dict[tuple[str, str, str], dict[str, dict[str, Any]]] = {}
+    rows: dict[tuple[str, str, str, str], dict[str, dict[str, Any]]] = {}
     for cell in document["cells"]:
-        key = (cell["strategy"], cell["robot"], cell["perception"])
+        model = cell.get("robot_model", "ideal")
+        key = (cell["strategy"], cell["robot"], model, cell["perception"])
         rows.setdefault(key, {})[cell["condition"]] = cell
     titles = [CONDITION_TITLES.get(name, name) for name in conditions]
     header = ["strategy", "robot", "perception", *titles]
     header += ["position error (mm)", "orientation error (°)", "peak force (N)", "setup"]
     lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
     episodes = {episode_key(r): r for r in document["episodes"]}
-    for (strategy, robot, perception), cells in rows.items():
+    for (strategy, robot, model, perception), cells in rows.items():
         counts = []
         for name in conditions:
             c = cells[name]
             low, high = c["success_ci95"]
             counts.append(f"{c['successes']}/{c['episodes']} ({100 * low:.0f}–{100 * high:.0f} %)")
-        members = [r for k, r in episodes.items() if k[:3] == (strategy, robot, perception)]
+        members = [r for k, r in episodes.items() if k[:4] == (strategy, robot, model, perception)]
         position = finite_median([1000.0 * r["position_error"] for r in members])
         orientation = finite_median([math.degrees(r["orientation_error"]) for r in members])
         forces = [
@@ -79,7 +80,7 @@ def results_table(document: dict[str, Any]) -> str:
             + " | ".join(
                 [
                     strategy,
-                    robot,
+                    robot if model == "ideal" else f"{robot} ({model})",
                     perception,
                     *counts,
                     f"{position:.2f}",

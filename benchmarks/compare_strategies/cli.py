@@ -17,6 +17,7 @@ from benchmarks.compare_strategies.grid import (
 from benchmarks.compare_strategies.report import markdown_table
 from hybrid_env.evaluation import NO_BIAS
 from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
+from hybrid_env.robot_model import ROBOT_MODELS
 from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
 from hybrid_env.training.checkpoints import policy_checkpoint
 from hybrid_env.training.config import OPTIONS_ENV
@@ -56,6 +57,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     parser.add_argument(
         "--robots", type=name_list(ROBOTS, "robot"), help="comma-separated (default all)"
+    )
+    parser.add_argument(
+        "--robot-models",
+        type=name_list(ROBOT_MODELS, "robot model"),
+        default=["ideal"],
+        help="comma-separated simulated robots: ideal, realistic (default ideal)",
     )
     parser.add_argument(
         "--strategies",
@@ -110,6 +117,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         args.json,
         strategies=strategies,
         robots=robots,
+        robot_models=args.robot_models,
         perceptions=args.perceptions or PERCEPTIONS,
         conditions=conditions,
         seeds=range(args.seeds, args.seeds + episodes),

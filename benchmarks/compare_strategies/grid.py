@@ -49,6 +49,7 @@ from hybrid_env.execution import (
 from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
 from hybrid_env.resources import config_path
 from hybrid_env.robot import ROBOT_NAMES
+from hybrid_env.robot_model import ROBOT_MODELS
 from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
 from skills.cli import CommandError
 from skills.demonstrations import Demonstration
@@ -102,6 +103,7 @@ def run_one(task: dict[str, Any]) -> EpisodeRecord:
     bias = tuple(task["perception_bias"]) if task["perception"] == "position_only" else NO_BIAS
     episode: dict[str, Any] = {
         "robot": task["robot"],
+        "robot_model": task["robot_model"],
         "perception": task["perception"],
         "pick_offset": offset,
         "place_offset": offset,
@@ -200,6 +202,7 @@ def setup_effort(strategy: str, robot: str, checkpoint: str | None = None) -> di
 def _tasks(
     strategies: Sequence[str],
     robots: Sequence[str],
+    robot_models: Sequence[str],
     perceptions: Sequence[str],
     conditions: Sequence[str],
     seeds: Sequence[int],
@@ -212,6 +215,7 @@ def _tasks(
         {
             "strategy": strategy,
             "robot": robot,
+            "robot_model": robot_model,
             "perception": perception,
             "condition": condition,
             "seed": seed,
@@ -222,6 +226,7 @@ def _tasks(
         }
         for strategy in strategies
         for robot in robots
+        for robot_model in robot_models
         for perception in perceptions
         for condition in conditions
         for seed in seeds
@@ -300,6 +305,7 @@ def run_grid(
     robots: Sequence[str] = ROBOTS,
     perceptions: Sequence[str] = PERCEPTIONS,
     conditions: Sequence[str] = DEFAULT_CONDITIONS,
+    robot_models: Sequence[str] = ("ideal",),
     seeds: Sequence[int] = tuple(range(10)),
     blocks: int = 1,
     perception_bias: Sequence[float] = NO_BIAS,
@@ -315,6 +321,8 @@ def run_grid(
     Args:
         output: the JSON file; the journal, CSV, Markdown and figures go next to it.
         strategies, robots, perceptions, conditions: the grid (names from the module constants).
+        robot_models: the simulated robots, ``"ideal"`` and/or ``"realistic"`` (a grid axis;
+            see :mod:`hybrid_env.robot_model`).
         seeds: the episode seeds, the same for every cell; the first keeps its trajectory.
         blocks: blocks per patch (``dmp_only`` and ``learned_options`` only with 1).
         perception_bias: (3,) m, world, added to every position-only perception (all
@@ -335,6 +343,7 @@ def run_grid(
     for name, given, accepted in (
         ("strategy", strategies, BENCHMARK_STRATEGIES),
         ("robot", robots, ROBOTS),
+        ("robot model", robot_models, ROBOT_MODELS),
         ("perception", perceptions, PERCEPTIONS),
         ("condition", conditions, tuple(CONDITIONS)),
     ):
@@ -352,7 +361,9 @@ def run_grid(
     policy = _check_checkpoint(checkpoint, strategies)
     output = Path(output)
     journal = journal_path(output)
-    tasks = _tasks(strategies, robots, perceptions, conditions, seeds, blocks, bias, policy)
+    tasks = _tasks(
+        strategies, robots, robot_models, perceptions, conditions, seeds, blocks, bias, policy
+    )
     done = read_journal(journal)
     mismatch = other_conditions(done.values(), blocks, bias, policy)
     if mismatch is not None:
@@ -379,6 +390,7 @@ def run_grid(
             "grid": {
                 "strategies": list(strategies),
                 "robots": list(robots),
+                "robot_models": list(robot_models),
                 "perceptions": list(perceptions),
                 "conditions": {name: CONDITIONS[name] for name in conditions},
                 "seeds": list(seeds),
@@ -390,7 +402,9 @@ def run_grid(
             "executed": report.finished,
             "missing": missing,
             "wall_time_s": wall,
-            "cells": _cells(records, strategies, robots, perceptions, conditions, policy),
+            "cells": _cells(
+                records, strategies, robots, robot_models, perceptions, conditions, policy
+            ),
             "episodes": [
                 {k: v for k, v in record.to_json().items() if k != "trajectory"}
                 for record in records
@@ -422,6 +436,7 @@ def _cells(
     records: Sequence[EpisodeRecord],
     strategies: Sequence[str],
     robots: Sequence[str],
+    robot_models: Sequence[str],
     perceptions: Sequence[str],
     conditions: Sequence[str],
     policy: str | None,
@@ -431,13 +446,14 @@ def _cells(
     cells = []
     for strategy in strategies:
         for robot in robots:
-            for perception in perceptions:
-                for condition in conditions:
-                    cell_key = (strategy, robot, perception, condition)
-                    members = [rec.to_json() for rec in records if rec.key[:4] == cell_key]
-                    if members:
-                        cells.append(
-                            dict(zip(KEY_FIELDS[:4], cell_key, strict=True))
-                            | aggregate(members, setups[(strategy, robot)])
-                        )
+            for robot_model in robot_models:
+                for perception in perceptions:
+                    for condition in conditions:
+                        cell_key = (strategy, robot, robot_model, perception, condition)
+                        members = [rec.to_json() for rec in records if rec.key[:5] == cell_key]
+                        if members:
+                            cells.append(
+                                dict(zip(KEY_FIELDS[:5], cell_key, strict=True))
+                                | aggregate(members, setups[(strategy, robot)])
+                            )
     return cells

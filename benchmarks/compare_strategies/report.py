@@ -37,6 +37,7 @@ def training_text(setup: dict[str, Any]) -> str:
 CSV_FIELDS: tuple[str, ...] = (
     "strategy",
     "robot",
+    "robot_model",
     "perception",
     "condition",
     "episodes",
@@ -84,17 +85,18 @@ def _csv_row(cell: dict[str, Any]) -> dict[str, Any]:
 def markdown_table(cells: Sequence[dict[str, Any]]) -> str:
     """The cells as a Markdown table (one row per cell)."""
     header = (
-        "| strategy | robot | perception | offsets | assembled (95 % Wilson) | position error "
-        "median / mean (mm) | orientation error median (°) | simulated time (s) | TCP path (m) "
-        "| mean sq. jerk (m²/s⁶) | peak force max (N) | collisions | setup: configs / demos "
-        "(s, m) | compute per decision (ms) |"
+        "| strategy | robot | robot model | perception | offsets | assembled (95 % Wilson) "
+        "| position error median / mean (mm) | orientation error median (°) | simulated time (s) "
+        "| TCP path (m) | mean sq. jerk (m²/s⁶) | peak force max (N) | collisions "
+        "| setup: configs / demos (s, m) | compute per decision (ms) |"
     )
-    lines = [header, "|" + " --- |" * 14]
+    lines = [header, "|" + " --- |" * 15]
     for c in cells:
         low, high = c["success_ci95"]
         setup = c["setup"]
         lines.append(
-            f"| {c['strategy']} | {c['robot']} | {c['perception']} | {c['condition']} "
+            f"| {c['strategy']} | {c['robot']} | {c['robot_model']} | {c['perception']} "
+            f"| {c['condition']} "
             f"| {c['successes']} / {c['episodes']} ({100 * low:.1f}–{100 * high:.1f} %) "
             f"| {c['position_error_mm_median']:.2f} / {c['position_error_mm_mean']:.2f} "
             f"| {c['orientation_error_deg_median']:.2f} | {c['duration_s_median']:.1f} "
@@ -150,8 +152,13 @@ def write_outputs(
                 kinds=list(record.trajectory["kinds"]),
                 quaternions=[np.asarray(q) for q in record.trajectory.get("quaternions", [])],
             )
-            name = f"{output.stem}.trajectory_{record.robot}_{record.strategy}.png"
-            title = f"{record.strategy}, {record.robot}, position only, ±16 cm, seed {record.seed}"
+            robot = (
+                record.robot
+                if record.robot_model == "ideal"
+                else f"{record.robot}_{record.robot_model}"
+            )
+            name = f"{output.stem}.trajectory_{robot}_{record.strategy}.png"
+            title = f"{record.strategy}, {robot}, position only, ±16 cm, seed {record.seed}"
             written.append(plot_trajectory(log, output.with_name(name), title))
     for condition in document["grid"]["conditions"]:
         written.append(bar_chart(output, condition, cells))
@@ -166,13 +173,19 @@ def bar_chart(output: Path, condition: str, cells: Sequence[dict[str, Any]]) -> 
     (a bound a rounding error beyond the rate would make a negative one)."""
     chosen = [cell for cell in cells if cell["condition"] == condition]
     strategies = list(dict.fromkeys(cell["strategy"] for cell in chosen))
-    groups = list(dict.fromkeys((cell["robot"], cell["perception"]) for cell in chosen))
+    groups = list(
+        dict.fromkeys((cell["robot"], cell["robot_model"], cell["perception"]) for cell in chosen)
+    )
     figure = Figure(figsize=(10, 4))
     success_axes, orientation_axes = figure.subplots(1, 2)
     width = 0.8 / max(len(strategies), 1)
     x = np.arange(len(groups))
     for index, strategy in enumerate(strategies):
-        row = {(c["robot"], c["perception"]): c for c in chosen if c["strategy"] == strategy}
+        row = {
+            (c["robot"], c["robot_model"], c["perception"]): c
+            for c in chosen
+            if c["strategy"] == strategy
+        }
         rates = np.array([100 * row[g]["success_rate"] for g in groups])
         low = np.array([100 * row[g]["success_ci95"][0] for g in groups])
         high = np.array([100 * row[g]["success_ci95"][1] for g in groups])
@@ -182,7 +195,7 @@ def bar_chart(output: Path, condition: str, cells: Sequence[dict[str, Any]]) -> 
         orientation_axes.bar(
             offset, [row[g]["orientation_error_deg_median"] for g in groups], width, label=strategy
         )
-    labels = [f"{robot}\n{perception}" for robot, perception in groups]
+    labels = [f"{robot} ({model})\n{perception}" for robot, model, perception in groups]
     for axes, ylabel in (
         (success_axes, "assembled (%), 95 % Wilson interval"),
         (orientation_axes, "orientation error, median (°)"),

@@ -3,7 +3,8 @@
 :class:`EpisodeRecord` is the typed record; its JSON form (:meth:`EpisodeRecord.to_json`) is the
 line the journal of ``benchmarks.compare_strategies`` holds per episode and the entry of the
 ``episodes`` list of its JSON output. Records of earlier runs, written before the journal held
-``blocks``, ``perception_bias`` and ``checkpoint``, read with those fields' defaults.
+``blocks``, ``perception_bias``, ``checkpoint`` and ``robot_model``, read with those fields'
+defaults.
 """
 
 from __future__ import annotations
@@ -14,10 +15,19 @@ from typing import Any
 
 from hybrid_env.errors import HybridEnvError
 
-KEY_FIELDS: tuple[str, ...] = ("strategy", "robot", "perception", "condition", "seed")
+KEY_FIELDS: tuple[str, ...] = (
+    "strategy",
+    "robot",
+    "robot_model",
+    "perception",
+    "condition",
+    "seed",
+)
 """The fields that identify an episode."""
-Key = tuple[str, str, str, str, int]
-"""(strategy, robot, perception, condition, seed)."""
+Key = tuple[str, str, str, str, str, int]
+"""(strategy, robot, robot_model, perception, condition, seed)."""
+IDEAL_ROBOT = "ideal"
+"""The robot model of records written before the journal held one."""
 NO_BIAS: tuple[float, float, float] = (0.0, 0.0, 0.0)
 """A perception bias (m, world) of none."""
 OPTIONAL_FIELDS: tuple[str, ...] = ("error", "trajectory")
@@ -29,14 +39,17 @@ class EpisodeRecordError(HybridEnvError, ValueError):
 
 
 def episode_key(record: Mapping[str, Any]) -> Key:
-    """The key that identifies an episode: (strategy, robot, perception, condition, seed).
+    """The key that identifies an episode: (strategy, robot, robot_model, perception,
+    condition, seed).
 
     Args:
-        record: a mapping with the :data:`KEY_FIELDS` (a record's JSON form, a task).
+        record: a mapping with the :data:`KEY_FIELDS` (a record's JSON form, a task); one
+            without ``robot_model`` is of the ideal robot.
     """
     return (
         str(record["strategy"]),
         str(record["robot"]),
+        str(record.get("robot_model", IDEAL_ROBOT)),
         str(record["perception"]),
         str(record["condition"]),
         int(record["seed"]),
@@ -48,7 +61,8 @@ class EpisodeRecord:
     """One episode of one strategy in one cell of the comparison grid.
 
     Attributes:
-        strategy, robot, perception, condition, seed: the episode's key (:data:`KEY_FIELDS`).
+        strategy, robot, perception, condition, seed, robot_model: the episode's key
+            (:data:`KEY_FIELDS`; ``robot_model`` is ``"ideal"`` or ``"realistic"``).
         success: every block ended in its slot.
         position_error: final block position error (m), the worst block's; NaN if it raised.
         orientation_error: final block orientation error (rad), the worst block's.
@@ -89,6 +103,7 @@ class EpisodeRecord:
     blocks: int = 1
     perception_bias: tuple[float, float, float] = NO_BIAS
     checkpoint: str | None = None
+    robot_model: str = IDEAL_ROBOT
     error: str | None = None
     trajectory: dict[str, Any] | None = None
 

@@ -93,6 +93,7 @@ def run_learned_episode(
     place_offset: Offset = 0.0,
     seed: int = 0,
     perception_bias: tuple[float, float, float] | None = None,
+    robot_model: str = "ideal",
 ) -> EpisodeResult:
     """Run one seeded episode of a trained policy (see the module documentation).
 
@@ -104,6 +105,7 @@ def run_learned_episode(
         seed: the episode seed (layout offsets, start configuration, perception error).
         perception_bias: (3,) m; None: the training config's (see :func:`episode_arguments`).
             A policy that learnt to correct its training bias expects that bias.
+        robot_model: ``"ideal"`` or ``"realistic"`` (see :mod:`hybrid_env.robot_model`).
     """
     policy = checkpoint if isinstance(checkpoint, LoadedPolicy) else LoadedPolicy.load(checkpoint)
     arguments = episode_arguments(
@@ -114,7 +116,7 @@ def run_learned_episode(
         place_offset=place_offset,
         perception_bias=perception_bias,
     )
-    env = make_env(policy.config, **arguments)
+    env = make_env(policy.config, **arguments, robot_model=robot_model)
     base = env.unwrapped
     obs, info = env.reset(seed=seed)
     log: list[TickRecord] = []
@@ -142,6 +144,7 @@ def run_learned_episode(
     result = EpisodeResult(
         strategy=policy.strategy,
         robot=robot,
+        robot_model=robot_model,
         perception=perception,
         seed=seed,
         success=success,

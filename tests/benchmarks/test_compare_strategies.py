@@ -12,7 +12,7 @@ import pytest
 from grid_results import deterministic_cells, deterministic_episodes
 
 from benchmarks.compare_strategies.cli import main
-from benchmarks.compare_strategies.grid import failed_record, run_grid
+from benchmarks.compare_strategies.grid import GridError, failed_record, run_grid
 from benchmarks.compare_strategies.journal import journal_path
 from benchmarks.compare_strategies.report import bar_chart
 from benchmarks.readme_results import BEGIN, END, ReadmeError, results_table, update_readme
@@ -29,11 +29,14 @@ GRID: dict[str, Any] = {
 }
 
 
-def _journaled(strategy: str, seed: int, success: bool) -> EpisodeRecord:
+def _journaled(
+    strategy: str, seed: int, success: bool, robot_model: str = "ideal"
+) -> EpisodeRecord:
     """A finished episode of the grid cell iiwa14 / position_only / none."""
     return EpisodeRecord(
         strategy=strategy,
         robot="iiwa14",
+        robot_model=robot_model,
         perception="position_only",
         condition="none",
         seed=seed,
@@ -70,6 +73,27 @@ def test_the_outputs_of_cells_of_all_and_no_successes_are_written(tmp_path: Path
     assert output.with_suffix(".csv").exists() and output.with_suffix(".md").exists()
 
 
+def test_the_robot_model_is_a_grid_axis(tmp_path: Path) -> None:
+    """Journaled episodes of both robots: one cell per robot model, nothing rerun, the robot
+    model in every episode record, the table and the CSV."""
+    output = tmp_path / "out.json"
+    records = [_journaled("hybrid", seed, True) for seed in range(3)]
+    records += [_journaled("hybrid", seed, seed != 1, "realistic") for seed in range(3)]
+    journal_path(output).write_text("".join(json.dumps(r.to_json()) + "\n" for r in records))
+    grid = GRID | {"strategies": ("hybrid",), "seeds": range(3)}
+    document = run_grid(output, workers=1, robot_models=("ideal", "realistic"), **grid)
+    assert document["executed"] == 0 and document["grid"]["robot_models"] == ["ideal", "realistic"]
+    cells = {cell["robot_model"]: cell for cell in document["cells"]}
+    assert cells["ideal"]["successes"] == 3 and cells["realistic"]["successes"] == 2
+    assert (
+        sorted(e["robot_model"] for e in document["episodes"]) == ["ideal"] * 3 + ["realistic"] * 3
+    )
+    assert "| hybrid | iiwa14 | realistic |" in output.with_suffix(".md").read_text()
+    assert "robot_model" in output.with_suffix(".csv").read_text().splitlines()[0]
+    with pytest.raises(GridError, match="unknown robot model \\['real'\\]"):
+        run_grid(output, workers=1, robot_models=("real",), **grid)
+
+
 def test_the_bar_chart_clips_error_bars_at_zero_length(tmp_path: Path) -> None:
     # the bounds the hand-written Wilson formula gave for 10/10 and 0/100
     cells = [
@@ -77,7 +101,8 @@ def test_the_bar_chart_clips_error_bars_at_zero_length(tmp_path: Path) -> None:
         {"strategy": "planning_only", "success_rate": 0.0, "success_ci95": [3.5e-18, 0.037]},
     ]
     for cell in cells:
-        cell |= {"robot": "iiwa14", "perception": "exact", "condition": "none"}
+        cell |= {"robot": "iiwa14", "robot_model": "ideal", "perception": "exact"}
+        cell["condition"] = "none"
         cell["orientation_error_deg_median"] = 1.0
     path = bar_chart(tmp_path / "out.json", "none", cells)
     assert path == tmp_path / "out.bars_none.png" and path.stat().st_size > 0
@@ -151,7 +176,7 @@ _QUICK_CELLS = [(p, c) for p in ("exact", "position_only") for c in ("none", "un
 
 
 def test_a_crashed_episode_is_a_failure_with_its_error() -> None:
-    task = {"strategy": "hybrid", "robot": "iiwa14", "perception": "exact"}
+    task = {"strategy": "hybrid", "robot": "iiwa14", "robot_model": "ideal", "perception": "exact"}
     task |= {"condition": "none", "seed": 3, "blocks": 1}
     task |= {"perception_bias": [0.0, 0.0, 0.0], "checkpoint": None}
     record = failed_record(task, RuntimeError("simulator exploded"))

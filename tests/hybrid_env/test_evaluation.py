@@ -47,6 +47,7 @@ RECORD: dict[str, Any] = {
     "blocks": 1,
     "perception_bias": [0.04, -0.032, 0.0],
     "checkpoint": None,
+    "robot_model": "realistic",
     "trajectory": {"positions": [[0.0, 0.1, 0.2]], "kinds": ["reach"], "quaternions": []},
 }
 """A journal line of a successful episode that kept its trajectory, as the benchmark writes it."""
@@ -116,7 +117,9 @@ def test_medians_and_means_skip_non_finite_values() -> None:
 def test_a_record_round_trips_its_json_exactly() -> None:
     record = EpisodeRecord.from_json(RECORD)
     assert record.perception_bias == (0.04, -0.032, 0.0)
-    assert record.key == ("hybrid", "iiwa14", "position_only", "uniform16", 3)
+    assert record.key == ("hybrid", "iiwa14", "realistic", "position_only", "uniform16", 3)
+    earlier = {k: v for k, v in RECORD.items() if k != "robot_model"}
+    assert EpisodeRecord.from_json(earlier).key[2] == "ideal"
     data = record.to_json()
     assert data == RECORD and list(data) == list(RECORD)
     assert json.dumps(data) == json.dumps(RECORD)
@@ -128,9 +131,10 @@ def test_a_record_round_trips_its_json_exactly() -> None:
 
 def test_the_committed_results_read_as_records() -> None:
     current = json.loads((ROOT / "docs" / "results" / "learned_bias.json").read_text())
+    # written before the journal held the robot model: the ideal robot's
     for episode in current["episodes"]:
-        assert json.dumps(EpisodeRecord.from_json(episode).to_json()) == json.dumps(episode)
-    # written before the journal held the perception bias and the checkpoint
+        assert EpisodeRecord.from_json(episode).to_json() == episode | {"robot_model": "ideal"}
+    # written before it held the perception bias and the checkpoint, too
     earlier = json.loads((ROOT / "docs" / "results" / "patch3.json").read_text())
     for episode in earlier["episodes"]:
         record = EpisodeRecord.from_json(episode)
@@ -138,6 +142,7 @@ def test_the_committed_results_read_as_records() -> None:
         assert record.to_json() == episode | {
             "perception_bias": [0.0, 0.0, 0.0],
             "checkpoint": None,
+            "robot_model": "ideal",
         }
 
 

@@ -35,9 +35,7 @@ GRAVITY = 9.81
 @pytest.fixture(scope="module", params=ROBOTS)
 def scenes(request: pytest.FixtureRequest) -> tuple[Scene, Scene]:
     """The ideal and the realistic work cell of one robot."""
-    return build_scene(robot=request.param), build_scene(
-        robot=request.param, robot_model=REALISTIC
-    )
+    return build_scene(robot=request.param), build_scene(robot=request.param, robot_model=REALISTIC)
 
 
 def moving(scene: Scene) -> mujoco.MjData:
@@ -63,7 +61,9 @@ def test_friction_is_the_configured_coulomb_and_viscous_law(scenes: tuple[Scene,
     measured = (
         friction_forces(real.model, data)[real.arm_dof] + data.qfrc_damper[real.arm_dof] - base
     )
-    print(f"{real.robot.name} friction law {np.round(law, 3)} N·m, measured {np.round(measured, 3)}")
+    print(
+        f"{real.robot.name} friction law {np.round(law, 3)} N·m, measured {np.round(measured, 3)}"
+    )
     assert measured == pytest.approx(law, rel=0.05)
     assert not np.any(friction_forces(ideal.model, moving(ideal)))
 

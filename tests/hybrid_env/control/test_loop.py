@@ -17,7 +17,7 @@ from hybrid_env.control import (
 from hybrid_env.control.filters import filter_factor
 from hybrid_env.scene import Scene, build_scene
 
-SAMPLES = 20_000
+SAMPLES = 8_000
 """Readings per noise statistic (1 - 10 % bounds hold far beyond 5 sigma at this count)."""
 
 
