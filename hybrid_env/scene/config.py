@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from hybrid_env.errors import SceneSpecError
 from hybrid_env.robot import check_robot_name
+from hybrid_env.robot_model import IDEAL, RobotModel
 from hybrid_env.scene.layout import check_on_table
 from hybrid_env.scene.person import PersonObstacle
 
@@ -24,6 +25,8 @@ class SceneConfig:
         feeder_yaw: yaw (rad) of the blocks lying in the feeder.
         assembly_yaw: yaw (rad) of the patch; every target pose has this yaw.
         obstacle: a fixed obstacle standing for a person's body region, or None (none).
+        robot_model: how the simulated robot differs from its controller's model (friction,
+            payload; see :mod:`hybrid_env.robot_model`).
     """
 
     robot: str = "iiwa14"
@@ -34,6 +37,7 @@ class SceneConfig:
     feeder_yaw: float = -1.0
     assembly_yaw: float = 0.0
     obstacle: PersonObstacle | None = None
+    robot_model: RobotModel = IDEAL
 
     def __post_init__(self) -> None:
         check_robot_name(self.robot)
