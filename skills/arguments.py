@@ -9,6 +9,7 @@ the parser of :func:`skills.cli.make_parser` prints it as one line
   (optionally in a range), :func:`seed_integer`, :func:`float_list` (comma-separated,
   optionally exactly N);
 - names: :func:`name_list` (comma-separated, each one of the accepted names);
+- network addresses: :func:`host_port` (``HOST:PORT``);
 - files and outputs: :mod:`skills.file_arguments`;
 - :func:`check_value`: any validator for a value known only after parsing (a default derived
   from other arguments), refused as :class:`~skills.cli.CommandError` (exit status 2).
@@ -191,6 +192,30 @@ def name_list(accepted: Sequence[str], what: str) -> Parse[list[str]]:
                 "(comma-separated)"
             )
         return names
+
+    return parse
+
+
+PORT_MAX = 65535
+"""The largest TCP port number."""
+
+
+def host_port() -> Parse[tuple[str, int]]:
+    """A network address ``HOST:PORT``: a host name or IPv4 address and a port in [1, 65535].
+
+    Returns:
+        The ``type=`` function, returning ``(host, port)``; its message reads e.g. ``expected
+        HOST:PORT (a host name or IP address, a port in [1, 65535]), got 'head'``.
+    """
+    accepted = f"HOST:PORT (a host name or IP address, a port in [1, {PORT_MAX}])"
+
+    def parse(text: str) -> tuple[str, int]:
+        host, _, port = text.strip().rpartition(":")
+        if not host or any(c.isspace() or c in "/:" for c in host) or not port.isdigit():
+            raise argparse.ArgumentTypeError(f"expected {accepted}, got {text!r}")
+        if not 1 <= int(port) <= PORT_MAX:
+            raise argparse.ArgumentTypeError(f"expected {accepted}, got {text!r}")
+        return host, int(port)
 
     return parse
 

@@ -5,6 +5,10 @@
 - :mod:`~hybrid_env.execution.pool`: :class:`ProcessPoolBackend`, the local backend (the
   default): fresh worker processes that ignore SIGINT/SIGTERM and die with their parent
   whatever ends it (SIGKILL included);
+- :mod:`~hybrid_env.execution.ray_backend`: :class:`RayBackend`, tasks on a Ray cluster (or a
+  local Ray instance), retried when their worker or node dies;
+- :mod:`~hybrid_env.execution.factory`: ``--backend pool|ray`` and ``--address`` of every
+  command, :class:`BackendSpec` and :func:`make_backend`;
 - :mod:`~hybrid_env.execution.worker`: the worker side;
 - :mod:`~hybrid_env.execution.run`: :func:`run_tasks`, which hands each outcome over as it
   finishes and stops cleanly on SIGINT/SIGTERM (:class:`StopSignals`): nothing new starts, the
@@ -17,26 +21,43 @@
 
 from hybrid_env.execution.backend import Backend, Outcome
 from hybrid_env.execution.errors import (
+    BackendSpecError,
+    ClusterUnreachableError,
     ExecutionError,
     JournalError,
+    RayMissingError,
     RunInterruptedError,
     TaskArgumentError,
     TaskFunctionError,
     TaskResultError,
     WorkerDiedError,
 )
+from hybrid_env.execution.factory import (
+    BACKENDS,
+    BackendSpec,
+    add_backend_arguments,
+    backend_spec,
+    make_backend,
+)
 from hybrid_env.execution.journal import append_json_line, read_json_lines
 from hybrid_env.execution.pool import ProcessPoolBackend
+from hybrid_env.execution.ray_backend import RayBackend
 from hybrid_env.execution.run import STOP_GRACE_S, RunReport, interrupted, run_tasks
 from hybrid_env.execution.signals import StopSignals
 
 __all__ = [
+    "BACKENDS",
     "STOP_GRACE_S",
     "Backend",
+    "BackendSpec",
+    "BackendSpecError",
+    "ClusterUnreachableError",
     "ExecutionError",
     "JournalError",
     "Outcome",
     "ProcessPoolBackend",
+    "RayBackend",
+    "RayMissingError",
     "RunInterruptedError",
     "RunReport",
     "StopSignals",
@@ -44,8 +65,11 @@ __all__ = [
     "TaskFunctionError",
     "TaskResultError",
     "WorkerDiedError",
+    "add_backend_arguments",
     "append_json_line",
+    "backend_spec",
     "interrupted",
+    "make_backend",
     "read_json_lines",
     "run_tasks",
 ]

@@ -4,7 +4,9 @@ A task is a module-level function and one picklable argument. A backend queues t
 given (:meth:`Backend.submit`), starts them as its workers free up, reports each as it finishes
 (:meth:`Backend.finished`) and can drop the queued ones and kill the running ones
 (:meth:`Backend.cancel`). :class:`hybrid_env.execution.pool.ProcessPoolBackend` is the local
-one; a cluster backend (Ray) implements the same protocol.
+one; :class:`hybrid_env.execution.ray_backend.RayBackend` runs them on a Ray cluster.
+Both report where each task ran and what it cost besides its own time (:class:`Outcome`), from
+durations measured on one clock each (no clocks of two machines are compared).
 
 Functions travel by name (:func:`function_reference`): a worker imports the function's module
 and looks the function up, as ``pickle`` does, except that a function of the ``__main__``
@@ -14,16 +16,20 @@ module of a ``python -m package.module`` run is found under ``package.module``.
 from __future__ import annotations
 
 import importlib
+import math
+import pickle
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import TracebackType
 from typing import Any, Protocol
 
-from hybrid_env.execution.errors import TaskFunctionError
+from hybrid_env.execution.errors import TaskArgumentError, TaskFunctionError, TaskResultError
 
 FunctionReference = tuple[str, str]
 """(module name, qualified name) of a module-level function."""
+NODE_ID_CHARS = 8
+"""Hex digits of a Ray node id that :attr:`Outcome.node` keeps."""
 
 
 @dataclass(frozen=True)
@@ -37,16 +43,31 @@ class Outcome:
         error: the exception it raised (the worker's traceback in its notes), a
             :class:`~hybrid_env.execution.errors.WorkerDiedError` or a
             :class:`~hybrid_env.execution.errors.TaskResultError`; None if it returned.
+        node: where it ran: the host name (local pool) or ``"IP/node id"`` (Ray, the id's
+            first :data:`NODE_ID_CHARS` hex digits); ``""`` if unknown (its worker died).
+        run_s: the task's own time in its worker (s), its function's import included.
+        wait_s: from :meth:`Backend.submit` to the task's start (s): its time in the queue,
+            the hand-over to a worker and the worker's start (plus the few ms of the result's
+            return, measured together).
+        overhead_s: the backend's own cost (s): from the hand-over to a worker (the queue
+            wait not counted) to the result's arrival, less ``run_s``.
     """
 
     task_id: int
     argument: Any
     value: Any = None
     error: BaseException | None = None
+    node: str = ""
+    run_s: float = math.nan
+    wait_s: float = math.nan
+    overhead_s: float = math.nan
 
 
 class Backend(Protocol):
     """Runs tasks somewhere and reports them as they finish (see the module)."""
+
+    workers: int
+    """The most tasks that run at a time."""
 
     @property
     def busy(self) -> int:
@@ -111,6 +132,18 @@ def function_reference(function: Callable[..., Any]) -> FunctionReference:
     return module, qualname
 
 
+def dumps_message(message: Any) -> bytes:
+    """``message`` pickled by value, for a worker (plain pickle: nothing shared with it).
+
+    Raises:
+        TaskArgumentError: a message that cannot be pickled.
+    """
+    try:
+        return pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception as exc:
+        raise TaskArgumentError(f"a task argument that cannot be sent to a worker: {exc}") from exc
+
+
 def resolve(reference: FunctionReference) -> Callable[..., Any]:
     """The function a :func:`function_reference` names (imports its module)."""
     module_name, qualname = reference
@@ -118,3 +151,42 @@ def resolve(reference: FunctionReference) -> Callable[..., Any]:
     for part in qualname.split("."):
         value = getattr(value, part)
     return value
+
+
+def reply_outcome(
+    task_id: int,
+    payload: bytes,
+    argument: Any,
+    node: str,
+    times: tuple[float, float, float],
+) -> Outcome:
+    """The outcome of a worker's pickled reply (:func:`hybrid_env.execution.worker.run_message`).
+
+    Args:
+        task_id: the task's id.
+        payload: the reply ``(task_id, ok, value or exception, run_s)``.
+        argument: the task's argument.
+        node: where it ran (see :attr:`Outcome.node`).
+        times: ``(submitted, dispatched, received)``: this process's monotonic clock (s) at the
+            submit, at the hand-over to a worker and at the reply's arrival.
+
+    Returns:
+        The outcome with its value or exception, or a
+        :class:`~hybrid_env.execution.errors.TaskResultError` if the reply cannot be unpickled
+        here (its timings then unknown).
+    """
+    submitted, dispatched, received = times
+    try:
+        _, ok, value, run_s = pickle.loads(payload)
+    except Exception as exc:
+        error = TaskResultError(f"task {task_id}: {exc}")
+        return Outcome(task_id, argument, error=error, node=node)
+    timing = {
+        "node": node,
+        "run_s": run_s,
+        "wait_s": max(received - submitted - run_s, 0.0),
+        "overhead_s": max(received - dispatched - run_s, 0.0),
+    }
+    if not ok:
+        return Outcome(task_id, argument, error=value, **timing)
+    return Outcome(task_id, argument, value=value, **timing)

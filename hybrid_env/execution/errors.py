@@ -47,3 +47,16 @@ class RunInterruptedError(ExecutionError, CommandError):
         super().__init__(message)
         self.signum = signum
         self.exit_status = 128 + signum
+
+
+class BackendSpecError(ExecutionError, ValueError):
+    """An unknown backend, or a cluster address that is not ``HOST:PORT``."""
+
+
+class RayMissingError(ExecutionError, ImportError):
+    """The Ray backend was asked for where the ``ray`` package is not installed."""
+
+
+class ClusterUnreachableError(ExecutionError, ConnectionError):
+    """A Ray cluster that cannot be reached at its address (checked before any work starts), or
+    a process already connected to another cluster; the message names the address and why."""

@@ -18,10 +18,11 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import pickle
 import signal
+import socket
 import subprocess
 import sys
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,11 +30,14 @@ from multiprocessing.connection import Connection, wait
 from types import TracebackType
 from typing import Any
 
-from hybrid_env.execution.backend import Outcome, function_reference
+from hybrid_env.execution.backend import (
+    Outcome,
+    dumps_message,
+    function_reference,
+    reply_outcome,
+)
 from hybrid_env.execution.errors import (
     ExecutionError,
-    TaskArgumentError,
-    TaskResultError,
     WorkerDiedError,
 )
 from hybrid_env.execution.signals import blocked_stop_signals
@@ -58,6 +62,8 @@ class _Worker:
     tasks: Connection
     results: Connection
     task: int | None = None
+    dispatched: float = 0.0
+    """When (monotonic s) its task was handed over (before the worker's start, if new)."""
     done: int = 0
 
 
@@ -91,12 +97,15 @@ class ProcessPoolBackend:
             )
         self.workers = workers
         self.tasks_per_process = tasks_per_process
-        self._setup = _dumps(
+        self._setup = dumps_message(
             (None if initializer is None else function_reference(initializer), initargs)
         )
         self._queue: deque[tuple[int, bytes]] = deque()
         """Queued tasks: id and pickled message."""
         self._arguments: dict[int, Any] = {}
+        self._submitted: dict[int, float] = {}
+        """When (monotonic s) each queued or running task was submitted."""
+        self._host = socket.gethostname()
         self._pool: list[_Worker] = []
         self._retired: list[subprocess.Popen[bytes]] = []
         self._next_id = 0
@@ -124,10 +133,11 @@ class ProcessPoolBackend:
             TaskArgumentError: an argument that cannot be pickled.
         """
         task_id = self._next_id
-        payload = _dumps((task_id, function_reference(function), argument))
+        payload = dumps_message((task_id, function_reference(function), argument))
         self._next_id += 1
         self._queue.append((task_id, payload))
         self._arguments[task_id] = argument
+        self._submitted[task_id] = time.monotonic()
         self._dispatch()
         return task_id
 
@@ -155,6 +165,7 @@ class ProcessPoolBackend:
             self._wait_retired()
         for task_id in dropped:
             self._arguments.pop(task_id, None)
+            self._submitted.pop(task_id, None)
         return dropped
 
     def close(self) -> None:
@@ -216,12 +227,14 @@ class ProcessPoolBackend:
         """Hand queued tasks to idle workers, starting workers up to the limit."""
         while self._queue:
             idle = next((worker for worker in self._pool if worker.task is None), None)
+            dispatched = time.monotonic()
             if idle is None:
                 if len(self._pool) >= self.workers:
                     return
                 idle = self._start()
             task_id, payload = self._queue.popleft()
             idle.task = task_id
+            idle.dispatched = dispatched
             self._send(idle, payload)
 
     def _send(self, worker: _Worker, payload: bytes) -> None:
@@ -235,22 +248,20 @@ class ProcessPoolBackend:
         task_id = worker.task
         assert task_id is not None
         argument = self._arguments.pop(task_id)
+        submitted = self._submitted.pop(task_id)
         try:
             payload = worker.results.recv_bytes()
         except (EOFError, OSError):
             self._retire(worker)
-            return Outcome(task_id, argument, error=WorkerDiedError(self._death(worker, task_id)))
+            error = WorkerDiedError(self._death(worker, task_id))
+            return Outcome(task_id, argument, error=error, node=self._host)
+        received = time.monotonic()
         worker.task = None
         worker.done += 1
         if self.tasks_per_process is not None and worker.done >= self.tasks_per_process:
             self._retire(worker)
-        try:
-            _, ok, value = pickle.loads(payload)
-        except Exception as exc:
-            return Outcome(task_id, argument, error=TaskResultError(f"task {task_id}: {exc}"))
-        if not ok:
-            return Outcome(task_id, argument, error=value)
-        return Outcome(task_id, argument, value=value)
+        times = (submitted, worker.dispatched, received)
+        return reply_outcome(task_id, payload, argument, self._host, times)
 
     def _death(self, worker: _Worker, task_id: int) -> str:
         """How the process of ``worker`` ended while it ran ``task_id``."""
@@ -269,7 +280,7 @@ class ProcessPoolBackend:
     def _retire(self, worker: _Worker) -> None:
         """Take ``worker`` out of the pool: tell it to stop and close its pipes."""
         self._pool.remove(worker)
-        self._send(worker, _dumps(None))
+        self._send(worker, dumps_message(None))
         worker.tasks.close()
         worker.results.close()
         self._retired.append(worker.process)
@@ -277,18 +288,6 @@ class ProcessPoolBackend:
     def _reap(self) -> None:
         """Forget the retired workers that have ended."""
         self._retired = [process for process in self._retired if process.poll() is None]
-
-
-def _dumps(message: Any) -> bytes:
-    """``message`` pickled by value (plain pickle: nothing shared with the worker).
-
-    Raises:
-        TaskArgumentError: a message that cannot be pickled.
-    """
-    try:
-        return pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
-    except Exception as exc:
-        raise TaskArgumentError(f"a task argument that cannot be sent to a worker: {exc}") from exc
 
 
 def _signal_name(signum: int) -> str:

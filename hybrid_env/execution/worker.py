@@ -12,7 +12,9 @@ worker
   ends when its task pipe closes;
 - reads one setup message (an initializer and its arguments), then tasks
   ``(task_id, function reference, argument)`` until ``None`` or the end of the pipe, and sends
-  back per task ``(task_id, True, value)`` or ``(task_id, False, exception)``.
+  back per task the reply of :func:`run_message`.
+
+:func:`run_message` is also what a Ray worker runs (:mod:`hybrid_env.execution.ray_backend`).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ import traceback
 from multiprocessing.connection import Connection
 from typing import Any
 
-from hybrid_env.execution.backend import resolve
+from hybrid_env.execution.backend import FunctionReference, resolve
 from hybrid_env.execution.errors import TaskResultError
 from hybrid_env.execution.signals import STOP_SIGNALS
 
@@ -92,23 +94,35 @@ def serve(task_fd: int, result_fd: int, parent_pid: int) -> None:
             message = pickle.loads(tasks.recv_bytes())
             if message is None:
                 return
-            task_id, reference, argument = message
-            try:
-                reply = (task_id, True, resolve(reference)(argument))
-            except Exception as exc:  # the task's error is its result
-                exc.add_note(f"in worker process {os.getpid()}:\n{traceback.format_exc()}")
-                reply = (task_id, False, exc)
-            results.send_bytes(_dumps(reply))
+            results.send_bytes(run_message(*message))
     except EOFError:  # the parent closed the pipe: nothing more to do
         return
 
 
-def _dumps(reply: tuple[int, bool, Any]) -> bytes:
-    """``reply`` pickled; a value or exception that cannot be pickled becomes a
-    :class:`TaskResultError` saying so."""
+def run_message(task_id: int, reference: FunctionReference, argument: Any) -> bytes:
+    """Run one task in this process and return its pickled reply.
+
+    Args:
+        task_id: the task's id.
+        reference: its function (see :func:`~hybrid_env.execution.backend.function_reference`).
+        argument: its argument.
+
+    Returns:
+        ``(task_id, True, value, run_s)`` or ``(task_id, False, exception, run_s)`` pickled
+        (the exception with this process's traceback in a note; a value or exception that
+        cannot be pickled becomes a :class:`TaskResultError` saying so); ``run_s`` is the
+        task's own time (s), its function's import included.
+    """
+    start = time.perf_counter()
     try:
-        return pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL)
+        ok, value = True, resolve(reference)(argument)
+    except Exception as exc:  # the task's error is its result
+        exc.add_note(f"in worker process {os.getpid()}:\n{traceback.format_exc()}")
+        ok, value = False, exc
+    run_s = time.perf_counter() - start
+    try:
+        return pickle.dumps((task_id, ok, value, run_s), protocol=pickle.HIGHEST_PROTOCOL)
     except Exception as exc:
-        what = "result" if reply[1] else f"exception {type(reply[2]).__name__}: {reply[2]}"
-        error = TaskResultError(f"task {reply[0]}: its {what} cannot be pickled ({exc})")
-        return pickle.dumps((reply[0], False, error), protocol=pickle.HIGHEST_PROTOCOL)
+        what = "result" if ok else f"exception {type(value).__name__}: {value}"
+        error = TaskResultError(f"task {task_id}: its {what} cannot be pickled ({exc})")
+        return pickle.dumps((task_id, False, error, run_s), protocol=pickle.HIGHEST_PROTOCOL)
