@@ -31,7 +31,11 @@ peak contact force exceeds 150 N; the setup effort (stored configurations used; 
 duration and path length of the demonstrations used); and the compute time per decision (ms,
 the episode's wall-clock time divided by its number of behaviour-tree leaf results).
 
-Episodes run in worker processes (:mod:`hybrid_env.execution`), one fresh process per episode:
+Episodes run in worker processes (:mod:`hybrid_env.execution`), one fresh process per episode,
+on this machine (``--backend pool``, the default) or on a Ray cluster (``--backend ray
+[--address HOST:PORT]``, else ``RAY_ADDRESS``, else a local Ray instance; a cluster that cannot
+be reached is refused before any episode starts; an episode whose worker or node dies is run
+again):
 OMPL's random number generator is process-wide and can be seeded only once, so each episode
 seeds it with its own seed, and the results do not depend on the number of workers or on the
 order of the episodes. Every finished episode is appended to a JSONL journal next to the JSON
@@ -40,6 +44,10 @@ the episodes already journaled, and the tables are computed from the journal. An
 raises (or whose worker process dies) is journaled as a failure with its error (``error``; its
 metrics NaN) and the run goes on. A garbage line in the journal is an error naming the file and
 the line; an unfinished last line (a run killed while writing it) is dropped with a warning.
+Each record carries the node it ran on (``node``), its wait from submission to start
+(``wait_s``) and the backend's own time for it (``overhead_s``: hand-over to a worker, the
+worker's start and the result's return); the JSON's ``scheduling`` and the last printed line
+give that overhead per episode against the episode's compute time.
 
 Ctrl-C (SIGINT) or SIGTERM stops the run: no new episode starts; the running ones have 10 s to
 finish (and are journaled), then they are killed (a second Ctrl-C kills them at once); the
@@ -56,9 +64,10 @@ bar chart per condition of success rate and orientation error (``OUT.bars_<condi
 skips ``dmp_only`` (its long DMP runs into the tick limit: about 85 s of compute per episode).
 
 Usage: ``python -m benchmarks.compare_strategies [--quick] --json OUT.json [--episodes N]
-[--seeds START] [--workers N] [--robots iiwa14,iiwa7] [--strategies hybrid,...]
-[--perceptions exact,position_only] [--conditions none,x16,x40,uniform16,uniform8] [--blocks K]
-[--checkpoint PATH.zip] [--bias X,Y,Z] [--no-progress]``
+[--seeds START] [--workers N] [--backend pool|ray] [--address HOST:PORT] [--robots iiwa14,iiwa7]
+[--strategies hybrid,...] [--perceptions exact,position_only]
+[--conditions none,x16,x40,uniform16,uniform8] [--blocks K] [--checkpoint PATH.zip]
+[--bias X,Y,Z] [--no-progress]``
 """
 
 from benchmarks.compare_strategies.cli import main

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -16,6 +15,7 @@ from benchmarks.compare_strategies.grid import (
 )
 from benchmarks.compare_strategies.report import markdown_table
 from hybrid_env.evaluation import NO_BIAS
+from hybrid_env.execution import add_backend_arguments, backend_spec
 from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
 from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
 from hybrid_env.training.checkpoints import policy_checkpoint
@@ -52,8 +52,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     parser.add_argument("--seeds", type=seed_integer(), default=0, help="first seed")
     parser.add_argument(
-        "--workers", type=integer(1), default=os.cpu_count() or 1, help="parallel worker processes"
+        "--workers",
+        type=integer(1),
+        help="episodes at a time (default: this machine's CPUs; Ray: the cluster's)",
     )
+    add_backend_arguments(parser)
     parser.add_argument(
         "--robots", type=name_list(ROBOTS, "robot"), help="comma-separated (default all)"
     )
@@ -86,6 +89,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
+    backend = backend_spec(args)
     notes: list[str] = []
     multi = args.blocks > 1
     if args.quick:
@@ -117,6 +121,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         perception_bias=args.bias,
         checkpoint=args.checkpoint,
         workers=args.workers,
+        backend=backend,
         progress=not args.no_progress,
         notes=notes,
         command=command,
@@ -124,8 +129,23 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print(markdown_table(document["cells"]))
     for note in document["notes"]:
         print(f"- {note}")
+    print(scheduling_line(document["backend"], document["scheduling"]))
     print(
         f"{document['executed']} episodes run in {document['wall_time_s']:.1f} s "
         f"({len(document['episodes'])} in the tables); outputs next to {args.json}"
     )
     return document
+
+
+def scheduling_line(backend: str, scheduling: dict[str, Any]) -> str:
+    """The backend's overhead per episode in one line (see
+    :func:`benchmarks.compare_strategies.report.scheduling_summary`)."""
+    if "overhead_s_median" not in scheduling:
+        return f"backend {backend}: no episode run by this call"
+    return (
+        f"backend {backend}: overhead per episode median {scheduling['overhead_s_median']:.2f} s "
+        f"(max {scheduling['overhead_s_max']:.2f} s) = "
+        f"{100 * scheduling['overhead_ratio_median']:.1f} % of its compute time "
+        f"(max {100 * scheduling['overhead_ratio_max']:.1f} %); wait before start median "
+        f"{scheduling['wait_s_median']:.1f} s; episodes per node {scheduling['nodes']}"
+    )

@@ -1,8 +1,9 @@
 """The grid of the strategy benchmark: its cells, the episodes they run and the run itself.
 
 :func:`run_grid` checks the grid, skips the episodes its journal already holds, runs the others
-in worker processes of :mod:`hybrid_env.execution` (:func:`run_one`, one fresh process per
-episode), journals each as it ends, aggregates every cell and writes the JSON document and the
+on a backend of :mod:`hybrid_env.execution` (the local process pool or Ray; :func:`run_one`,
+one fresh worker process per episode), journals each as it ends (with where it ran and what the
+backend cost), aggregates every cell and writes the JSON document and the
 tables and figures beside it. A SIGINT or SIGTERM stops it cleanly (see the package doc).
 """
 
@@ -15,6 +16,7 @@ import platform
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +30,11 @@ from benchmarks.compare_strategies.journal import (
     other_conditions,
     read_journal,
 )
-from benchmarks.compare_strategies.report import COLLISION_NOTE, write_outputs
+from benchmarks.compare_strategies.report import (
+    COLLISION_NOTE,
+    scheduling_summary,
+    write_outputs,
+)
 from hybrid_env.evaluation import (
     KEY_FIELDS,
     NO_BIAS,
@@ -39,11 +45,13 @@ from hybrid_env.evaluation import (
     episode_metrics,
 )
 from hybrid_env.execution import (
+    DEFAULT_BACKEND,
+    BackendSpec,
     Outcome,
-    ProcessPoolBackend,
     RunReport,
     StopSignals,
     interrupted,
+    make_backend,
     run_tasks,
 )
 from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
@@ -232,18 +240,24 @@ def _execute(
     todo: list[dict[str, Any]],
     journal: Path,
     done: dict[Key, EpisodeRecord],
-    workers: int,
+    workers: int | None,
+    backend: BackendSpec,
     progress: bool,
     stop: StopSignals,
-) -> RunReport:
-    """Run ``todo`` in fresh worker processes until done or stopped (see
-    :func:`hybrid_env.execution.run_tasks`), journaling each finished episode (flushed and
-    synced) and adding it to ``done`` as it ends."""
+) -> tuple[RunReport, list[EpisodeRecord]]:
+    """Run ``todo`` on ``backend``, a fresh worker process per episode, until done or stopped
+    (see :func:`hybrid_env.execution.run_tasks`), journaling each finished episode (flushed and
+    synced; with its node, wait and overhead) and adding it to ``done`` as it ends.
+
+    Returns:
+        The run's report and the records it journaled, in the order they finished.
+    """
+    ran: list[EpisodeRecord] = []
     if not todo:
-        return RunReport(submitted=0)
+        return RunReport(submitted=0), ran
     journal.parent.mkdir(parents=True, exist_ok=True)
     with (
-        ProcessPoolBackend(workers) as pool,
+        make_backend(backend, workers) as pool,
         journal.open("a", encoding="utf-8") as handle,
         tqdm(total=len(todo), desc="episodes", unit="ep", disable=not progress) as bar,
     ):
@@ -252,13 +266,26 @@ def _execute(
             record = outcome.value
             if outcome.error is not None:  # an episode's crash is a result, not the run's end
                 record = failed_record(outcome.argument, outcome.error)
+            record = replace(
+                record,
+                node=outcome.node or None,
+                wait_s=_finite(outcome.wait_s),
+                overhead_s=_finite(outcome.overhead_s),
+            )
             append_record(handle, record)
             done.setdefault(record.key, record)
+            ran.append(record)
             bar.update(1)
 
-        return run_tasks(
+        report = run_tasks(
             pool, run_one, todo, keep, stop, notify=lambda text: tqdm.write(text, file=sys.stderr)
         )
+    return report, ran
+
+
+def _finite(value: float) -> float | None:
+    """``value``, or None where it is NaN (unknown)."""
+    return None if math.isnan(value) else value
 
 
 def _check_bias(bias: Sequence[float]) -> tuple[float, float, float]:
@@ -304,7 +331,8 @@ def run_grid(
     blocks: int = 1,
     perception_bias: Sequence[float] = NO_BIAS,
     checkpoint: str | os.PathLike[str] | None = None,
-    workers: int = 2,
+    workers: int | None = 2,
+    backend: BackendSpec = DEFAULT_BACKEND,
     progress: bool = True,
     notes: Sequence[str] = (),
     command: Sequence[str] = (),
@@ -321,7 +349,8 @@ def run_grid(
             strategies).
         checkpoint: the policy of ``learned_options`` (a ``scripts.train`` checkpoint of the
             options env); needed when it is among ``strategies``.
-        workers: parallel worker processes.
+        workers: episodes at a time; None: this machine's CPUs (pool) or the cluster's (Ray).
+        backend: where the episodes run (the local process pool, or Ray).
         progress: show a tqdm progress bar.
         notes: extra lines for the report (e.g. what was skipped).
         command: the command line, stored in the JSON.
@@ -330,7 +359,8 @@ def run_grid(
     Returns:
         The JSON document: ``cells``, ``episodes`` (sorted by key, without trajectories),
         ``executed`` (episodes run by this call), ``notes``, ``machine``, ``command``,
-        ``grid`` and ``outputs``.
+        ``grid``, ``backend``, ``scheduling`` (the backend's overhead per episode run by this
+        call, see :func:`.report.scheduling_summary`) and ``outputs``.
     """
     for name, given, accepted in (
         ("strategy", strategies, BENCHMARK_STRATEGIES),
@@ -362,7 +392,7 @@ def run_grid(
     todo = [task for task in tasks if episode_key(task) not in done]
     start = time.perf_counter()
     with StopSignals() as stop:
-        report = _execute(todo, journal, done, workers, progress, stop)
+        report, ran = _execute(todo, journal, done, workers, backend, progress, stop)
         wall = time.perf_counter() - start
         records = sorted(
             (done[key] for key in map(episode_key, tasks) if key in done), key=lambda rec: rec.key
@@ -387,6 +417,8 @@ def run_grid(
                 "checkpoint": policy,
             },
             "notes": [COLLISION_NOTE, *notes],
+            "backend": backend.describe(),
+            "scheduling": scheduling_summary(ran),
             "executed": report.finished,
             "missing": missing,
             "wall_time_s": wall,

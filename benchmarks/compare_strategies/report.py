@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import csv
 import io
+import math
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -64,6 +66,44 @@ CSV_FIELDS: tuple[str, ...] = (
     "setup_demonstration_duration_s",
     "setup_demonstration_path_length_m",
 )
+
+
+def scheduling_summary(records: Sequence[EpisodeRecord]) -> dict[str, Any]:
+    """What the execution backend cost per episode, against the episode's own compute time.
+
+    Args:
+        records: episodes with their ``overhead_s`` and ``wait_s`` (those without, or whose
+            compute time is not finite, are left out).
+
+    Returns:
+        ``episodes`` (counted), ``nodes`` (episodes per node), ``overhead_s_median`` and
+        ``_max`` (hand-over to a worker, its start and the result's return, s),
+        ``compute_s_median`` (the episodes' own wall-clock time, s), ``overhead_ratio_median``
+        and ``_max`` (overhead over compute time, per episode) and ``wait_s_median`` (submit
+        to start, the queue included, s); only ``episodes`` and ``nodes`` when none counts.
+    """
+    timed = [
+        r
+        for r in records
+        if r.overhead_s is not None and r.wait_s is not None and math.isfinite(r.compute_time)
+    ]
+    summary: dict[str, Any] = {
+        "episodes": len(timed),
+        "nodes": dict(Counter(r.node or "unknown" for r in timed)),
+    }
+    if not timed:
+        return summary
+    overhead = np.array([r.overhead_s for r in timed], dtype=float)
+    compute = np.array([r.compute_time for r in timed], dtype=float)
+    ratio = overhead / np.maximum(compute, 1e-9)
+    return summary | {
+        "overhead_s_median": float(np.median(overhead)),
+        "overhead_s_max": float(overhead.max()),
+        "compute_s_median": float(np.median(compute)),
+        "overhead_ratio_median": float(np.median(ratio)),
+        "overhead_ratio_max": float(ratio.max()),
+        "wait_s_median": float(np.median([r.wait_s for r in timed])),
+    }
 
 
 def _csv_row(cell: dict[str, Any]) -> dict[str, Any]:

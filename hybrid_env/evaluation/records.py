@@ -3,7 +3,8 @@
 :class:`EpisodeRecord` is the typed record; its JSON form (:meth:`EpisodeRecord.to_json`) is the
 line the journal of ``benchmarks.compare_strategies`` holds per episode and the entry of the
 ``episodes`` list of its JSON output. Records of earlier runs, written before the journal held
-``blocks``, ``perception_bias`` and ``checkpoint``, read with those fields' defaults.
+``blocks``, ``perception_bias`` and ``checkpoint`` (or where an episode ran: ``node``,
+``wait_s``, ``overhead_s``), read with those fields' defaults.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ Key = tuple[str, str, str, str, int]
 """(strategy, robot, perception, condition, seed)."""
 NO_BIAS: tuple[float, float, float] = (0.0, 0.0, 0.0)
 """A perception bias (m, world) of none."""
-OPTIONAL_FIELDS: tuple[str, ...] = ("error", "trajectory")
+OPTIONAL_FIELDS: tuple[str, ...] = ("error", "trajectory", "node", "wait_s", "overhead_s")
 """The fields :meth:`EpisodeRecord.to_json` leaves out when they are None."""
 
 
@@ -66,6 +67,11 @@ class EpisodeRecord:
         error: ``"<class>: <message>"`` of the exception the episode raised, else None.
         trajectory: the TCP path (``positions``: [x, y, z] in m, world, every 10 ms;
             ``kinds``: the option kind per point; ``quaternions``: w-x-y-z), when kept.
+        node: where it ran (:attr:`hybrid_env.execution.Outcome.node`: a host name, or
+            ``"IP/node id"`` on Ray), when known.
+        wait_s: from its submission to its start (s), when known.
+        overhead_s: the execution backend's own time for it (s; hand-over to a worker and
+            return of the result, the queue wait not counted), when known.
     """
 
     strategy: str
@@ -91,6 +97,9 @@ class EpisodeRecord:
     checkpoint: str | None = None
     error: str | None = None
     trajectory: dict[str, Any] | None = None
+    node: str | None = None
+    wait_s: float | None = None
+    overhead_s: float | None = None
 
     @property
     def key(self) -> Key:
@@ -98,8 +107,8 @@ class EpisodeRecord:
         return episode_key(self.__dict__)
 
     def to_json(self) -> dict[str, Any]:
-        """The record as plain JSON data, the fields in their declared order (``error`` and
-        ``trajectory`` only when set; ``perception_bias`` as a list)."""
+        """The record as plain JSON data, the fields in their declared order (those of
+        :data:`OPTIONAL_FIELDS` only when set; ``perception_bias`` as a list)."""
         data = {field.name: getattr(self, field.name) for field in fields(self)}
         data["perception_bias"] = list(self.perception_bias)
         for name in OPTIONAL_FIELDS:

@@ -34,6 +34,7 @@ from hybrid_env.execution.errors import (
 )
 from hybrid_env.execution.factory import (
     BACKENDS,
+    DEFAULT_BACKEND,
     BackendSpec,
     add_backend_arguments,
     backend_spec,
@@ -47,6 +48,7 @@ from hybrid_env.execution.signals import StopSignals
 
 __all__ = [
     "BACKENDS",
+    "DEFAULT_BACKEND",
     "STOP_GRACE_S",
     "Backend",
     "BackendSpec",

@@ -62,6 +62,10 @@ class BackendSpec:
         return self.kind if self.address is None else f"{self.kind} at {self.address}"
 
 
+DEFAULT_BACKEND = BackendSpec()
+"""The default: the local process pool."""
+
+
 def _address(text: str) -> str:
     """``--address``: ``HOST:PORT`` as given (checked), else ``ArgumentTypeError``."""
     host, port = host_port()(text)

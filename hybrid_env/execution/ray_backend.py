@@ -12,10 +12,11 @@ arguments and replies pickled by value, a task's exception its outcome):
   reason): ``ray.init`` itself keeps retrying a dead address for minutes.
 - the tasks wait here and at most ``workers`` are handed to Ray at a time, one CPU each
   (None: the cluster's CPUs); each runs in a fresh Ray worker process by default
-  (``tasks_per_process``, Ray's ``max_calls``), which runs :func:`run_task`: it adds the
-  driver's ``sys.path`` entries it lacks to its own, calls the initializer once per process,
-  then :func:`~hybrid_env.execution.worker.run_message`. The workers need the project at the
-  driver's paths (the same checkout and virtual environment on every node).
+  (``tasks_per_process``, Ray's ``max_calls``), which runs :func:`run_task`: it calls the
+  initializer once per process, then :func:`~hybrid_env.execution.worker.run_message`. The
+  backend connects with the driver's ``sys.path`` as the job's code search path (the workers'
+  ``PYTHONPATH``), so the workers need the project at the driver's paths: the same checkout
+  and virtual environment on every node.
 - faults: a task whose worker process or node dies while it runs is run again by Ray
   (:data:`MAX_RETRIES` times; its outcome is reported once, from the run that finished); only
   then is it a :class:`~hybrid_env.execution.errors.WorkerDiedError`. A task that raises is not
@@ -33,6 +34,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import re
 import socket
 import sys
 import time
@@ -71,15 +73,17 @@ ADDRESS_VARIABLE = "RAY_ADDRESS"
 INSTALL_HINT = "pip install 'hybrid-assembly[ray]'"
 """What installs the Ray backend's package."""
 
+ANSI_ESCAPE = re.compile(r"\x1b\[[0-9;]*m")
+"""The colour codes in Ray's error messages."""
+
 _SETUP: dict[str, Any] = {}
 """Per Ray worker process: the key of the setup its initializer ran for."""
 
 
-def run_task(path: list[str], setup: bytes, message: bytes) -> tuple[str, bytes]:
+def run_task(setup: bytes, message: bytes) -> tuple[str, bytes]:
     """Run one task in a Ray worker process (see the module).
 
     Args:
-        path: the driver's ``sys.path``; the entries this process lacks are appended.
         setup: pickled ``(key, initializer reference or None, initargs)``; the initializer runs
             once per process and key.
         message: pickled ``(task_id, function reference, argument)``.
@@ -90,7 +94,6 @@ def run_task(path: list[str], setup: bytes, message: bytes) -> tuple[str, bytes]
     """
     import ray
 
-    sys.path.extend(entry for entry in path if entry not in sys.path)
     key, initializer, initargs = pickle.loads(setup)
     if initializer is not None and _SETUP.get("key") != key:
         resolve(initializer)(*initargs)
@@ -216,7 +219,6 @@ class RayBackend:
             retry_exceptions=False,
         )(run_task)
         self._setup = self._ray.put(setup)
-        self._path = list(sys.path)
         self._queue: deque[_Task] = deque()
         self._running: dict[Any, _Task] = {}
         """The tasks handed to Ray, by their result's object reference."""
@@ -234,10 +236,12 @@ class RayBackend:
                     f"not {self.address}"
                 )
             return False
+        path = [entry for entry in sys.path if os.path.isdir(entry)]
+        job = ray.job_config.JobConfig(code_search_path=path)
         if self.address is None:
-            ray.init(address="local", num_cpus=workers, include_dashboard=False)
+            ray.init(address="local", num_cpus=workers, include_dashboard=False, job_config=job)
         else:
-            ray.init(address=self.address)
+            ray.init(address=self.address, job_config=job)
         return True
 
     @property
@@ -314,7 +318,7 @@ class RayBackend:
         while self._queue and len(self._running) < self.workers:
             task = self._queue.popleft()
             task.dispatched = time.monotonic()
-            reference = self._remote.remote(self._path, self._setup, task.message)
+            reference = self._remote.remote(self._setup, task.message)
             self._running[reference] = task
 
     def _collect(self, reference: Any) -> Outcome:
@@ -323,7 +327,7 @@ class RayBackend:
         try:
             node, payload = self._ray.get(reference)
         except self._ray.exceptions.RayError as exc:
-            message = " ".join(str(exc).split())
+            message = " ".join(ANSI_ESCAPE.sub("", str(exc)).split())
             error = WorkerDiedError(
                 f"task {task.task_id} did not finish on Ray (tried {self.max_retries + 1} "
                 f"times): {type(exc).__name__}: {message}"
