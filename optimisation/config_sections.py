@@ -3,6 +3,7 @@ the source, the exploration, the updater settings, the cost terms and the physic
 
 from __future__ import annotations
 
+import argparse
 import math
 from collections.abc import Mapping
 from typing import Annotated, Any, Literal, Required
@@ -21,6 +22,7 @@ from typing_extensions import TypedDict
 from optimisation.errors import ConfigFieldError, ConfigValueError
 from optimisation.evaluation import DIMENSION_NAMES
 from optimisation.updaters import COVARIANCE_MODES
+from skills.arguments import host_port
 from skills.schema import STRICT, PathText, StrictModel
 from skills.schema_types import Accepts
 
@@ -29,6 +31,15 @@ def _not_nan(value: float) -> float:
     if math.isnan(value):
         raise ValueError("NaN")
     return value
+
+
+def _host_port(address: str) -> str:
+    """``HOST:PORT`` (see :func:`skills.arguments.host_port`), else ``ValueError``."""
+    try:
+        host, port = host_port()(address)
+    except argparse.ArgumentTypeError as exc:
+        raise ValueError(str(exc)) from exc
+    return f"{host}:{port}"
 
 
 def _distinct(names: tuple[str, ...]) -> tuple[str, ...]:
@@ -278,7 +289,10 @@ class PhysicalConfig(StrictModel, frozen=True):
     """Settings of the physical mode.
 
     Attributes:
-        workers: simulator processes.
+        workers: simulator processes (tasks at a time on Ray).
+        backend: where the episodes run: ``pool`` (this machine) or ``ray``.
+        address: the Ray cluster's ``HOST:PORT`` (``ray`` only; None: ``RAY_ADDRESS``, else a
+            local Ray instance).
         block_seed: the blocks' seed.
         pick_offset: ± m of the feeder position while learning.
         report_episodes: seeded episodes of the before/after report.
@@ -290,6 +304,8 @@ class PhysicalConfig(StrictModel, frozen=True):
     """
 
     workers: int = Field(2, ge=0)
+    backend: Literal["pool", "ray"] = "pool"
+    address: Annotated[str, AfterValidator(_host_port)] | None = None
     block_seed: int = Field(0, ge=0)
     pick_offset: NonNegative = 0.0
     report_episodes: int = Field(20, ge=1)
@@ -298,3 +314,11 @@ class PhysicalConfig(StrictModel, frozen=True):
     close_time: Positive = 0.6
     lift: Positive = 0.1
     lift_time: Positive = 1.0
+
+    @model_validator(mode="after")
+    def _address_with_ray(self) -> PhysicalConfig:
+        if self.address is not None and self.backend != "ray":
+            raise ConfigFieldError(f"address {self.address} needs backend: ray")
+        if self.backend == "ray" and self.workers == 0:
+            raise ConfigValueError("backend ray needs workers >= 1 (0 runs in this process)")
+        return self

@@ -3,7 +3,8 @@
 Usage::
 
     python -m scripts.evaluate CHECKPOINT.zip [--episodes 20] [--seed 0] [--workers 2]
-        [--robot iiwa14] [--perception position_only] [--offset 0.16] [--bias 0.04,-0.032,0]
+        [--backend pool|ray] [--address HOST:PORT] [--robot iiwa14]
+        [--perception position_only] [--offset 0.16] [--bias 0.04,-0.032,0]
         [--baseline hybrid] [--json OUT.json]
 
 Runs the checkpoint's policy (deterministic actions; see
@@ -13,11 +14,14 @@ perception, perception bias, feeder and assembly-site offsets); the flags replac
 ``--baseline hybrid`` also runs the hand-written hybrid behaviour tree on the same episodes
 (with the same perception bias). Each episode runs in a fresh worker process that seeds OMPL
 with the episode's seed, as ``benchmarks.compare_strategies`` does, so the results do not
-depend on ``--workers``. With ``--json OUT.json`` every finished episode is journaled in
-``OUT.episodes.jsonl`` as it ends, and a rerun of the same command runs only the episodes the
-journal lacks. Ctrl-C (SIGINT) or SIGTERM stops the run as ``benchmarks.compare_strategies``
-does: nothing new starts, the running episodes have 10 s to finish, the figures of the finished
-ones are printed (and written), and the run exits with 130 (143) saying how to resume.
+depend on ``--workers`` or on the backend (``--backend ray`` runs them on a Ray cluster, see
+``benchmarks.compare_strategies``; each record then names its ``node``, its ``wait_s`` before
+it started and the backend's ``overhead_s``). With ``--json OUT.json`` every finished episode
+is journaled in ``OUT.episodes.jsonl`` as it ends, and a rerun of the same command runs only
+the episodes the journal lacks. Ctrl-C (SIGINT) or SIGTERM stops the run as
+``benchmarks.compare_strategies`` does: nothing new starts, the running episodes have 10 s to
+finish, the figures of the finished ones are printed (and written), and the run exits with 130
+(143) saying how to resume.
 
 Prints, per strategy, the figures of ``benchmarks.compare_strategies``
 (:func:`hybrid_env.evaluation.aggregate`): success rate with its 95 % Wilson interval, final
@@ -39,13 +43,17 @@ import numpy as np
 
 from hybrid_env.evaluation import SAMPLE_PERIOD, aggregate, episode_metrics
 from hybrid_env.execution import (
+    DEFAULT_BACKEND,
+    BackendSpec,
     JournalError,
     Outcome,
-    ProcessPoolBackend,
     RunInterruptedError,
     StopSignals,
+    add_backend_arguments,
     append_json_line,
+    backend_spec,
     interrupted,
+    make_backend,
     read_json_lines,
     run_tasks,
 )
@@ -89,9 +97,15 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_episodes(
-    tasks: list[dict[str, Any]], workers: int, output: Path | None, command: list[str]
+    tasks: list[dict[str, Any]],
+    workers: int,
+    output: Path | None,
+    command: list[str],
+    backend: BackendSpec = DEFAULT_BACKEND,
 ) -> tuple[list[dict[str, Any]], RunInterruptedError | None]:
-    """Run the tasks' episodes in fresh worker processes (:mod:`hybrid_env.execution`).
+    """Run the tasks' episodes in fresh worker processes of ``backend``
+    (:mod:`hybrid_env.execution`); each record gets the ``node`` it ran on, its ``wait_s``
+    before it started and the backend's ``overhead_s``.
 
     With an ``output`` (``OUT.json``) each finished episode is appended to the journal
     ``OUT.episodes.jsonl`` as it ends (``{"task": ..., "record": ...}``), and the episodes of
@@ -110,7 +124,7 @@ def run_episodes(
             raise JournalError(f"{journal}, line {number}: not an episode of scripts.evaluate")
         done[_key(entry["task"])] = entry["record"]
     todo = [task for task in tasks if _key(task) not in done]
-    with StopSignals() as stop, ProcessPoolBackend(workers) as pool, ExitStack() as files:
+    with StopSignals() as stop, make_backend(backend, workers) as pool, ExitStack() as files:
         handle = None
         if journal is not None:
             journal.parent.mkdir(parents=True, exist_ok=True)
@@ -119,10 +133,15 @@ def run_episodes(
         def keep(outcome: Outcome) -> None:
             if outcome.error is not None:
                 raise outcome.error
+            record = outcome.value | {
+                "node": outcome.node,
+                "wait_s": outcome.wait_s,
+                "overhead_s": outcome.overhead_s,
+            }
             if handle is not None:
-                entry = {"task": outcome.argument, "record": outcome.value}
+                entry = {"task": outcome.argument, "record": record}
                 append_json_line(handle, entry, default=_plain)
-            done[_key(outcome.argument)] = outcome.value
+            done[_key(outcome.argument)] = record
 
         run_tasks(pool, run_one, todo, keep, stop)
     records = [done[_key(task)] for task in tasks if _key(task) in done]
@@ -192,7 +211,8 @@ def _main(argv: list[str] | None) -> int:
     )
     parser.add_argument("--episodes", type=integer(1), default=20, help="episodes per strategy")
     parser.add_argument("--seed", type=seed_integer(), default=0, help="the first episode's seed")
-    parser.add_argument("--workers", type=integer(1), default=2, help="parallel worker processes")
+    parser.add_argument("--workers", type=integer(1), default=2, help="episodes at a time")
+    add_backend_arguments(parser)
     parser.add_argument(
         "--robot", choices=ROBOT_NAMES, help="the robot (default: the training config's)"
     )
@@ -220,6 +240,7 @@ def _main(argv: list[str] | None) -> int:
         "--json", type=output_file(".json"), help="write the figures and episodes here"
     )
     args = parser.parse_args(argv)
+    backend = backend_spec(args)
     conditions = conditions_of(args.checkpoint, args)
     tasks = [
         {
@@ -232,7 +253,7 @@ def _main(argv: list[str] | None) -> int:
         for seed in range(args.seed, args.seed + args.episodes)
     ]
     command = [sys.executable, "-m", "scripts.evaluate", *(sys.argv[1:] if argv is None else argv)]
-    records, stopped = run_episodes(tasks, args.workers, args.json, command)
+    records, stopped = run_episodes(tasks, args.workers, args.json, command, backend)
     cells: dict[str, dict[str, Any]] = {}
     for name in dict.fromkeys(record["strategy"] for record in records):
         mine = [record for record in records if record["strategy"] == name]

@@ -41,6 +41,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from hybrid_env.execution import BackendSpec
 from optimisation import physical
 from optimisation.config import CostConfig, OptimisationConfig, load_config
 from optimisation.costs import (
@@ -153,6 +154,7 @@ def build_evaluator(
         failure_weight=failure,
         deviation=deviation,
         workers=config.physical.workers,
+        backend=BackendSpec(config.physical.backend, config.physical.address),
     )
 
 

@@ -4,8 +4,9 @@ The cost comes from the simulated TCP path of the DMP run (step 2 of
 :mod:`optimisation.physical.episode`; 1 kHz, sampled every ``dt`` from the start, so the finite
 differences of :mod:`optimisation.costs` see the same grid as a kinematic rollout) and from the
 task outcome: the ``failure`` component is ``weight × (1 - success)``.
-Episodes run in parallel worker processes (:class:`hybrid_env.execution.ProcessPoolBackend`,
-each worker kept for the evaluator's life; they ignore Ctrl-C and die with the main process);
+Episodes run in parallel worker processes, each rollout a task of the evaluator's backend
+(:func:`hybrid_env.execution.make_backend`: the local process pool, whose workers ignore Ctrl-C
+and die with the main process, or Ray; each worker kept for the evaluator's life);
 every episode builds its own env, so a result depends only on the weights and the seed,
 whichever process runs it.
 
@@ -39,7 +40,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from hybrid_env.execution import ProcessPoolBackend
+from hybrid_env.execution import DEFAULT_BACKEND, Backend, BackendSpec, make_backend
 from hybrid_env.robot import Robot
 from optimisation.costs import Acceleration, CompositeCost, CostBreakdown, Deviation, Trajectory
 from optimisation.distributions import DTYPE
@@ -74,7 +75,9 @@ class PhysicalEvaluator:
         cost: the weighted cost of the TCP path (acceleration, deviation, ...).
         failure_weight: weight of the ``failure`` component ``1 - success`` (0: not reported).
         deviation: if given, its largest distance per episode is the metric ``max_deviation``.
-        workers: worker processes; 0 runs the episodes in this process.
+        workers: worker processes (tasks at a time on Ray); 0 runs the episodes in this
+            process.
+        backend: where the worker processes run (the local process pool, or Ray).
 
     Metrics per sample: ``success``, ``reached`` (0/1), ``rise`` (m) and ``max_deviation`` (m).
     Use it as a context manager (or call :meth:`close`) to stop the workers.
@@ -90,6 +93,7 @@ class PhysicalEvaluator:
         failure_weight: float = 0.0,
         deviation: Deviation | None = None,
         workers: int = 2,
+        backend: BackendSpec = DEFAULT_BACKEND,
     ) -> None:
         self.dmp = dmp
         self.layout = layout
@@ -98,8 +102,9 @@ class PhysicalEvaluator:
         self.failure_weight = check_non_negative("failure_weight", failure_weight, EvaluationError)
         self.deviation = deviation
         self.workers = check_count("workers", workers, EvaluationError, minimum=0)
+        self.backend = backend
         self.start = start_configuration(task, Robot(task.robot))
-        self._pool: ProcessPoolBackend | None = None
+        self._pool: Backend | None = None
 
     @property
     def size(self) -> int:
@@ -116,6 +121,7 @@ class PhysicalEvaluator:
             failure_weight=self.failure_weight,
             deviation=self.deviation,
             workers=self.workers,
+            backend=self.backend,
         )
 
     def episodes(self, samples: torch.Tensor, seeds: Sequence[int]) -> list[EpisodeResult]:
@@ -142,7 +148,8 @@ class PhysicalEvaluator:
         """The episodes run in the worker processes, in order; the first error (in order) is
         raised once all have ended."""
         if self._pool is None:
-            self._pool = ProcessPoolBackend(
+            self._pool = make_backend(
+                self.backend,
                 self.workers,
                 tasks_per_process=None,
                 initializer=_initialise_worker,
