@@ -67,3 +67,14 @@ def wait_for_pids(folder: Path, count: int, timeout: float = 60.0) -> list[int]:
             raise TimeoutError(f"fewer than {count} workers started in {timeout} s")
         time.sleep(0.05)
     return sorted(int(path.stem) for path in Path(folder).glob("*.pid"))
+
+
+def note_ray_node_then_sleep(task: dict[str, Any]) -> Any:
+    """In a Ray worker: write ``<node id>.<pid>.node`` into ``task["dir"]``, sleep
+    ``task["sleep"]`` s, return ``task["value"]``."""
+    import ray
+
+    node = ray.get_runtime_context().get_node_id()
+    Path(task["dir"], f"{node}.{os.getpid()}.node").write_text(node)
+    time.sleep(task["sleep"])
+    return task["value"]

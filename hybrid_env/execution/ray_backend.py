@@ -14,9 +14,9 @@ arguments and replies pickled by value, a task's exception its outcome):
   (None: the cluster's CPUs); each runs in a fresh Ray worker process by default
   (``tasks_per_process``, Ray's ``max_calls``), which runs :func:`run_task`: it calls the
   initializer once per process, then :func:`~hybrid_env.execution.worker.run_message`. The
-  backend connects with the driver's ``sys.path`` as the job's code search path (the workers'
-  ``PYTHONPATH``), so the workers need the project at the driver's paths: the same checkout
-  and virtual environment on every node.
+  backend connects with the driver's ``sys.path`` as the workers' ``PYTHONPATH`` (the job's
+  runtime environment), so the workers need the project at the driver's paths: the same
+  checkout and virtual environment on every node.
 - faults: a task whose worker process or node dies while it runs is run again by Ray
   (:data:`MAX_RETRIES` times; its outcome is reported once, from the run that finished); only
   then is it a :class:`~hybrid_env.execution.errors.WorkerDiedError`. A task that raises is not
@@ -236,12 +236,12 @@ class RayBackend:
                     f"not {self.address}"
                 )
             return False
-        path = [entry for entry in sys.path if os.path.isdir(entry)]
-        job = ray.job_config.JobConfig(code_search_path=path)
+        path = os.pathsep.join(entry for entry in sys.path if os.path.isdir(entry))
+        job = {"env_vars": {"PYTHONPATH": path}}
         if self.address is None:
-            ray.init(address="local", num_cpus=workers, include_dashboard=False, job_config=job)
+            ray.init(address="local", num_cpus=workers, include_dashboard=False, runtime_env=job)
         else:
-            ray.init(address=self.address, job_config=job)
+            ray.init(address=self.address, runtime_env=job)
         return True
 
     @property
