@@ -5,25 +5,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from hybrid_env.evaluation import episode_key
-
-DETERMINISTIC = (
-    "success",
-    "position_error",
-    "orientation_error",
-    "duration",
-    "path_length",
-    "mean_squared_jerk",
-    "peak_contact_force",
-    "decisions",
-)
-"""The episode fields that do not depend on the machine or its load."""
+from hybrid_env.evaluation import DETERMINISTIC_FIELDS, episode_key
 
 
 def deterministic_episodes(document: dict[str, Any]) -> list[tuple[Any, ...]]:
     """The deterministic fields of every episode, in key order."""
     return [
-        (episode_key(record), *(record[name] for name in DETERMINISTIC))
+        (episode_key(record), *(record[name] for name in DETERMINISTIC_FIELDS))
         for record in document["episodes"]
     ]
 

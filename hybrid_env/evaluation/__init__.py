@@ -23,6 +23,7 @@ from hybrid_env.evaluation.metrics import (
     path_length,
 )
 from hybrid_env.evaluation.records import (
+    DETERMINISTIC_FIELDS,
     KEY_FIELDS,
     NO_BIAS,
     EpisodeRecord,
@@ -34,6 +35,7 @@ from hybrid_env.evaluation.records import (
 __all__ = [
     "COLLISION_FORCE",
     "CONFIDENCE_LEVEL",
+    "DETERMINISTIC_FIELDS",
     "KEY_FIELDS",
     "NO_BIAS",
     "SAMPLE_PERIOD",

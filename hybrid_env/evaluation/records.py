@@ -21,6 +21,18 @@ Key = tuple[str, str, str, str, int]
 """(strategy, robot, perception, condition, seed)."""
 NO_BIAS: tuple[float, float, float] = (0.0, 0.0, 0.0)
 """A perception bias (m, world) of none."""
+DETERMINISTIC_FIELDS: tuple[str, ...] = (
+    "success",
+    "position_error",
+    "orientation_error",
+    "duration",
+    "path_length",
+    "mean_squared_jerk",
+    "peak_contact_force",
+    "decisions",
+)
+"""The episode fields that do not depend on the machine, its load or the execution backend:
+two runs of the same seeded episode agree on them."""
 OPTIONAL_FIELDS: tuple[str, ...] = ("error", "trajectory", "node", "wait_s", "overhead_s")
 """The fields :meth:`EpisodeRecord.to_json` leaves out when they are None."""
 
