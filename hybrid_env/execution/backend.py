@@ -22,7 +22,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Any, Protocol
+from typing import Any, Protocol, Self
 
 from hybrid_env.execution.errors import TaskArgumentError, TaskFunctionError, TaskResultError
 
@@ -105,6 +105,25 @@ class Backend(Protocol):
         error: BaseException | None,
         traceback: TracebackType | None,
     ) -> None: ...
+
+
+class ClosingBackend:
+    """The context-manager half of a backend: ``with`` returns it and closes it at the end."""
+
+    def close(self) -> None:
+        """Cancel everything and release the workers (each backend defines it)."""
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        error: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self.close()
 
 
 def function_reference(function: Callable[..., Any]) -> FunctionReference:

@@ -27,10 +27,10 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
-from types import TracebackType
 from typing import Any
 
 from hybrid_env.execution.backend import (
+    ClosingBackend,
     Outcome,
     dumps_message,
     function_reference,
@@ -67,7 +67,7 @@ class _Worker:
     done: int = 0
 
 
-class ProcessPoolBackend:
+class ProcessPoolBackend(ClosingBackend):
     """Runs tasks in local worker processes (see the module); a context manager.
 
     Args:
@@ -186,17 +186,6 @@ class ProcessPoolBackend:
                 with contextlib.suppress(subprocess.TimeoutExpired):  # SIGKILL pending
                     process.wait(EXIT_WAIT_S)
         self._retired.clear()
-
-    def __enter__(self) -> ProcessPoolBackend:
-        return self
-
-    def __exit__(
-        self,
-        kind: type[BaseException] | None,
-        error: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def _start(self) -> _Worker:
         """A new idle worker process."""

@@ -42,11 +42,12 @@ import uuid
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from types import ModuleType, TracebackType
+from types import ModuleType
 from typing import Any
 
 from hybrid_env.execution.backend import (
     NODE_ID_CHARS,
+    ClosingBackend,
     Outcome,
     dumps_message,
     function_reference,
@@ -162,7 +163,7 @@ class _Task:
     dispatched: float = 0.0
 
 
-class RayBackend:
+class RayBackend(ClosingBackend):
     """Runs tasks as Ray tasks (see the module); a context manager.
 
     Args:
@@ -301,17 +302,6 @@ class RayBackend:
         if self._owned:
             self._ray.shutdown()
             self._owned = False
-
-    def __enter__(self) -> RayBackend:
-        return self
-
-    def __exit__(
-        self,
-        kind: type[BaseException] | None,
-        error: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def _dispatch(self) -> None:
         """Hand waiting tasks to Ray up to ``workers`` at a time."""

@@ -143,3 +143,16 @@ def test_physical_evaluation_refuses_gradients_and_mismatched_seeds(
         evaluator(theta, [0, 1])
     with pytest.raises(EvaluationError, match="pick_offset must be a finite number >= 0"):
         GraspTask(pick_offset=-0.1)
+
+
+def test_the_physical_config_names_a_backend_and_refuses_an_address_without_ray() -> None:
+    from pydantic import ValidationError
+
+    from optimisation.config_sections import PhysicalConfig
+
+    assert PhysicalConfig().backend == "pool"
+    assert PhysicalConfig(backend="ray", address="head:6379").address == "head:6379"
+    with pytest.raises(ValidationError, match="address head:6379 needs backend: ray"):
+        PhysicalConfig(address="head:6379")
+    with pytest.raises(ValidationError, match=r"expected HOST:PORT .* got 'head'"):
+        PhysicalConfig(backend="ray", address="head")
