@@ -9,7 +9,9 @@ arguments and replies pickled by value, a task's exception its outcome):
   is first probed with a TCP connection within :data:`CONNECT_TIMEOUT_S`, so that a cluster
   that cannot be reached is refused at once, before any task is queued
   (:class:`~hybrid_env.execution.errors.ClusterUnreachableError`, naming the address and the
-  reason): ``ray.init`` itself keeps retrying a dead address for minutes.
+  reason): ``ray.init`` itself keeps retrying a dead address for minutes. A process already
+  connected to Ray (by its own ``ray.init``) is used as it is, runtime environment included,
+  and stays connected at :meth:`RayBackend.close`.
 - the tasks wait here and at most ``workers`` are handed to Ray at a time, one CPU each
   (None: the cluster's CPUs); each runs in a fresh Ray worker process by default
   (``tasks_per_process``, Ray's ``max_calls``), which runs :func:`run_task`: it calls the
