@@ -243,8 +243,13 @@ class RayBackend(ClosingBackend):
         job = {"env_vars": {"PYTHONPATH": path}}
         if self.address is None:
             ray.init(address="local", num_cpus=workers, include_dashboard=False, runtime_env=job)
-        else:
+            return True
+        try:
             ray.init(address=self.address, runtime_env=job)
+        except (ConnectionError, RuntimeError, ValueError) as exc:  # not a Ray head there
+            raise ClusterUnreachableError(
+                f"cannot connect to the Ray cluster at {self.address}: {exc}"
+            ) from exc
         return True
 
     @property
