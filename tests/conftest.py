@@ -5,8 +5,7 @@ import torch
 
 # headless rendering for every test; must be set before mujoco is first imported
 os.environ.setdefault("MUJOCO_GL", "egl")
-# Ray on the loopback interface only (a local instance and ray.cluster_utils.Cluster bind
-# 127.0.0.1); ray reads it when it is first imported
+# a local Ray instance (or cluster) binds the loopback interface only; read when ray is imported
 os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
 
 
