@@ -24,6 +24,7 @@ from hybrid_env.evaluation.metrics import (
     path_length,
 )
 from hybrid_env.evaluation.records import (
+    DETERMINISTIC_FIELDS,
     KEY_FIELDS,
     NO_BIAS,
     EpisodeRecord,
@@ -36,6 +37,7 @@ __all__ = [
     "COLLISION_CATEGORIES",
     "COLLISION_FORCE",
     "CONFIDENCE_LEVEL",
+    "DETERMINISTIC_FIELDS",
     "KEY_FIELDS",
     "NO_BIAS",
     "SAMPLE_PERIOD",
