@@ -4,7 +4,8 @@ Floor, a table with the robot mounted on a pedestal plate in its middle, a feede
 robot's right where the next block lies (the blocks still to come wait in a row behind it, along
 -x), and on its left an assembly site:
 a base plate on which the fixed cells of a Voronoi patch stand, leaving the slots that the
-robot's blocks fill. A front and a top camera.
+robot's blocks fill. A front and a top camera for viewing, and the overhead depth camera of
+the perception (:mod:`.cameras`).
 
 Frames and units: world frame, z up, metres, radians; quaternions (w, x, y, z). The robot base
 stands at ``(0, 0, TABLE_TOP)`` with the world's orientation; the table top is the plane
@@ -19,6 +20,7 @@ import numpy as np
 from hybrid_env.blocks import BlockPatch, make_patch, prism_vertices
 from hybrid_env.errors import SceneSpecError
 from hybrid_env.robot import Robot
+from hybrid_env.scene.cameras import add_cameras
 from hybrid_env.scene.config import SceneConfig
 from hybrid_env.scene.layout import QUEUE_SPACING, TABLE_TOP, TABLE_X, TABLE_Y, yaw_quat
 from hybrid_env.scene.work_cell import ROBOT_PREFIX, Scene
@@ -113,6 +115,7 @@ def _add_world(spec: mujoco.MjSpec) -> None:
     world.add_camera(
         name="top", pos=top, quat=_look_at(top, target, np.array([1.0, 0, 0])), fovy=55
     )
+    add_cameras(world)
 
 
 def _add_feeder(spec: mujoco.MjSpec, config: SceneConfig, n_blocks: int) -> None:
