@@ -118,8 +118,9 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
     original from its current state (:mod:`hybrid_env.envs.copies`), with its own window.
 
     ## Arguments
-    ``robot`` ("iiwa14" | "iiwa7"), ``perception`` ("exact" | "position_only"),
-    ``perception_noise`` (m, std), ``perception_bias`` (3, m), ``pick_offset`` and
+    ``robot`` ("iiwa14" | "iiwa7"), ``perception`` ("exact" | "position_only" | "camera" |
+    "camera_pose", see :mod:`hybrid_env.perception`), ``perception_noise`` (m, std),
+    ``perception_bias`` (3, m), ``camera_mount_error`` (6: m, rad), ``pick_offset`` and
     ``place_offset`` (a number r for ±r m in x and y, or [[x_lo, x_hi], [y_lo, y_hi]]),
     ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"), ``control_freq`` (Hz;
     1 / control_freq must be a whole number of 1 ms physics steps), ``impedance_mode``
@@ -139,6 +140,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         perception: str = "exact",
         perception_noise: float = 0.0,
         perception_bias: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        camera_mount_error: tuple[float, ...] = (0.0,) * 6,
         pick_offset: float | tuple[tuple[float, float], tuple[float, float]] = 0.0,
         place_offset: float | tuple[tuple[float, float], tuple[float, float]] = 0.0,
         n_blocks: int = 1,
@@ -177,7 +179,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         )
         self.loop = ControlLoop(self.scene, self.controller)
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
-        self._observer = Observer(self.scene, self.data, self.perception)
+        self._observer = Observer(self.scene, self.data, self.perception, camera_mount_error)
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
         self.renderer = EnvRenderer(self.model, self.data, self.metadata["render_fps"])
@@ -381,8 +383,9 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         return self.renderer.render(self.render_mode, self.width, self.height, self.camera)
 
     def close(self) -> None:
-        """Release the renderer and the viewer."""
+        """Release the renderers and the viewer."""
         self.renderer.close()
+        self._observer.close()
 
     # ------------------------------------------------------------------ internals
     def _apply_action(self, action: np.ndarray) -> None:

@@ -1,8 +1,10 @@
 """The low-level env's observation: its space and how it is built from the simulation state.
 
 The observation table is in :class:`~hybrid_env.envs.assembly.IiwaBlockAssemblyEnv`'s
-docstring. Block and slot enter it only through the perception model; ``achieved_goal`` and
-``desired_goal`` are the true block pose and its true target pose.
+docstring. Block and slot enter it only through the perception model (an oracle, or the
+overhead camera's :class:`~hybrid_env.perception.camera.perception.CameraPerception`, which
+looks at every observation); ``achieved_goal`` and ``desired_goal`` are the true block pose and
+its true target pose.
 
 Frames and units: world frame unless a name says otherwise (``*_in_tcp``: the TCP frame);
 metres, radians; quaternions (w, x, y, z).
@@ -15,7 +17,9 @@ import numpy as np
 from gymnasium import spaces
 
 from hybrid_env.envs.arguments import EnvSpecError
-from hybrid_env.perception import PerceivedPose, Perception
+from hybrid_env.perception import CAMERA_MODES, PerceivedPose, Perception, PerceptionSpecError
+from hybrid_env.perception.camera.model import CameraModel
+from hybrid_env.perception.camera.perception import CameraPerception
 from hybrid_env.scene import Scene
 from skills import spatial as quat
 
@@ -45,28 +49,54 @@ def block_pose(scene: Scene, data: mujoco.MjData, k: int) -> tuple[np.ndarray, n
 class Observer:
     """Tells the env's agent and skills about the state: the observation, the perceived poses.
 
-    Block and slot poses pass through the perception model with the episode's errors.
+    Block and slot poses pass through the perception model with the episode's errors, or, with
+    a camera mode, through the overhead camera (the scene's camera moved to its actual mount).
 
     Args:
         scene: the work cell.
         data: the env's simulation state (after forward kinematics).
         perception: the perception model.
+        mount_error: (6,) the camera's actual mount relative to its calibration: translation
+            (m, world) then rotation vector (rad, camera frame); camera modes only.
+
+    Raises:
+        PerceptionSpecError: a mount error that is not six finite numbers, or not zero without
+            a camera mode.
 
     Attributes:
         block_error, slot_error: the episode's perception errors (m) of the block and its slot.
+        camera: the camera perception (camera modes), else None.
     """
 
-    def __init__(self, scene: Scene, data: mujoco.MjData, perception: Perception) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        data: mujoco.MjData,
+        perception: Perception,
+        mount_error: tuple[float, ...] = (0.0,) * 6,
+    ) -> None:
         self._scene = scene
         self._data = data
         self._perception = perception
         self.block_error = np.zeros(3)
         self.slot_error = np.zeros(3)
+        self.camera: CameraPerception | None = None
+        if perception.mode not in CAMERA_MODES and np.any(np.asarray(mount_error) != 0.0):
+            raise PerceptionSpecError(
+                f"camera_mount_error applies to the camera perceptions "
+                f"({', '.join(CAMERA_MODES)}) only, got perception {perception.mode!r}"
+            )
+        if perception.mode in CAMERA_MODES:
+            model = CameraModel(mount_error=tuple(np.ravel(np.asarray(mount_error, dtype=float))))
+            self.camera = CameraPerception(scene, data, model, perception.mode == "camera_pose")
 
     def draw_errors(self, rng: np.random.Generator) -> None:
-        """Draw the episode's perception errors: the block's first, then the slot's."""
+        """Draw the episode's perception errors: the block's first, then the slot's (the
+        camera's noise seed with a camera mode)."""
         self.block_error = self._perception.draw_error(rng)
         self.slot_error = self._perception.draw_error(rng)
+        if self.camera is not None:
+            self.camera.reset(rng)
 
     def perceive(self, target: str, k: int) -> PerceivedPose:
         """What the perception model reports now of placed block ``k`` (``"block"``) or of its
@@ -74,19 +104,26 @@ class Observer:
 
         Raises:
             EnvSpecError: another target name.
+            ObjectNotSeenError: a camera mode, and the camera has not seen it in this episode.
         """
+        if target not in ("block", "slot"):
+            raise EnvSpecError(f"unknown perception target {target!r}; accepted: block, slot")
+        if self.camera is not None:
+            return self.camera.perceive(target, k)
         if target == "block":
             position, quat = block_pose(self._scene, self._data, k)
             return self._perception.observe(position, quat, self.block_error)
-        if target == "slot":
-            position, quat = self._scene.target_pose(k)
-            return self._perception.observe(position, quat, self.slot_error)
-        raise EnvSpecError(f"unknown perception target {target!r}; accepted: block, slot")
+        position, quat = self._scene.target_pose(k)
+        return self._perception.observe(position, quat, self.slot_error)
+
+    def close(self) -> None:
+        """Release the camera's renderer."""
+        if self.camera is not None:
+            self.camera.close()
 
     def observe(self, k: int) -> dict[str, np.ndarray]:
         """The observation of the state now while placed block ``k`` is being placed."""
-        scene, data, perception = self._scene, self._data, self._perception
-        block_error, slot_error = self.block_error, self.slot_error
+        scene, data = self._scene, self._data
         tcp_pos = data.site_xpos[scene.tcp_site].copy()
         tcp_quat = np.empty(4)
         mujoco.mju_mat2Quat(tcp_quat, data.site_xmat[scene.tcp_site])
@@ -96,8 +133,8 @@ class Observer:
         )
         block_pos, block_quat = block_pose(scene, data, k)
         slot_pos, slot_quat = scene.target_pose(k)
-        seen_block = perception.observe(block_pos, block_quat, block_error)
-        seen_slot = perception.observe(slot_pos, slot_quat, slot_error)
+        seen_block = self.perceive("block", k)
+        seen_slot = self.perceive("slot", k)
         inverse = quat.conjugate(tcp_quat)
         block_in_tcp = quat.rotate(inverse, seen_block.position - tcp_pos)
         quat_in_tcp = quat.multiply(inverse, seen_block.quat)

@@ -2,12 +2,34 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import functools
+from collections.abc import Callable
+from typing import TYPE_CHECKING, TypeVar
 
+from hybrid_env.perception import ObjectNotSeenError
 from skills.options import OptionResult
 
 if TYPE_CHECKING:
     from hybrid_env.options.robot import SimulatedRobot
+
+
+Method = TypeVar("Method", bound=Callable[..., OptionResult])
+
+
+def fails_unseen(method: Method) -> Method:
+    """Decorate an option's ``can_start``, ``start`` or ``step``: when the perception does not
+    see the block or slot it asked for (:class:`~hybrid_env.perception.ObjectNotSeenError`),
+    the option stops (holds the current TCP pose) and fails with the perception's reason."""
+
+    @functools.wraps(method)
+    def checked(self: SimulatedOption) -> OptionResult:
+        try:
+            return method(self)
+        except ObjectNotSeenError as error:
+            self.abort()
+            return OptionResult.failure(f"{self.name}: not seen: {error}")
+
+    return checked  # type: ignore[return-value]
 
 
 class SimulatedOption:

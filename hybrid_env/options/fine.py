@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hybrid_env.fine import DMPFollower, tcp_pose
-from hybrid_env.options.base import SimulatedOption
+from hybrid_env.options.base import SimulatedOption, fails_unseen
 from hybrid_env.options.conditions import GRIPPER_OPEN_ABOVE, gripper_commanded_open
 from hybrid_env.options.library import FineSkill
 from hybrid_env.options.move import MoveOption
@@ -80,6 +80,7 @@ class FineOption(SimulatedOption):
         self._regoal = skill.target == "slot" and bool(skill.gripper_events)
         self._grasp_deadline = 0.0
 
+    @fails_unseen
     def can_start(self) -> OptionResult:
         """Fails at once when a skill that leaves the gripper alone (no gripper events) goes to
         the block with the gripper closed or a block held, or to the slot with no block held;
@@ -113,6 +114,7 @@ class FineOption(SimulatedOption):
             )
         return ready
 
+    @fails_unseen
     def start(self) -> OptionResult:
         """Fix the goal; align over the target first if the skill says so."""
         self._goal = self.robot.fine_goal(self.skill)
@@ -147,6 +149,7 @@ class FineOption(SimulatedOption):
         )
         return OptionResult.running()
 
+    @fails_unseen
     def step(self) -> OptionResult:
         """Align, or run the DMP for one tick, applying the gripper events it reaches."""
         if self._align is not None:

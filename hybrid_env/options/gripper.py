@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hybrid_env.options.base import SimulatedOption
+from hybrid_env.options.base import SimulatedOption, fails_unseen
 from hybrid_env.options.conditions import (
     GRIPPER_OPEN_ABOVE,
     HAND_REACH,
@@ -51,6 +51,7 @@ class GripperOption(SimulatedOption):
         self._elapsed = 0
         self._wait = 0
 
+    @fails_unseen
     def can_start(self) -> OptionResult:
         """Closing fails at once when the gripper is already commanded closed or the perceived
         block is out of the hand's reach (:data:`~hybrid_env.options.conditions.HAND_REACH`).

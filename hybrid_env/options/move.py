@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hybrid_env.fine import tcp_pose
-from hybrid_env.options.base import SimulatedOption
+from hybrid_env.options.base import SimulatedOption, fails_unseen
 from hybrid_env.options.conditions import HAND_REACH, perceived_grasp_distance
 from hybrid_env.options.library import TARGETS
 from skills import spatial as quat
@@ -63,6 +63,7 @@ class MoveOption(SimulatedOption):
         self._duration = 0.0
         self._elapsed = 0
 
+    @fails_unseen
     def can_start(self) -> OptionResult:
         """``move(up)`` lifts the block off the table or retreats from it or from the slot: it
         fails at once unless the perceived slot, or the perceived block while not yet lifted,
@@ -79,6 +80,7 @@ class MoveOption(SimulatedOption):
             )
         return ready
 
+    @fails_unseen
     def start(self) -> OptionResult:
         """Fix the target and the move's duration."""
         goal = self._target_fn()

@@ -45,6 +45,7 @@ from hybrid_env.options.library import TARGETS, FineSkill, OptionLibrary
 from hybrid_env.options.log import LOG_INTERVAL, TrajectoryLog
 from hybrid_env.options.move import MoveOption
 from hybrid_env.options.reach import ReachOption
+from hybrid_env.perception import ObjectNotSeenError
 from hybrid_env.robot import GRIPPER_CLOSED, GRIPPER_OPEN
 from hybrid_env.scene import HOME_Q, TABLE_TOP
 from skills import spatial as quat
@@ -181,7 +182,10 @@ class SimulatedRobot:
         if kind == "move" and argument == "up":
             return MoveOption(self, name, self._above)
         if kind == "reach_pose" and argument in TARGETS:
-            return ReachOption(self, name, self._pose_goal(argument))
+            try:
+                return ReachOption(self, name, self._pose_goal(argument))
+            except ObjectNotSeenError as error:
+                return ReachOption(self, name, None, missing=f"not seen: {error}")
         if kind == "approach" and argument in TARGETS:
             return MoveOption(self, name, lambda: self._approach_goal(argument))
         raise OptionSpecError(

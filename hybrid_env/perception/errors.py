@@ -16,3 +16,8 @@ class PerceptionSpecError(PerceptionError, ValueError):
 class ObjectNotSeenError(PerceptionError, RuntimeError):
     """The perception could not find the object it was asked for; the message says why
     (occluded, out of view, too few valid depth pixels, ...)."""
+
+
+class ObjectOccludedError(ObjectNotSeenError):
+    """The object is hidden (under the arm, partly out of view) where it is expected: it may
+    still be there."""

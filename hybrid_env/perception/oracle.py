@@ -1,9 +1,12 @@
-"""The oracle perception models: what the robot is told of the block and its slot from the truth.
+"""The perception models' settings, and the oracle models: what the robot is told of the block
+and its slot from the truth.
 
-Two models, after the published system: ``exact`` reports the true pose; ``position_only``
-reports only the position (x, y, z) of the object, as a limited perception system would, with
-an optional constant bias and Gaussian noise (one draw per object and episode); its orientation
-is unknown and reported as the identity quaternion, which carries no information.
+Two oracle models, after the published system: ``exact`` reports the true pose;
+``position_only`` reports only the position (x, y, z) of the object, as a limited perception
+system would, with an optional constant bias and Gaussian noise (one draw per object and
+episode); its orientation is unknown and reported as the identity quaternion, which carries no
+information. The camera models (``camera``: positions, ``camera_pose``: with the yaw) estimate
+from a simulated depth camera's images (:mod:`hybrid_env.perception.camera`).
 
 Frames and units: world frame, metres; quaternions (w, x, y, z).
 """
@@ -16,7 +19,11 @@ import numpy as np
 
 from hybrid_env.perception.errors import PerceptionSpecError
 
-PERCEPTION_MODES: tuple[str, ...] = ("exact", "position_only")
+ORACLE_MODES: tuple[str, ...] = ("exact", "position_only")
+"""The perceptions that read the simulator's truth."""
+CAMERA_MODES: tuple[str, ...] = ("camera", "camera_pose")
+"""The perceptions that estimate from the overhead depth camera's images."""
+PERCEPTION_MODES: tuple[str, ...] = ORACLE_MODES + CAMERA_MODES
 IDENTITY_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
 
 
@@ -40,7 +47,7 @@ class Perception:
     """A perception model.
 
     Args:
-        mode: ``"exact"`` or ``"position_only"``.
+        mode: one of :data:`PERCEPTION_MODES`.
         noise_std: standard deviation (m) of zero-mean Gaussian noise added to each position
             coordinate, drawn once per object and episode (``position_only`` only).
         bias: (3,) constant position offset (m) (``position_only`` only).
@@ -60,7 +67,7 @@ class Perception:
         bias = np.asarray(self.bias, dtype=float)
         if bias.shape != (3,) or not np.all(np.isfinite(bias)):
             raise PerceptionSpecError(f"bias must be three finite numbers (m), got {self.bias!r}")
-        if self.mode == "exact" and (self.noise_std > 0.0 or np.any(bias != 0.0)):
+        if self.mode != "position_only" and (self.noise_std > 0.0 or np.any(bias != 0.0)):
             raise PerceptionSpecError("noise_std and bias apply to 'position_only' perception only")
 
     def draw_error(self, rng: np.random.Generator) -> np.ndarray:
@@ -69,7 +76,7 @@ class Perception:
         The env draws one per object and episode (one look of a camera at the scene) and adds
         it to every report of that object.
         """
-        if self.mode == "exact":
+        if self.mode != "position_only":
             return np.zeros(3)
         noise = rng.normal(0.0, self.noise_std, 3) if self.noise_std > 0.0 else np.zeros(3)
         return np.asarray(self.bias, dtype=float) + noise
@@ -81,7 +88,13 @@ class Perception:
             position: true position (m).
             quat: true orientation (w, x, y, z).
             error: this object's perception error from :meth:`draw_error` (m).
+
+        Raises:
+            PerceptionSpecError: a camera mode (served by
+                :class:`~hybrid_env.perception.camera.perception.CameraPerception`).
         """
+        if self.mode in CAMERA_MODES:
+            raise PerceptionSpecError(f"{self.mode!r} perception estimates from camera images")
         if self.mode == "exact":
             return PerceivedPose(np.array(position, dtype=float), np.array(quat, dtype=float), True)
         perceived = np.asarray(position, dtype=float) + error

@@ -20,7 +20,9 @@ positions and yaws, not their offsets in an episode). Per image:
    placed blocks; its yaw taken within 45° of the nominal one (the square's symmetry); the slot
    is the known cell centre in that frame.
 
-Every failure raises :class:`~hybrid_env.perception.errors.ObjectNotSeenError` with the reason.
+Every failure raises :class:`~hybrid_env.perception.errors.ObjectNotSeenError` with the reason;
+:class:`~hybrid_env.perception.errors.ObjectOccludedError` when the object is hidden where it
+is expected (something higher over it, only part of it visible).
 Frames and units: world frame, metres, radians; yaw about the world z axis.
 """
 
@@ -36,7 +38,7 @@ from hybrid_env.blocks import BlockPatch
 from hybrid_env.perception.camera.model import CameraModel
 from hybrid_env.perception.camera.outline import PolygonFit
 from hybrid_env.perception.camera.plane import TablePlane, fit_table_plane
-from hybrid_env.perception.errors import ObjectNotSeenError
+from hybrid_env.perception.errors import ObjectNotSeenError, ObjectOccludedError
 from hybrid_env.scene import TABLE_TOP, SceneConfig
 
 SEARCH_RADIUS = 0.45
@@ -225,7 +227,7 @@ class View:
             if MIN_VISIBLE <= visible <= MAX_AREA_RATIO:
                 found.append((xy, labels == label))
         if not found:
-            raise ObjectNotSeenError(self._missing(name, raw, spec.height, best_visible, radius))
+            raise self._missing(name, raw, spec.height, best_visible, radius)
         pick = (lambda f: f[0][0]) if near is None else (lambda f: -np.linalg.norm(f[0] - centre))
         window = self._fine(window, max(found, key=pick)[1])
         raw, smooth = self._heights(window)
@@ -249,20 +251,23 @@ class View:
 
     def _missing(
         self, name: str, raw: np.ndarray, top: float, visible: float, radius: float
-    ) -> str:
-        """Why no top face ``top`` (m) high was found in a window of heights ``raw``."""
+    ) -> ObjectNotSeenError:
+        """Why no top face ``top`` (m) high was found in a window of heights ``raw``: hidden
+        (:class:`ObjectOccludedError`) or not there."""
         above = float(np.mean(raw > top + ABOVE_MARGIN))
         if above > OCCLUDED_FRACTION:
-            return (
+            return ObjectOccludedError(
                 f"{name}: occluded: {above:.0%} of the view around it is higher than its top "
                 "face (the arm or the gripper above it)"
             )
         if visible > 0.0:
-            return (
+            return ObjectOccludedError(
                 f"{name}: only {visible:.0%} of its top face is visible (at least "
                 f"{MIN_VISIBLE:.0%} needed): partly hidden or at the edge of the view"
             )
-        return f"{name}: no top face {top * 1e3:.0f} mm above the table within {radius} m"
+        return ObjectNotSeenError(
+            f"{name}: no top face {top * 1e3:.0f} mm above the table within {radius} m"
+        )
 
     def _site(self, window: Window, height: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The assembly site's pixels in ``window``: its mask (the largest piece of fixed cells
@@ -300,7 +305,7 @@ class View:
         expected = patch.size - 2.0 * patch.gap
         error = float(np.max(np.abs(np.sort(sides) - np.sort(expected))))
         if error > SIDE_TOLERANCE:
-            raise ObjectNotSeenError(
+            raise ObjectOccludedError(
                 f"{name}: the assembly site's outline measures {sides[0]:.3f} × {sides[1]:.3f} m, "
                 f"expected {expected[0]:.3f} × {expected[1]:.3f} m: partly hidden or out of view"
             )
