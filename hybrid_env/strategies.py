@@ -110,7 +110,8 @@ def run_episode(
     Args:
         strategy: ``"planning_only"``, ``"dmp_only"`` or ``"hybrid"``.
         robot: ``"iiwa14"`` or ``"iiwa7"``.
-        perception: ``"exact"`` or ``"position_only"``.
+        perception: ``"exact"``, ``"position_only"``, or the overhead depth camera's
+            ``"camera"`` (positions) or ``"camera_pose"`` (with yaws).
         pick_offset, place_offset: feeder and assembly-site offset ranges (see the env).
         seed: the episode seed (layout offsets, start configuration, perception error).
         library: the option library (default ``configs/options/<robot>.yaml``).

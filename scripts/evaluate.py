@@ -153,7 +153,9 @@ def conditions_of(checkpoint: str, args: argparse.Namespace) -> dict[str, Any]:
         "perception": perception,
         "pick_offset": kwargs.get("pick_offset", 0.0) if offset is None else offset,
         "place_offset": kwargs.get("place_offset", 0.0) if offset is None else offset,
-        "perception_bias": None if perception == "exact" else tuple(float(v) for v in bias),
+        "perception_bias": (
+            tuple(float(v) for v in bias) if perception == "position_only" else None
+        ),
     }
 
 

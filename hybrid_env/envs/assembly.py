@@ -118,14 +118,13 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
     original from its current state (:mod:`hybrid_env.envs.copies`), with its own window.
 
     ## Arguments
-    ``robot`` ("iiwa14" | "iiwa7"), ``perception`` ("exact" | "position_only" | "camera" |
-    "camera_pose", see :mod:`hybrid_env.perception`), ``perception_noise`` (m, std),
-    ``perception_bias`` (3, m), ``camera_mount_error`` (6: m, rad), ``pick_offset`` and
-    ``place_offset`` (a number r for ±r m in x and y, or [[x_lo, x_hi], [y_lo, y_hi]]),
-    ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"), ``control_freq`` (Hz;
-    1 / control_freq must be a whole number of 1 ms physics steps), ``impedance_mode``
-    ("fixed" | "variable"), ``stiffness`` (6, fixed mode), ``render_mode`` ("human",
-    "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top").
+    ``robot`` ("iiwa14" | "iiwa7"), ``perception`` (see ``hybrid_env.perception``),
+    ``perception_noise`` (m, std), ``perception_bias`` (3, m), ``camera_mount_error`` (6: m,
+    rad), ``pick_offset`` and ``place_offset`` (a number r for ±r m in x and y, or [[x_lo,
+    x_hi], [y_lo, y_hi]]), ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"),
+    ``control_freq`` (Hz; 1 / control_freq must be a whole number of 1 ms physics steps),
+    ``impedance_mode`` ("fixed" | "variable"), ``stiffness`` (6, fixed mode), ``render_mode``
+    ("human", "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top").
 
     ## Version history
     * v0: initial version.
@@ -266,8 +265,9 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         self._monitor.check_torque(self.loop.apply(self.data))
 
     def after_substep(self) -> None:
-        """Track the peak robot contact force and detect simulator instability."""
+        """Track the peak contact force, detect instability, note a closing of the gripper."""
         self._monitor.after_substep()
+        self._observer.after_substep()
 
     def after_step(self) -> None:
         """Check the simulation state for non-finite values."""

@@ -116,6 +116,11 @@ class Observer:
         position, quat = self._scene.target_pose(k)
         return self._perception.observe(position, quat, self.slot_error)
 
+    def after_substep(self) -> None:
+        """After each physics step: the camera perception notes a closing of the gripper."""
+        if self.camera is not None:
+            self.camera.after_substep()
+
     def close(self) -> None:
         """Release the camera's renderer."""
         if self.camera is not None:

@@ -68,8 +68,8 @@ def episode_arguments(
 ) -> dict[str, Any]:
     """The env arguments of an episode: ``config``'s, with these replacing its own.
 
-    ``perception_bias`` None keeps the config's bias under position-only perception; exact
-    perception has neither bias nor noise (the perception model refuses them).
+    ``perception_bias`` None keeps the config's bias under position-only perception; exact and
+    camera perceptions have neither bias nor noise (the perception model refuses them).
     """
     arguments: dict[str, Any] = {
         "robot": robot,
@@ -77,7 +77,7 @@ def episode_arguments(
         "pick_offset": pick_offset,
         "place_offset": place_offset,
     }
-    if perception == "exact":
+    if perception != "position_only":
         arguments.update(perception_bias=None, perception_noise=None)
     elif perception_bias is not None:
         arguments["perception_bias"] = tuple(perception_bias)
@@ -99,7 +99,7 @@ def run_learned_episode(
     Args:
         checkpoint: a checkpoint ``.zip`` (with its sidecar) or a :class:`LoadedPolicy`.
         robot: ``"iiwa14"`` or ``"iiwa7"``.
-        perception: ``"exact"`` or ``"position_only"``.
+        perception: one of :data:`hybrid_env.perception.PERCEPTION_MODES`.
         pick_offset, place_offset: feeder and assembly-site offset ranges (see the env).
         seed: the episode seed (layout offsets, start configuration, perception error).
         perception_bias: (3,) m; None: the training config's (see :func:`episode_arguments`).

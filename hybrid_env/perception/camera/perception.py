@@ -11,10 +11,11 @@ tells the robot:
 - the block while the gripper holds it (the gripper commanded closed and its fingers stopped
   :data:`HELD_OPENING` or more apart, both signals the robot has) is not looked for (the palm
   hides its top face, and the arm carries it out of view): it moves with the TCP, at the pose
-  in the hand fixed at the first look that finds it held. The closing finger pushed it against
-  the static pads, so across the pads (TCP y) and in depth (TCP z) it sits as the grasp plans
-  (:func:`hybrid_env.grasping.nominal_block_pose_in_tcp`); along the pads (TCP x) and in yaw
-  (``camera_pose``) it sits where the camera last saw it relative to the TCP;
+  in the hand fixed when the gripper was commanded closed (:meth:`after_substep` notes the
+  TCP pose then): where the camera last saw it relative to that TCP pose, except across the
+  pads (TCP y), where the closing finger pushed it against the static pads as the grasp plans
+  (:func:`hybrid_env.grasping.nominal_block_pose_in_tcp`); the nominal grasp when the block
+  was never seen;
 - an object hidden now (:class:`~hybrid_env.perception.errors.ObjectOccludedError`: the arm
   over it) is reported where it was last seen or held;
 - an object not there (the table seen where it was expected), and one hidden but never seen
@@ -65,6 +66,8 @@ class CameraPerception:
         confidence: per target, the last estimate's confidence.
         reasons: per target, why the last look did not see it ("" when it did).
         grip: the held block's pose in the TCP frame (position, quaternion); NaN when none.
+        closing: the TCP pose (position, quaternion) when the gripper was last commanded
+            closed; NaN while it is commanded open.
     """
 
     def __init__(
@@ -83,6 +86,7 @@ class CameraPerception:
         self.confidence = dict.fromkeys(TARGETS, 0.0)
         self.reasons = dict.fromkeys(TARGETS, "")
         self.grip = np.full(7, np.nan)
+        self.closing = np.full(7, np.nan)
 
     def reset(self, rng: np.random.Generator) -> None:
         """Forget the last episode; draw this episode's noise seed from ``rng``."""
@@ -94,16 +98,33 @@ class CameraPerception:
     def _forget(self, block: int) -> None:
         self.block = block
         self.grip[:] = np.nan
+        self.closing[:] = np.nan
         for target in TARGETS:
             self.poses[target][:] = np.nan
             self.confidence[target] = 0.0
             self.reasons[target] = ""
 
+    def _commanded_closed(self) -> bool:
+        closing = (GRIPPER_OPEN + GRIPPER_CLOSED) / 2.0
+        return bool(self._data.ctrl[self._scene.gripper_actuator] < closing)
+
     def held(self) -> bool:
         """Whether the gripper holds something: commanded closed, fingers stopped apart."""
+        opening = self._data.qpos[self._scene.finger_qpos]
+        return self._commanded_closed() and bool(opening > HELD_OPENING)
+
+    def after_substep(self) -> None:
+        """Note the TCP pose when the gripper is commanded closed (forget it when open)."""
+        if not self._commanded_closed():
+            self.closing[:] = np.nan
+        elif np.isnan(self.closing[0]):
+            self.closing[:] = np.concatenate(self._tcp())
+
+    def _tcp(self) -> tuple[np.ndarray, np.ndarray]:
         scene, data = self._scene, self._data
-        closed = data.ctrl[scene.gripper_actuator] < (GRIPPER_OPEN + GRIPPER_CLOSED) / 2.0
-        return bool(closed and data.qpos[scene.finger_qpos] > HELD_OPENING)
+        return data.site_xpos[scene.tcp_site].copy(), spatial.from_matrix(
+            data.site_xmat[scene.tcp_site]
+        )
 
     def look(self, k: int) -> None:
         """Capture and analyse an image for block ``k`` unless one was taken at this instant."""
@@ -144,15 +165,16 @@ class CameraPerception:
 
     def _hold(self, k: int) -> None:
         """Report the held block ``k`` with the TCP, at its pose in the hand (see the module
-        documentation), fixed at the first look that finds it held."""
-        scene, data = self._scene, self._data
-        tcp = (data.site_xpos[scene.tcp_site], spatial.from_matrix(data.site_xmat[scene.tcp_site]))
+        documentation)."""
+        tcp = self._tcp()
         if np.isnan(self.grip[0]):
-            position, quat = nominal_block_pose_in_tcp(scene, k)
+            position, quat = nominal_block_pose_in_tcp(self._scene, k)
             seen = self.poses["block"]
+            closing = self.closing if not np.isnan(self.closing[0]) else np.concatenate(tcp)
             if not np.isnan(seen[0]):
-                in_hand = spatial.pose_multiply(spatial.pose_inverse(tcp), (seen[:3], seen[3:]))
-                position[0] = in_hand[0][0]
+                at_closing = spatial.pose_inverse((closing[:3], closing[3:]))
+                in_hand = spatial.pose_multiply(at_closing, (seen[:3], seen[3:]))
+                position[[0, 2]] = in_hand[0][[0, 2]]
                 quat = in_hand[1] if self.with_yaw else quat
             self.grip[:] = np.concatenate([position, quat])
         position, quat = spatial.pose_multiply(tcp, (self.grip[:3], self.grip[3:]))
