@@ -158,8 +158,11 @@ class View:
             raise ObjectNotSeenError(
                 f"{name}: ({centre[0]:.3f}, {centre[1]:.3f}) m is out of the camera's view"
             )
-        corners = [[centre[0] + a, centre[1] + b, TABLE_TOP] for a in (-radius, radius)
-                   for b in (-radius, radius)]
+        corners = [
+            [centre[0] + a, centre[1] + b, TABLE_TOP]
+            for a in (-radius, radius)
+            for b in (-radius, radius)
+        ]
         pixels = camera.project(np.array(corners), self.plane.pose)
         return self._clip(pixels.min(axis=0), pixels.max(axis=0), COARSE_STRIDE)
 
@@ -210,7 +213,7 @@ class View:
         name = f"block {k}"
         window = self._window(centre, radius, name)
         raw, smooth = self._heights(window)
-        count, labels, stats, centroids = cv2.connectedComponentsWithStats(
+        _, labels, stats, centroids = cv2.connectedComponentsWithStats(
             (np.abs(smooth - spec.height) < TOP_BAND).astype(np.uint8), connectivity=8
         )
         pixel = self._pixel_area(spec.height, window)
@@ -230,8 +233,8 @@ class View:
             raise self._missing(name, raw, spec.height, best_visible, radius)
         pick = (lambda f: f[0][0]) if near is None else (lambda f: -np.linalg.norm(f[0] - centre))
         window = self._fine(window, max(found, key=pick)[1])
-        raw, smooth = self._heights(window)
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(
+        _, smooth = self._heights(window)
+        _, labels, stats, _ = cv2.connectedComponentsWithStats(
             (np.abs(smooth - spec.height) < TOP_BAND).astype(np.uint8), connectivity=8
         )
         label = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))

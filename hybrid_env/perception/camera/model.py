@@ -106,9 +106,7 @@ class CameraModel:
     @property
     def intrinsic_matrix(self) -> np.ndarray:
         """The 3 × 3 camera matrix K (pixels), OpenCV convention."""
-        return np.array(
-            [[self.focal, 0.0, self.cx], [0.0, self.focal, self.cy], [0.0, 0.0, 1.0]]
-        )
+        return np.array([[self.focal, 0.0, self.cx], [0.0, self.focal, self.cy], [0.0, 0.0, 1.0]])
 
     @property
     def rays(self) -> np.ndarray:

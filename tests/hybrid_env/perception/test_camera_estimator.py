@@ -70,7 +70,8 @@ def _estimates(mount_error: tuple[float, ...]) -> list[list[float]]:
     for _ in range(LAYOUTS):
         home_feeder, home_site = np.array((0.0, -0.6)), np.array((0.0, 0.6))
         scene.move_layout(
-            home_feeder + rng.uniform(-OFFSET, OFFSET, 2), home_site + rng.uniform(-OFFSET, OFFSET, 2)
+            home_feeder + rng.uniform(-OFFSET, OFFSET, 2),
+            home_site + rng.uniform(-OFFSET, OFFSET, 2),
         )
         scene.reset(data)
         view = estimator.view(sensor.capture(data, rng).depth)
@@ -90,7 +91,9 @@ def mis_mounted() -> list[list[float]]:
 
 
 @pytest.mark.parametrize("errors", ["nominal", "mis_mounted"])
-def test_block_and_slot_within_3_mm_and_2_degrees(errors: str, request: pytest.FixtureRequest) -> None:
+def test_block_and_slot_within_3_mm_and_2_degrees(
+    errors: str, request: pytest.FixtureRequest
+) -> None:
     found = np.array(request.getfixturevalue(errors))
     assert np.all(found[:, [0, 2]] < POSITION_TOLERANCE), found
     assert np.all(found[:, [1, 3]] < YAW_TOLERANCE), found
@@ -145,7 +148,9 @@ def test_a_block_under_the_gripper_is_occluded(cell: Cell) -> None:
 
 
 def test_a_feeder_out_of_view_is_reported(cell: Cell) -> None:
-    far = Estimator(CameraModel(), build_scene(feeder_position=(0.7, -0.85)).config, cell.scene.patch)
+    far = Estimator(
+        CameraModel(), build_scene(feeder_position=(0.7, -0.85)).config, cell.scene.patch
+    )
     view = far.view(cell.sensor.capture(cell.data, np.random.default_rng(2)).depth)
     with pytest.raises(ObjectNotSeenError, match=r"out of the camera's view"):
         view.block(0)

@@ -41,7 +41,10 @@ def env() -> Iterator[IiwaBlockAssemblyEnv]:
 
 def test_the_camera_perceives_block_and_slot(env: IiwaBlockAssemblyEnv) -> None:
     body = env.scene.block_bodies[0]
-    truths = {"block": (env.data.xpos[body], env.data.xquat[body]), "slot": env.scene.target_pose(0)}
+    truths = {
+        "block": (env.data.xpos[body], env.data.xquat[body]),
+        "slot": env.scene.target_pose(0),
+    }
     for target, (position, quat) in truths.items():
         seen = env.perceive(target)
         assert seen.has_orientation
