@@ -35,6 +35,11 @@
       <geom name="static_pad_a" class="pad" size="0.012 0.003 0.0225" pos="0.025 -0.053 0.1025"/>
       <geom name="static_pad_b" class="pad" size="0.012 0.003 0.0225" pos="-0.025 -0.053 0.1025"/>
       <site name="tcp" pos="0 0 0.11" size="0.006" rgba="1 0 0 1"/>
+      <!-- the camera-calibration marker: a magenta disc on the palm's flange-side face near its
+           end, clear of the flange, seen from above when the gripper points down; visual only,
+           massless (the body's inertial is explicit) -->
+      <geom name="marker" type="cylinder" size="0.011 0.001" pos="0 0.072 0.0195" contype="0"
+            conaffinity="0" rgba="1 0 1 1"/>
       <body name="movable_finger">
         <inertial pos="0 -0.038 0.085" mass="0.08" diaginertia="6e-5 6e-5 2e-5"/>
         <joint name="finger" type="slide" axis="0 1 0" range="0.005 0.13" stiffness="150"
