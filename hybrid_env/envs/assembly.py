@@ -18,12 +18,7 @@ from hybrid_env.envs.actions import (
     gripper_command,
     moved_reference,
 )
-from hybrid_env.envs.arguments import (
-    RENDER_MODES,
-    check_choices,
-    control_substeps,
-    offset_range,
-)
+from hybrid_env.envs.arguments import RENDER_MODES, check_choices, control_substeps, offset_range
 from hybrid_env.envs.copies import FaithfulCopies, record_arguments
 from hybrid_env.envs.episode import EpisodeGuard
 from hybrid_env.envs.info import step_info
@@ -120,7 +115,8 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
     ## Arguments
     ``robot`` ("iiwa14" | "iiwa7"), ``perception`` ("exact" | "position_only" | "camera" |
     "camera_pose", see :mod:`hybrid_env.perception`), ``perception_noise`` (m, std),
-    ``perception_bias`` (3, m), ``camera_mount_error`` (6: m, rad), ``pick_offset`` and
+    ``perception_bias`` (3, m), ``camera_mount_error`` (6: m, rad), ``camera_calibration`` (a
+    file of ``scripts.calibrate_camera``: the estimator's camera pose), ``pick_offset`` and
     ``place_offset`` (a number r for ±r m in x and y, or [[x_lo, x_hi], [y_lo, y_hi]]),
     ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"), ``control_freq`` (Hz;
     1 / control_freq must be a whole number of 1 ms physics steps), ``impedance_mode``
@@ -141,6 +137,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         perception_noise: float = 0.0,
         perception_bias: tuple[float, float, float] = (0.0, 0.0, 0.0),
         camera_mount_error: tuple[float, ...] = (0.0,) * 6,
+        camera_calibration: str | None = None,
         pick_offset: float | tuple[tuple[float, float], tuple[float, float]] = 0.0,
         place_offset: float | tuple[tuple[float, float], tuple[float, float]] = 0.0,
         n_blocks: int = 1,
@@ -179,7 +176,9 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         )
         self.loop = ControlLoop(self.scene, self.controller)
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
-        self._observer = Observer(self.scene, self.data, self.perception, camera_mount_error)
+        self._observer = Observer(
+            self.scene, self.data, self.perception, camera_mount_error, camera_calibration
+        )
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
         self.renderer = EnvRenderer(self.model, self.data, self.metadata["render_fps"])

@@ -18,6 +18,7 @@ from gymnasium import spaces
 
 from hybrid_env.envs.arguments import EnvSpecError
 from hybrid_env.perception import CAMERA_MODES, PerceivedPose, Perception, PerceptionSpecError
+from hybrid_env.perception.camera.calibration_file import load_camera
 from hybrid_env.perception.camera.model import CameraModel
 from hybrid_env.perception.camera.perception import CameraPerception
 from hybrid_env.scene import Scene
@@ -58,10 +59,14 @@ class Observer:
         perception: the perception model.
         mount_error: (6,) the camera's actual mount relative to its calibration: translation
             (m, world) then rotation vector (rad, camera frame); camera modes only.
+        calibration: a calibration file whose extrinsics the estimator uses instead of the
+            nominal mount (:func:`~hybrid_env.perception.camera.calibration_file.load_camera`);
+            camera modes only.
 
     Raises:
-        PerceptionSpecError: a mount error that is not six finite numbers, or not zero without
-            a camera mode.
+        PerceptionSpecError: a mount error that is not six finite numbers, a mount error or a
+            calibration without a camera mode, a calibration of another camera.
+        FileFormatError: an invalid calibration file.
 
     Attributes:
         block_error, slot_error: the episode's perception errors (m) of the block and its slot.
@@ -74,6 +79,7 @@ class Observer:
         data: mujoco.MjData,
         perception: Perception,
         mount_error: tuple[float, ...] = (0.0,) * 6,
+        calibration: str | None = None,
     ) -> None:
         self._scene = scene
         self._data = data
@@ -81,13 +87,17 @@ class Observer:
         self.block_error = np.zeros(3)
         self.slot_error = np.zeros(3)
         self.camera: CameraPerception | None = None
-        if perception.mode not in CAMERA_MODES and np.any(np.asarray(mount_error) != 0.0):
+        if perception.mode not in CAMERA_MODES and (
+            np.any(np.asarray(mount_error) != 0.0) or calibration is not None
+        ):
             raise PerceptionSpecError(
-                f"camera_mount_error applies to the camera perceptions "
+                f"camera_mount_error and camera_calibration apply to the camera perceptions "
                 f"({', '.join(CAMERA_MODES)}) only, got perception {perception.mode!r}"
             )
         if perception.mode in CAMERA_MODES:
             model = CameraModel(mount_error=tuple(np.ravel(np.asarray(mount_error, dtype=float))))
+            if calibration is not None:
+                model = load_camera(calibration, model)
             self.camera = CameraPerception(scene, data, model, perception.mode == "camera_pose")
 
     def draw_errors(self, rng: np.random.Generator) -> None:

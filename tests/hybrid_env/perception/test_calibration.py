@@ -133,3 +133,21 @@ def test_views_along_a_line_are_refused(cell) -> None:
     line = [MarkerView(np.array([0.0, 0.1 * i, 1.0]), views[0].pixel) for i in range(6)]
     with pytest.raises(CalibrationError, match="along a line"):
         solve_extrinsics(run.sensor.camera, line)
+
+
+def test_the_env_loads_a_calibration(cell, tmp_path) -> None:
+    _, run, views = cell
+    path = tmp_path / "overhead.json"
+    write_calibration(path, solve_extrinsics(run.sensor.camera, views), run.sensor.camera)
+    env = IiwaBlockAssemblyEnv(
+        perception="camera", camera_mount_error=MOUNT_ERROR, camera_calibration=str(path)
+    )
+    try:
+        env.reset(seed=0)
+        seen = env.perceive("block").position
+        truth = env.data.xpos[env.scene.block_bodies[0]]
+        assert np.linalg.norm(seen[:2] - truth[:2]) < 0.004
+    finally:
+        env.close()
+    with pytest.raises(PerceptionSpecError, match="camera_calibration apply to the camera"):
+        IiwaBlockAssemblyEnv(camera_calibration=str(path))
