@@ -119,13 +119,15 @@ class IiwaBlockAssemblyEnv(
     ## Arguments
     ``robot`` ("iiwa14" | "iiwa7"), ``robot_model`` ("ideal" | "realistic" | a ``RobotModel``:
     friction, sensor noise, latency and payload the controller does not know, see
-    :mod:`hybrid_env.robot_model`), ``perception`` (see ``hybrid_env.perception``),
-    ``perception_noise`` (m, std), ``perception_bias`` (3, m), ``camera_mount_error`` (6: m,
-    rad), ``pick_offset`` and ``place_offset`` (a number r for ±r m in x and y, or [[x_lo,
-    x_hi], [y_lo, y_hi]]), ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"),
-    ``control_freq`` (Hz; 1 / control_freq must be a whole number of 1 ms physics steps),
-    ``impedance_mode`` ("fixed" | "variable"), ``stiffness`` (6, fixed mode), ``render_mode``
-    ("human", "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top"),
+    :mod:`hybrid_env.robot_model`), ``perception`` ("exact" | "position_only" | "camera" |
+    "camera_pose", see :mod:`hybrid_env.perception`), ``perception_noise`` (m, std),
+    ``perception_bias`` (3, m), ``camera_mount_error`` (6: m, rad), ``camera_calibration`` (a
+    file of ``scripts.calibrate_camera``: the estimator's camera pose), ``pick_offset`` and
+    ``place_offset`` (a number r for ±r m in x and y, or [[x_lo, x_hi], [y_lo, y_hi]]),
+    ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"), ``control_freq`` (Hz;
+    1 / control_freq must be a whole number of 1 ms physics steps), ``impedance_mode``
+    ("fixed" | "variable"), ``stiffness`` (6, fixed mode), ``render_mode`` ("human",
+    "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top"),
     ``reference_guard`` (a :class:`~hybrid_env.control.guard.GuardLimits` or its fields).
 
     ## Version history
@@ -142,6 +144,7 @@ class IiwaBlockAssemblyEnv(
         perception_noise: float = 0.0,
         perception_bias: tuple[float, float, float] = (0.0, 0.0, 0.0),
         camera_mount_error: tuple[float, ...] = (0.0,) * 6,
+        camera_calibration: str | None = None,
         pick_offset: float | tuple[tuple[float, float], tuple[float, float]] = 0.0,
         place_offset: float | tuple[tuple[float, float], tuple[float, float]] = 0.0,
         n_blocks: int = 1,
@@ -184,7 +187,9 @@ class IiwaBlockAssemblyEnv(
         )
         self.loop = control_loop(self.scene, self.controller, self.robot_model)
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
-        self._observer = Observer(self.scene, self.data, self.perception, camera_mount_error)
+        self._observer = Observer(
+            self.scene, self.data, self.perception, camera_mount_error, camera_calibration
+        )
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
         self.renderer = EnvRenderer(self.model, self.data, self.metadata["render_fps"])
