@@ -74,5 +74,5 @@ def test_a_block_taken_away_fails_the_option_and_the_tree(env: IiwaBlockAssembly
 
 
 def test_a_mount_error_needs_a_camera_perception() -> None:
-    with pytest.raises(PerceptionSpecError, match="camera_mount_error applies to the camera"):
+    with pytest.raises(PerceptionSpecError, match=r"camera_mount_error and camera_calibration apply to the camera perceptions"):
         IiwaBlockAssemblyEnv(perception="exact", camera_mount_error=(0.01, 0, 0, 0, 0, 0))
