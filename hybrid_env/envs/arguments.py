@@ -6,17 +6,22 @@ and what is accepted.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from hybrid_env.display import NoDisplayError
 from hybrid_env.envs.rewards import REWARD_TYPES
 from hybrid_env.errors import HybridEnvError
+from hybrid_env.safety import PROFILES, SafetyFile, load_safety, profile_path
 
 IMPEDANCE_MODES: tuple[str, ...] = ("fixed", "variable")
 RENDER_MODES: tuple[str, ...] = ("human", "rgb_array", "depth_array")
 CAMERAS: tuple[str, ...] = ("front", "top")
 MIN_IMAGE_SIZE, MAX_IMAGE_SIZE = 16, 4096
 """Accepted range of the rendered image's width and height (pixels)."""
+SAFETY_OFF = "off"
+"""The ``safety`` argument that switches the safety controller off."""
 SUBSTEP_TOLERANCE = 1e-9
 """How far (in physics steps) the control period may be from a whole number of them."""
 
@@ -109,3 +114,23 @@ def offset_range(
             f"{name} must be a range >= 0 m or [[x_lo, x_hi], [y_lo, y_hi]], got {value!r}"
         )
     return arr
+
+
+def safety_config(value: str | Path) -> SafetyFile | None:
+    """The safety configuration of the ``safety`` argument: a stored profile
+    (:data:`hybrid_env.safety.PROFILES`), ``"off"`` (None) or the path of a YAML file.
+
+    Raises:
+        EnvSpecError: neither a profile, ``"off"`` nor an existing file.
+        SafetyConfigError: a file that is not a valid safety configuration.
+    """
+    if value == SAFETY_OFF:
+        return None
+    if isinstance(value, str) and value in PROFILES:
+        return load_safety(profile_path(value))
+    if isinstance(value, str | Path) and Path(value).is_file():
+        return load_safety(value)
+    raise EnvSpecError(
+        f"unknown safety {value!r}; accepted: {', '.join(PROFILES)}, {SAFETY_OFF} "
+        "or the path of a safety configuration file (YAML)"
+    )

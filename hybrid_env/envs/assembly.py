@@ -23,6 +23,7 @@ from hybrid_env.envs.arguments import (
     check_choices,
     control_substeps,
     offset_range,
+    safety_config,
 )
 from hybrid_env.envs.copies import FaithfulCopies, record_arguments
 from hybrid_env.envs.episode import EpisodeGuard
@@ -32,6 +33,7 @@ from hybrid_env.envs.observation import Observer, observation_space
 from hybrid_env.envs.rendering import EnvRenderer
 from hybrid_env.envs.rewards import compute_reward, is_success
 from hybrid_env.perception import PerceivedPose, Perception
+from hybrid_env.safety import SafetyController
 from hybrid_env.scene import HOME_Q, Scene, SceneConfig, build_scene
 
 START_Q_NOISE = 0.02
@@ -93,7 +95,8 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
     the step reward; ``info`` holds ``reward_position``, ``reward_orientation``,
     ``reward_success``, ``position_error`` (m), ``orientation_error`` (rad),
     ``peak_contact_force`` (N, robot contacts during the step), ``controller_saturated``,
-    ``is_success``, ``block_at_rest``, ``released``, ``sim_unstable``, ``blocks_placed``.
+    ``is_success``, ``block_at_rest``, ``released``, ``sim_unstable``, ``blocks_placed``,
+    ``safety_stop`` (None, or why the safety controller stopped the robot).
 
     ## Starting state
     The arm at its home configuration plus uniform noise of ±0.02 rad per joint, at rest, the
@@ -101,10 +104,11 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
     offsets drawn from ``pick_offset`` and ``place_offset``; the blocks in the feeder queue.
 
     ## Episode end
-    Terminated when every block is placed. Truncated when the simulation becomes unstable
-    (``info["sim_unstable"] = True``, the last finite observation is returned) and by the
-    ``TimeLimit`` wrapper (``max_episode_steps`` = 800 at 20 Hz, 40 s). A step before the first
-    reset or after the episode ended raises ``gymnasium.error.ResetNeeded``.
+    Terminated when every block is placed or the safety controller (:mod:`hybrid_env.safety`)
+    stops the robot (``info["safety_stop"]`` the reason). Truncated when the simulation becomes
+    unstable (``info["sim_unstable"] = True``, the last finite observation is returned) and by
+    the ``TimeLimit`` wrapper (``max_episode_steps`` = 800 at 20 Hz, 40 s). A step before the
+    first reset or after the episode ended raises ``gymnasium.error.ResetNeeded``.
 
     ## Rendering
     ``rgb_array`` and ``depth_array`` return images at once. ``human`` shows the MuJoCo viewer
@@ -124,7 +128,8 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
     ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"), ``control_freq`` (Hz;
     1 / control_freq must be a whole number of 1 ms physics steps), ``impedance_mode``
     ("fixed" | "variable"), ``stiffness`` (6, fixed mode), ``render_mode`` ("human",
-    "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top").
+    "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top"), ``safety``
+    ("default" | "collaborative" | "off" | the path of a safety configuration YAML).
 
     ## Version history
     * v0: initial version.
@@ -151,6 +156,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         width: int = 480,
         height: int = 480,
         camera: str = "front",
+        safety: str = "default",
     ) -> None:
         check_choices(reward_type, impedance_mode, render_mode, camera, width, height)
         self.scene: Scene = build_scene(
@@ -176,6 +182,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
             filters=FilterFactors(nullspace=NULLSPACE_FILTER),
         )
         self.loop = ControlLoop(self.scene, self.controller)
+        self.safety = SafetyController(self.scene, self.loop, safety_config(safety))
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
         self._observer = Observer(self.scene, self.data, self.perception)
         self.render_mode = render_mode
@@ -185,8 +192,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         self.observation_space = observation_space()
         self._home_feeder = self.scene.feeder_xy.copy()
         self._home_assembly = self.scene.assembly_xy.copy()
-        self._ref_pos = np.zeros(3)
-        self._ref_quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self._ref_pos, self._ref_quat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
         self._current = 0
         self._last_obs: dict[str, np.ndarray] | None = None
         self._episode = EpisodeGuard()
@@ -208,9 +214,13 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         """The observation of the current state (see the class documentation)."""
         return self._observer.observe(self._current)
 
-    def step_info(self, obs: dict[str, np.ndarray]) -> dict[str, Any]:
-        """The ``info`` dict that :meth:`step` would return for ``obs`` now."""
-        return step_info(self._monitor, self._current, obs, self.reward_type)
+    def step_info(
+        self, obs: dict[str, np.ndarray], terms: tuple[float, float, float] | None = None
+    ) -> dict[str, Any]:
+        """The ``info`` dict that :meth:`step` would return for ``obs`` now (with the reward
+        ``terms`` instead of those of ``reward_type`` if given; a reset reports zeros)."""
+        reason = self.safety.reason
+        return step_info(self._monitor, self._current, obs, self.reward_type, terms, reason)
 
     @property
     def current_block(self) -> int:
@@ -258,13 +268,15 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         mujoco.mju_mat2Quat(self._ref_quat, self.data.site_xmat[self.scene.tcp_site])
         self._current = 0
         self._monitor.start_episode()
+        self.safety.reset(self.data)
 
     def before_substep(self) -> None:
-        """Compute the impedance controller's torques for this 1 ms step."""
-        self._monitor.check_torque(self.loop.apply(self.data))
+        """The impedance controller's torques for this 1 ms step, or the safety's braking."""
+        self._monitor.check_torque(self.safety.command(self.data, self.loop.apply(self.data)))
 
     def after_substep(self) -> None:
-        """Track the peak robot contact force and detect simulator instability."""
+        """Safety monitoring, the peak robot contact force and simulator instability."""
+        self.safety.observe(self.data)
         self._monitor.after_substep()
 
     def after_step(self) -> None:
@@ -272,11 +284,8 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         self._monitor.after_step()
 
     def physics_step(self) -> None:
-        """One 1 ms physics step with its hooks: controller torques, ``mj_step``, bookkeeping.
-
-        Skills that drive the controller's reference at 1 kHz (the reach and fine options) call
-        this instead of :meth:`step`.
-        """
+        """One 1 ms physics step with its hooks: controller and safety torques, ``mj_step``,
+        bookkeeping. Skills that drive the reference at 1 kHz call this instead of :meth:`step`."""
         self.before_substep()
         mujoco.mj_step(self.model, self.data)
         self.after_substep()
@@ -301,7 +310,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         self.initialize_episode()
         obs = self.observation()
         self._last_obs = obs
-        info = step_info(self._monitor, self._current, obs, self.reward_type, (0.0, 0.0, 0.0))
+        info = self.step_info(obs, (0.0, 0.0, 0.0))
         self._episode.start()
         if self.render_mode == "human":
             self.render()
@@ -325,17 +334,11 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
         self.after_step()
         if self._monitor.unstable:
             assert self._last_obs is not None
-            info = step_info(
-                self._monitor, self._current, self._last_obs, self.reward_type, (0.0, 0.0, 0.0)
-            )
+            obs, info = self._last_obs, self.step_info(self._last_obs, (0.0, 0.0, 0.0))
             info["sim_unstable"] = True
-            reward = float(
-                self.compute_reward(
-                    self._last_obs["achieved_goal"], self._last_obs["desired_goal"], info
-                )
-            )
+            reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
             self._episode.finish(False, True)
-            return self._last_obs, reward, False, True, info
+            return obs, reward, False, True, info
         obs = self.observation()
         info = self.step_info(obs)
         reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
@@ -344,7 +347,7 @@ class IiwaBlockAssemblyEnv(FaithfulCopies, gym.Env[dict[str, np.ndarray], np.nda
             info["blocks_placed"] = self._current
             obs = self.observation()
         self._last_obs = obs
-        terminated = bool(info["blocks_placed"] == self.scene.n_blocks)
+        terminated = bool(info["blocks_placed"] == self.scene.n_blocks or info["safety_stop"])
         truncated = False
         if self.render_mode == "human":
             self.render()

@@ -34,7 +34,7 @@ import numpy as np
 
 from hybrid_env.errors import HybridEnvError
 
-PARTS: tuple[str, ...] = ("scene", "controller", "_monitor", "_observer", "_episode")
+PARTS: tuple[str, ...] = ("scene", "controller", "_monitor", "_observer", "_episode", "safety")
 """The env's parts whose numbers a copy takes over (:func:`numeric_state`)."""
 EPISODE_STATE: tuple[str, ...] = (
     "_ref_pos",

@@ -20,6 +20,7 @@ def step_info(
     obs: dict[str, np.ndarray],
     reward_type: str,
     terms: tuple[float, float, float] | None = None,
+    safety_stop: str | None = None,
 ) -> dict[str, Any]:
     """The ``info`` of a step that observed ``obs`` while block ``k`` is being placed.
 
@@ -30,6 +31,7 @@ def step_info(
         reward_type: ``"sparse"`` or ``"dense"``, for the reward terms.
         terms: the reward terms (position, orientation, success) to report instead of those
             of ``reward_type`` (a reset reports zeros).
+        safety_stop: why the safety controller stopped the robot (None while it runs).
     """
     at_rest = monitor.at_rest(k)
     released = not monitor.touching_gripper(k)
@@ -51,4 +53,5 @@ def step_info(
         "released": released,
         "sim_unstable": False,
         "blocks_placed": k + int(success),
+        "safety_stop": safety_stop,
     }

@@ -130,8 +130,9 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
     the terms: ``reward_progress``, ``reward_success``, ``reward_time``, ``reward_decision``.
 
     ## Episode end
-    Terminated when the block is in its slot (5 mm, 5°, at rest, released). Truncated when the
-    simulation becomes unstable and by the ``TimeLimit`` wrapper (``max_episode_steps`` = 30).
+    Terminated when the block is in its slot (5 mm, 5°, at rest, released), or when the safety
+    controller stopped the robot (``info["safety_stop"]``, the reason; the option failed with
+    it). Truncated when the simulation becomes unstable and by the ``TimeLimit`` wrapper (``max_episode_steps`` = 30).
     A step before the first reset or after the episode ended raises
     ``gymnasium.error.ResetNeeded``.
 
@@ -339,8 +340,9 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
         if self.render_mode == "human":
             info["window_closed"] = self.low.renderer.closed_by_user()
             truncated = truncated or info["window_closed"]
-        self._episode.finish(success, truncated)
-        return obs, reward, bool(success), bool(truncated), info
+        terminated = bool(success or info["safety_stop"])
+        self._episode.finish(terminated, truncated)
+        return obs, reward, terminated, bool(truncated), info
 
     def _observation(self) -> dict[str, np.ndarray]:
         """The low-level observation plus ``stage`` (see the class documentation)."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING
 
 from skills.options import OptionResult
@@ -10,12 +11,14 @@ if TYPE_CHECKING:
     from hybrid_env.options.robot import SimulatedRobot
 
 
-class SimulatedOption:
+class SimulatedOption(ABC):
     """The base of the options that :class:`~hybrid_env.options.robot.SimulatedRobot` serves.
 
-    It implements :class:`skills.options.Option` up to ``start`` and ``step``, which each kind
-    of option adds: the initiation check that every option makes (a stable simulation), and an
-    abort that holds the current TCP pose.
+    It implements :class:`skills.options.Option` up to ``start`` and :meth:`advance` (one tick
+    of the option's own work), which each kind of option adds: the initiation check that every
+    option makes (a stable simulation, a robot the safety controller has not stopped), a
+    :meth:`step` that fails with the safety controller's reason once it has stopped the robot,
+    and an abort that holds the current TCP pose.
 
     Attributes:
         kind: what drives the TCP while the option runs, as the trajectory log records it:
@@ -33,10 +36,27 @@ class SimulatedOption:
         self.steps_per_tick = max(1, round(robot.library.tick / robot.dt))
 
     def can_start(self) -> OptionResult:
-        """Fails at once when the simulation is unstable."""
+        """Fails at once when the simulation is unstable or the safety controller has stopped
+        the robot."""
         if self.robot.sim_unstable:
             return OptionResult.failure("the simulation is unstable")
+        stop = self.robot.safety_stop
+        if stop is not None:
+            return OptionResult.failure(f"{self.name}: {stop}")
         return OptionResult.success("ready")
+
+    def step(self) -> OptionResult:
+        """One tick (:meth:`advance`); a failure with the safety controller's reason once it
+        has stopped the robot (whatever the tick's own outcome)."""
+        result = self.advance()
+        stop = self.robot.safety_stop
+        if stop is not None:
+            return OptionResult.failure(f"{self.name}: {stop}")
+        return result
+
+    @abstractmethod
+    def advance(self) -> OptionResult:
+        """Advance the option's own work by one tick; RUNNING until SUCCESS or FAILURE."""
 
     def abort(self) -> None:
         """Stop now: the current TCP pose becomes the reference."""

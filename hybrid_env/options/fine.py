@@ -147,7 +147,7 @@ class FineOption(SimulatedOption):
         )
         return OptionResult.running()
 
-    def step(self) -> OptionResult:
+    def advance(self) -> OptionResult:
         """Align, or run the DMP for one tick, applying the gripper events it reaches."""
         if self._align is not None:
             aligned = self._align.step()

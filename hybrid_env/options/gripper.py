@@ -85,7 +85,7 @@ class GripperOption(SimulatedOption):
             self.robot.set_gripper(self.ctrl)
         return OptionResult.running()
 
-    def step(self) -> OptionResult:
+    def advance(self) -> OptionResult:
         """Step the physics for one tick; succeeds once the finger has settled."""
         robot = self.robot
         for _ in range(self.steps_per_tick):

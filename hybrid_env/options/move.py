@@ -93,7 +93,7 @@ class MoveOption(SimulatedOption):
         self._elapsed = 0
         return OptionResult.running()
 
-    def step(self) -> OptionResult:
+    def advance(self) -> OptionResult:
         """Move the reference along the line for one tick."""
         robot = self.robot
         total = round((self._duration + MOVE_SETTLE_TIME) / robot.dt)

@@ -84,7 +84,7 @@ class ReachOption(SimulatedOption):
         self._follower = TrajectoryFollower(self.robot, result.trajectory, tolerance=self.tolerance)
         return OptionResult.running()
 
-    def step(self) -> OptionResult:
+    def advance(self) -> OptionResult:
         """Follow the path for one tick."""
         assert self._follower is not None
         outcome = self._follower.step(self.steps_per_tick)

@@ -133,6 +133,11 @@ class SimulatedRobot:
         """Whether the simulation became unstable."""
         return self.env.sim_unstable
 
+    @property
+    def safety_stop(self) -> str | None:
+        """Why the safety controller stopped the robot, or None while it runs."""
+        return self.env.safety.reason
+
     def physics_step(self) -> None:
         """One physics step of the env, logging the TCP every 10 ms."""
         self.env.physics_step()

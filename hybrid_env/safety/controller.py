@@ -1,0 +1,117 @@
+"""The safety controller: beside the motion controller, in every physics step of the env.
+
+Like the real iiwa's safety controller it watches the robot (:mod:`hybrid_env.safety.monitors`:
+axis range, axis and Cartesian velocity, axis torque, collision detection from the momentum
+observer's external-torque estimate) and, once a monitor triggers, stops it with the configured
+reaction (:mod:`hybrid_env.safety.stops`: STOP 0 or STOP 1, then hold). Until then it only
+observes: the motion controller's torques reach the motors unchanged. Once stopped, the braking
+torques replace them, and the robot stays stopped until the episode resets
+(:meth:`SafetyController.reset`) or the stop is acknowledged (:meth:`SafetyController.acknowledge`).
+
+The env calls :meth:`SafetyController.command` with the motion controller's torques before every
+physics step and :meth:`SafetyController.observe` after it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+
+import mujoco
+import numpy as np
+
+from hybrid_env.control import ControlLoop
+from hybrid_env.safety.config import SafetyFile
+from hybrid_env.safety.monitors import Monitors
+from hybrid_env.safety.observer import MomentumObserver
+from hybrid_env.safety.stops import Braking, SafetyStop
+from hybrid_env.scene import Scene
+
+
+class SafetyController:
+    """The safety controller of a simulated arm (see the module documentation).
+
+    Args:
+        scene: the work cell (the arm's actuators, its robot model and limits).
+        loop: the control loop, whose joint state readings the safety controller shares.
+        config: the safety configuration; ``None`` switches the safety controller off (it then
+            passes every torque on and estimates nothing).
+
+    Attributes:
+        profile: the configuration's profile name (``"off"`` without one).
+    """
+
+    def __init__(self, scene: Scene, loop: ControlLoop, config: SafetyFile | None) -> None:
+        robot = scene.robot
+        dt = scene.model.opt.timestep
+        self._loop = loop
+        self._ctrl = np.asarray(scene.arm_actuators)
+        self.profile = "off" if config is None else config.profile
+        self._observer: MomentumObserver | None = None
+        if config is not None:
+            gain = config.collision.observer_gain
+            self._observer = MomentumObserver(robot.model, robot.tcp_frame, gain, dt)
+            self._monitors = Monitors(config, robot.limits, dt)
+            self._braking = Braking(robot.model, config.stops, dt)
+        self._applied = np.zeros(len(self._ctrl))
+        self._commanded = np.zeros(len(self._ctrl))
+        self._stop: dict[str, str | float] = {}
+
+    @property
+    def estimate(self) -> MomentumObserver | None:
+        """The external-torque estimate: ``estimate.tau_ext`` (N·m, per joint) and
+        ``estimate.wrench`` (N, N·m at the TCP, world axes); ``None`` when switched off."""
+        return self._observer
+
+    @property
+    def stop(self) -> SafetyStop | None:
+        """Why the robot is stopped, or None while it runs."""
+        return SafetyStop(**self._stop) if self._stop else None  # type: ignore[arg-type]
+
+    @property
+    def reason(self) -> str | None:
+        """The stop's one-line reason (:attr:`SafetyStop.reason`), or None while it runs."""
+        stop = self.stop
+        return None if stop is None else stop.reason
+
+    def reset(self, data: mujoco.MjData) -> None:
+        """Start an episode at the arm's state in ``data``: no stop, a zero estimate."""
+        self._stop.clear()
+        if self._observer is not None:
+            q, qd = self._loop.state(data)
+            self._observer.reset(q, qd)
+            self._monitors.reset(qd)
+
+    def acknowledge(self, data: mujoco.MjData) -> None:
+        """Release a stop (the operator's acknowledgement) at the arm's state in ``data``.
+
+        The motion controller takes over again at once: reset its reference to where the arm
+        stands first (e.g. :meth:`hybrid_env.options.robot.SimulatedRobot.hold_here`).
+        """
+        self.reset(data)
+
+    def command(self, data: mujoco.MjData, tau: np.ndarray) -> np.ndarray:
+        """The torques (N·m) for this physics step: the motion controller's ``tau`` (already in
+        ``data.ctrl``) while running; once stopped, the braking torques, written to
+        ``data.ctrl`` in their place."""
+        self._commanded[:] = tau
+        if not self._stop:
+            self._applied[:] = tau
+            return tau
+        q, qd = self._loop.state(data)
+        self._applied[:] = self._braking.torque(q, qd)
+        data.ctrl[self._ctrl] = self._applied
+        return self._applied
+
+    def observe(self, data: mujoco.MjData) -> None:
+        """After a physics step: update the estimate and, while running, check the monitors;
+        a monitor that triggers starts its stop reaction."""
+        if self._observer is None:
+            return
+        q, qd = self._loop.state(data)
+        self._observer.update(q, qd, self._applied)
+        if self._stop:
+            return
+        stop = self._monitors.check(q, qd, self._commanded, self._observer, float(data.time))
+        if stop is not None:
+            self._stop.update(asdict(stop))
+            self._braking.start(stop.reaction, q, qd, self._applied)

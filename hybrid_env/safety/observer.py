@@ -1,0 +1,95 @@
+"""External joint torques and the TCP wrench from a generalised-momentum observer.
+
+The observer of De Luca and Mattone (ICRA 2003; De Luca, Albu-Schäffer, Haddadin and Hirzinger,
+IROS 2006) uses only what the robot itself knows: the torque it commanded, its joint positions
+and velocities, and its own dynamic model (the controller's Pinocchio model, never the
+simulator's contacts). With the generalised momentum :math:`p = M(q)\\dot q`, the dynamics
+:math:`\\dot p = τ + τ_{ext} + C(q, \\dot q)^T\\dot q - g(q) - d \\odot \\dot q` (``d`` the
+model's joint damping) give the residual
+
+.. math::  r = K_O\\Big(p(t) - p(0) - \\int_0^t \\big(τ + C^T\\dot q - g - d \\odot \\dot q
+           + r\\big)\\,ds\\Big),
+
+which follows the external torque as a first-order lag, :math:`\\dot r = K_O(τ_{ext} - r)`
+(time constant :math:`1/K_O`). The TCP wrench is the least-squares solution of
+:math:`J^T(q) F = r` (:math:`F = (J^T)^+ r`), with :math:`J` the TCP Jacobian in the world
+frame: force (N) and moment (N·m) at the TCP, world axes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+
+class MomentumObserver:
+    """The generalised-momentum observer of the arm (see the module documentation).
+
+    Args:
+        model: the controller's Pinocchio model of the arm.
+        tcp_frame: its TCP frame id.
+        gain: :math:`K_O` (1/s), the same on every joint.
+        dt: the control period (s).
+
+    Attributes:
+        tau_ext: the external joint torque estimate (N·m), updated by :meth:`update`.
+    """
+
+    def __init__(self, model: pin.Model, tcp_frame: int, gain: float, dt: float) -> None:
+        self._model = model
+        self._data = model.createData()
+        self._frame = tcp_frame
+        self._damping = np.array(model.damping)
+        self._gain = float(gain)
+        self._dt = float(dt)
+        self.tau_ext = np.zeros(model.nv)
+        self._momentum0 = np.zeros(model.nv)
+        self._integral = np.zeros(model.nv)
+        self._rate = np.zeros(model.nv)
+        self._jacobian = np.zeros((6, model.nv))
+        self._mass = np.zeros((model.nv, model.nv))
+        self._lower = np.tril_indices(model.nv, -1)
+
+    @property
+    def wrench(self) -> np.ndarray:
+        """The external wrench at the TCP (6: force N, moment N·m; world axes) that explains
+        :attr:`tau_ext` best (least squares, :math:`(J^T)^+ τ_{ext}`)."""
+        return np.linalg.lstsq(self._jacobian.T, self.tau_ext, rcond=None)[0]
+
+    @property
+    def jacobian(self) -> np.ndarray:
+        """The TCP Jacobian (6, 7; linear then angular, world axes) at the last update (a copy)."""
+        return self._jacobian.copy()
+
+    def tcp_twist(self, qd: np.ndarray) -> np.ndarray:
+        """The TCP twist (6: linear m/s, angular rad/s; world axes) at the joint velocities ``qd``
+        (rad/s), with the Jacobian of the last update."""
+        return self._jacobian @ qd
+
+    def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """Start at the state ``q`` (rad), ``qd`` (rad/s) with a zero estimate."""
+        self.tau_ext[:] = 0.0
+        self._integral[:] = 0.0
+        self._terms(q, qd)
+        self._momentum0[:] = self._mass @ qd
+
+    def update(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> None:
+        """One control cycle at the measured state ``q`` (rad), ``qd`` (rad/s); ``tau`` (N·m) is
+        the torque applied over the cycle that led to this state."""
+        self._integral += (tau + self._rate + self.tau_ext) * self._dt
+        self._terms(q, qd)
+        self.tau_ext[:] = self._gain * (self._mass @ qd - self._momentum0 - self._integral)
+
+    def _terms(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """Mass matrix, Jacobian and the momentum rate without the torques,
+        :math:`C^T\\dot q - g - d \\odot \\dot q`, at ``q``, ``qd``."""
+        model, data = self._model, self._data
+        mass = self._mass
+        mass[:] = pin.crba(model, data, q)
+        mass[self._lower] = mass.T[self._lower]
+        coriolis = pin.computeCoriolisMatrix(model, data, q, qd)
+        gravity = pin.computeGeneralizedGravity(model, data, q)
+        self._rate[:] = coriolis.T @ qd - gravity - self._damping * qd
+        self._jacobian[:] = pin.computeFrameJacobian(
+            model, data, q, self._frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
