@@ -85,7 +85,8 @@ class Monitors:
             i = int(np.argmax(over))
             limit = self._upper[i] if rest[i] > self._upper[i] else self._lower[i]
             return self._stop("axis_range", i, rest[i], limit, "rad", time)
-        speed = np.maximum(np.abs(qd), np.abs(qd + (qd - self._qd_last) * self._lookahead / self._dt))
+        ahead = qd + (qd - self._qd_last) * (self._lookahead / self._dt)
+        speed = np.maximum(np.abs(qd), np.abs(ahead))
         self._qd_last[:] = qd
         if np.any(speed >= self._speed):
             i = int(np.argmax(speed / self._speed))

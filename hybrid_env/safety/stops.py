@@ -3,8 +3,9 @@
 STOP 1 (controlled) decelerates every joint at the configured deceleration ``a`` from its speed
 :math:`v_0` when the stop triggered, along its path, and then holds where it came to rest:
 
-.. math::  s = \\min(t, |v_0| / a), \\quad q_{ref} = q_0 + v_0 s - \\tfrac12 a\\,\\mathrm{sign}(v_0) s^2,
-           \\quad \\dot q_{ref} = v_0 - a\\,\\mathrm{sign}(v_0) s.
+.. math::  s = \\min(t, |v_0| / a), \\quad
+           q_{ref} = q_0 + v_0 s - \\tfrac12 a\\,\\mathrm{sign}(v_0) s^2, \\quad
+           \\dot q_{ref} = v_0 - a\\,\\mathrm{sign}(v_0) s.
 
 STOP 0 (immediate) holds the configuration :math:`q_0` at once. Both track their reference with a
 joint impedance (:class:`~hybrid_env.control.JointImpedanceController`) of stiffness

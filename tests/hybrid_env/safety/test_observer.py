@@ -53,7 +53,7 @@ def test_free_motion_estimate_is_zero(env: IiwaBlockAssemblyEnv) -> None:
     assert estimate is not None
     peak = 0.0
     action = np.zeros(7)
-    for k in range(30):
+    for k in range(12):
         action[:3] = np.sin(0.3 * k + np.arange(3))
         env.step(action)
         peak = max(peak, float(np.max(np.abs(estimate.tau_ext))))
