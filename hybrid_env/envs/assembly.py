@@ -30,6 +30,7 @@ from hybrid_env.envs.rewards import compute_reward, is_success
 from hybrid_env.perception import PerceivedPose, Perception
 from hybrid_env.safety import SafetyController
 from hybrid_env.scene import HOME_Q, Scene, SceneConfig, build_scene
+from hybrid_env.scene.person import PersonObstacle
 
 START_Q_NOISE = 0.02
 """Half-width (rad) of the uniform noise added to each joint of :data:`HOME_Q` at a reset."""
@@ -128,7 +129,8 @@ class IiwaBlockAssemblyEnv(
     ("fixed" | "variable"), ``stiffness`` (6, fixed mode), ``render_mode`` ("human",
     "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top"), ``safety``
     ("default" | "collaborative" | "off" | the path of a safety configuration YAML),
-    ``reference_guard`` (a :class:`~hybrid_env.control.guard.GuardLimits` or its fields).
+    ``reference_guard`` (a :class:`~hybrid_env.control.guard.GuardLimits` or its fields),
+    ``obstacle`` (a :class:`~hybrid_env.scene.person.PersonObstacle` in the cell, or None).
 
     ## Version history
     * v0: initial version.
@@ -157,11 +159,10 @@ class IiwaBlockAssemblyEnv(
         camera: str = "front",
         safety: str = "default",
         reference_guard: GuardLimits | dict[str, Any] | None = None,
+        obstacle: PersonObstacle | None = None,
     ) -> None:
         check_choices(reward_type, impedance_mode, render_mode, camera, width, height)
-        self.scene: Scene = build_scene(
-            SceneConfig(robot=robot, n_blocks=n_blocks, block_seed=block_seed)
-        )
+        self.scene: Scene = build_scene(SceneConfig(robot, n_blocks, block_seed, obstacle=obstacle))
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.n_substeps = control_substeps(control_freq, self.model.opt.timestep)
