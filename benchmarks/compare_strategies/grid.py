@@ -1,8 +1,9 @@
 """The grid of the strategy benchmark: its cells, the episodes they run and the run itself.
 
 :func:`run_grid` checks the grid, skips the episodes its journal already holds, runs the others
-in worker processes of :mod:`hybrid_env.execution` (:func:`run_one`, one fresh process per
-episode), journals each as it ends, aggregates every cell and writes the JSON document and the
+on a backend of :mod:`hybrid_env.execution` (the local process pool or Ray; :func:`run_one`,
+one fresh worker process per episode), journals each as it ends (with where it ran and what the
+backend cost), aggregates every cell and writes the JSON document and the
 tables and figures beside it. A SIGINT or SIGTERM stops it cleanly (see the package doc).
 """
 
@@ -15,6 +16,7 @@ import platform
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +30,11 @@ from benchmarks.compare_strategies.journal import (
     other_conditions,
     read_journal,
 )
-from benchmarks.compare_strategies.report import COLLISION_NOTE, write_outputs
+from benchmarks.compare_strategies.report import (
+    COLLISION_NOTE,
+    scheduling_summary,
+    write_outputs,
+)
 from hybrid_env.evaluation import (
     KEY_FIELDS,
     NO_BIAS,
@@ -39,16 +45,19 @@ from hybrid_env.evaluation import (
     episode_metrics,
 )
 from hybrid_env.execution import (
+    DEFAULT_BACKEND,
+    BackendSpec,
     Outcome,
-    ProcessPoolBackend,
     RunReport,
     StopSignals,
     interrupted,
+    make_backend,
     run_tasks,
 )
 from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
 from hybrid_env.resources import config_path
 from hybrid_env.robot import ROBOT_NAMES
+from hybrid_env.robot_model import ROBOT_MODELS
 from hybrid_env.scene.contacts import PEAK_FORCE_KEYS
 from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
 from skills.cli import CommandError
@@ -103,6 +112,7 @@ def run_one(task: dict[str, Any]) -> EpisodeRecord:
     bias = tuple(task["perception_bias"]) if task["perception"] == "position_only" else NO_BIAS
     episode: dict[str, Any] = {
         "robot": task["robot"],
+        "robot_model": task["robot_model"],
         "perception": task["perception"],
         "pick_offset": offset,
         "place_offset": offset,
@@ -201,6 +211,7 @@ def setup_effort(strategy: str, robot: str, checkpoint: str | None = None) -> di
 def _tasks(
     strategies: Sequence[str],
     robots: Sequence[str],
+    robot_models: Sequence[str],
     perceptions: Sequence[str],
     conditions: Sequence[str],
     seeds: Sequence[int],
@@ -213,6 +224,7 @@ def _tasks(
         {
             "strategy": strategy,
             "robot": robot,
+            "robot_model": robot_model,
             "perception": perception,
             "condition": condition,
             "seed": seed,
@@ -223,6 +235,7 @@ def _tasks(
         }
         for strategy in strategies
         for robot in robots
+        for robot_model in robot_models
         for perception in perceptions
         for condition in conditions
         for seed in seeds
@@ -233,18 +246,24 @@ def _execute(
     todo: list[dict[str, Any]],
     journal: Path,
     done: dict[Key, EpisodeRecord],
-    workers: int,
+    workers: int | None,
+    backend: BackendSpec,
     progress: bool,
     stop: StopSignals,
-) -> RunReport:
-    """Run ``todo`` in fresh worker processes until done or stopped (see
-    :func:`hybrid_env.execution.run_tasks`), journaling each finished episode (flushed and
-    synced) and adding it to ``done`` as it ends."""
+) -> tuple[RunReport, list[EpisodeRecord]]:
+    """Run ``todo`` on ``backend``, a fresh worker process per episode, until done or stopped
+    (see :func:`hybrid_env.execution.run_tasks`), journaling each finished episode (flushed and
+    synced; with its node, wait and overhead) and adding it to ``done`` as it ends.
+
+    Returns:
+        The run's report and the records it journaled, in the order they finished.
+    """
+    ran: list[EpisodeRecord] = []
     if not todo:
-        return RunReport(submitted=0)
+        return RunReport(submitted=0), ran
     journal.parent.mkdir(parents=True, exist_ok=True)
     with (
-        ProcessPoolBackend(workers) as pool,
+        make_backend(backend, workers) as pool,
         journal.open("a", encoding="utf-8") as handle,
         tqdm(total=len(todo), desc="episodes", unit="ep", disable=not progress) as bar,
     ):
@@ -253,13 +272,26 @@ def _execute(
             record = outcome.value
             if outcome.error is not None:  # an episode's crash is a result, not the run's end
                 record = failed_record(outcome.argument, outcome.error)
+            record = replace(
+                record,
+                node=outcome.node or None,
+                wait_s=_finite(outcome.wait_s),
+                overhead_s=_finite(outcome.overhead_s),
+            )
             append_record(handle, record)
             done.setdefault(record.key, record)
+            ran.append(record)
             bar.update(1)
 
-        return run_tasks(
+        report = run_tasks(
             pool, run_one, todo, keep, stop, notify=lambda text: tqdm.write(text, file=sys.stderr)
         )
+    return report, ran
+
+
+def _finite(value: float) -> float | None:
+    """``value``, or None where it is NaN (unknown)."""
+    return None if math.isnan(value) else value
 
 
 def _check_bias(bias: Sequence[float]) -> tuple[float, float, float]:
@@ -301,11 +333,13 @@ def run_grid(
     robots: Sequence[str] = ROBOTS,
     perceptions: Sequence[str] = PERCEPTIONS,
     conditions: Sequence[str] = DEFAULT_CONDITIONS,
+    robot_models: Sequence[str] = ("ideal",),
     seeds: Sequence[int] = tuple(range(10)),
     blocks: int = 1,
     perception_bias: Sequence[float] = NO_BIAS,
     checkpoint: str | os.PathLike[str] | None = None,
-    workers: int = 2,
+    workers: int | None = 2,
+    backend: BackendSpec = DEFAULT_BACKEND,
     progress: bool = True,
     notes: Sequence[str] = (),
     command: Sequence[str] = (),
@@ -316,13 +350,16 @@ def run_grid(
     Args:
         output: the JSON file; the journal, CSV, Markdown and figures go next to it.
         strategies, robots, perceptions, conditions: the grid (names from the module constants).
+        robot_models: the simulated robots, ``"ideal"`` and/or ``"realistic"`` (a grid axis;
+            see :mod:`hybrid_env.robot_model`).
         seeds: the episode seeds, the same for every cell; the first keeps its trajectory.
         blocks: blocks per patch (``dmp_only`` and ``learned_options`` only with 1).
         perception_bias: (3,) m, world, added to every position-only perception (all
             strategies).
         checkpoint: the policy of ``learned_options`` (a ``scripts.train`` checkpoint of the
             options env); needed when it is among ``strategies``.
-        workers: parallel worker processes.
+        workers: episodes at a time; None: this machine's CPUs (pool) or the cluster's (Ray).
+        backend: where the episodes run (the local process pool, or Ray).
         progress: show a tqdm progress bar.
         notes: extra lines for the report (e.g. what was skipped).
         command: the command line, stored in the JSON.
@@ -331,11 +368,13 @@ def run_grid(
     Returns:
         The JSON document: ``cells``, ``episodes`` (sorted by key, without trajectories),
         ``executed`` (episodes run by this call), ``notes``, ``machine``, ``command``,
-        ``grid`` and ``outputs``.
+        ``grid``, ``backend``, ``scheduling`` (the backend's overhead per episode run by this
+        call, see :func:`.report.scheduling_summary`) and ``outputs``.
     """
     for name, given, accepted in (
         ("strategy", strategies, BENCHMARK_STRATEGIES),
         ("robot", robots, ROBOTS),
+        ("robot model", robot_models, ROBOT_MODELS),
         ("perception", perceptions, PERCEPTIONS),
         ("condition", conditions, tuple(CONDITIONS)),
     ):
@@ -353,7 +392,9 @@ def run_grid(
     policy = _check_checkpoint(checkpoint, strategies)
     output = Path(output)
     journal = journal_path(output)
-    tasks = _tasks(strategies, robots, perceptions, conditions, seeds, blocks, bias, policy)
+    tasks = _tasks(
+        strategies, robots, robot_models, perceptions, conditions, seeds, blocks, bias, policy
+    )
     done = read_journal(journal)
     mismatch = other_conditions(done.values(), blocks, bias, policy)
     if mismatch is not None:
@@ -363,7 +404,7 @@ def run_grid(
     todo = [task for task in tasks if episode_key(task) not in done]
     start = time.perf_counter()
     with StopSignals() as stop:
-        report = _execute(todo, journal, done, workers, progress, stop)
+        report, ran = _execute(todo, journal, done, workers, backend, progress, stop)
         wall = time.perf_counter() - start
         records = sorted(
             (done[key] for key in map(episode_key, tasks) if key in done), key=lambda rec: rec.key
@@ -380,6 +421,7 @@ def run_grid(
             "grid": {
                 "strategies": list(strategies),
                 "robots": list(robots),
+                "robot_models": list(robot_models),
                 "perceptions": list(perceptions),
                 "conditions": {name: CONDITIONS[name] for name in conditions},
                 "seeds": list(seeds),
@@ -388,10 +430,14 @@ def run_grid(
                 "checkpoint": policy,
             },
             "notes": [COLLISION_NOTE, *notes],
+            "backend": backend.describe(),
+            "scheduling": scheduling_summary(ran),
             "executed": report.finished,
             "missing": missing,
             "wall_time_s": wall,
-            "cells": _cells(records, strategies, robots, perceptions, conditions, policy),
+            "cells": _cells(
+                records, strategies, robots, robot_models, perceptions, conditions, policy
+            ),
             "episodes": [
                 {k: v for k, v in record.to_json().items() if k != "trajectory"}
                 for record in records
@@ -423,6 +469,7 @@ def _cells(
     records: Sequence[EpisodeRecord],
     strategies: Sequence[str],
     robots: Sequence[str],
+    robot_models: Sequence[str],
     perceptions: Sequence[str],
     conditions: Sequence[str],
     policy: str | None,
@@ -432,13 +479,14 @@ def _cells(
     cells = []
     for strategy in strategies:
         for robot in robots:
-            for perception in perceptions:
-                for condition in conditions:
-                    cell_key = (strategy, robot, perception, condition)
-                    members = [rec.to_json() for rec in records if rec.key[:4] == cell_key]
-                    if members:
-                        cells.append(
-                            dict(zip(KEY_FIELDS[:4], cell_key, strict=True))
-                            | aggregate(members, setups[(strategy, robot)])
-                        )
+            for robot_model in robot_models:
+                for perception in perceptions:
+                    for condition in conditions:
+                        cell_key = (strategy, robot, robot_model, perception, condition)
+                        members = [rec.to_json() for rec in records if rec.key[:5] == cell_key]
+                        if members:
+                            cells.append(
+                                dict(zip(KEY_FIELDS[:5], cell_key, strict=True))
+                                | aggregate(members, setups[(strategy, robot)])
+                            )
     return cells

@@ -26,12 +26,14 @@ reference guard, with its reason), the time from the fault's onset (first contac
 or the push) to the stop (ms), and success where the scenario is an assembly. An episode whose
 tree fails is watched 1 s longer (the quasi-static phase).
 
-Episodes run in fresh worker processes (:mod:`hybrid_env.execution`, ``--workers``); Ctrl-C
+Episodes run in fresh worker processes (:mod:`hybrid_env.execution`: ``--workers``, and
+``--backend ray [--address HOST:PORT]``); Ctrl-C
 stops the run cleanly. Outputs: ``OUT.json`` and the table ``OUT.md``; the table is printed.
 ``--quick`` runs the iiwa 14 only and one seed of ``realistic_hybrid``.
 
 Usage: ``python -m benchmarks.safety [--quick] --json OUT.json [--robots iiwa14,iiwa7]
-[--scenarios dmp_only_seed1,...] [--seed N] [--workers N]``
+[--scenarios dmp_only_seed1,...] [--seed N] [--workers N] [--backend pool|ray]
+[--address HOST:PORT]``
 """
 
 from benchmarks.safety.cli import main

@@ -12,7 +12,15 @@ from typing import Any
 
 from benchmarks.safety.report import markdown_table
 from benchmarks.safety.scenarios import REALISTIC_QUICK_SEEDS, REALISTIC_SEEDS, SCENARIOS
-from hybrid_env.execution import Outcome, ProcessPoolBackend, StopSignals, interrupted, run_tasks
+from hybrid_env.execution import (
+    Outcome,
+    StopSignals,
+    add_backend_arguments,
+    backend_spec,
+    interrupted,
+    make_backend,
+    run_tasks,
+)
 from hybrid_env.robot import ROBOT_NAMES
 from skills.arguments import integer, name_list, seed_integer
 from skills.cli import make_parser
@@ -56,10 +64,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         help="comma-separated (default all)",
     )
     parser.add_argument("--seed", type=seed_integer(), default=0, help="the episodes' seed")
-    parser.add_argument(
-        "--workers", type=integer(1), default=os.cpu_count() or 1, help="parallel worker processes"
-    )
+    parser.add_argument("--workers", type=integer(1), help="episodes at a time (default: the CPUs)")
+    add_backend_arguments(parser)
     args = parser.parse_args(argv)
+    backend = backend_spec(args)
     robots = args.robots or (["iiwa14"] if args.quick else list(ROBOTS))
     todo = tasks(args.scenarios or list(SCENARIOS), robots, args.seed, args.quick)
     command = [sys.executable, "-m", PROG_MODULE, *(sys.argv[1:] if argv is None else argv)]
@@ -73,7 +81,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         rows.append(row)
 
     start = time.perf_counter()
-    with StopSignals() as stop, ProcessPoolBackend(args.workers) as pool:
+    with StopSignals() as stop, make_backend(backend, args.workers) as pool:
         report = run_tasks(pool, _run, todo, keep, stop)
     order = {tuple(task.values()): k for k, task in enumerate(todo)}
     rows.sort(key=lambda row: order[(row["scenario"], row["robot"], row["seed"])])
@@ -88,6 +96,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "python": platform.python_version(),
             "cpu_count": os.cpu_count(),
             "workers": args.workers,
+            "backend": backend.describe(),
         },
         "command": command,
     }
@@ -98,9 +107,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if report.signum is not None:
         raise interrupted(stop, f"{len(rows)} of {len(todo)} rows in {output}", command)
     print(table)
-    print(
-        f"{len(rows)} runs in {document['wall_time_s']:.1f} s; {output} and the .md"
-    )
+    print(f"{len(rows)} runs in {document['wall_time_s']:.1f} s; {output} and the .md")
     return document
 
 

@@ -13,6 +13,7 @@ import numpy as np
 from hybrid_env.display import NoDisplayError
 from hybrid_env.envs.rewards import REWARD_TYPES
 from hybrid_env.errors import HybridEnvError
+from hybrid_env.robot_model import RobotModel, RobotModelError, robot_model
 from hybrid_env.safety import PROFILES, SafetyFile, load_safety, profile_path
 
 IMPEDANCE_MODES: tuple[str, ...] = ("fixed", "variable")
@@ -134,3 +135,15 @@ def safety_config(value: str | Path) -> SafetyFile | None:
         f"unknown safety {value!r}; accepted: {', '.join(PROFILES)}, {SAFETY_OFF} "
         "or the path of a safety configuration file (YAML)"
     )
+
+
+def check_robot_model(value: str | RobotModel) -> RobotModel:
+    """The env's ``robot_model``: ``"ideal"``, ``"realistic"`` or a :class:`RobotModel`.
+
+    Raises:
+        EnvSpecError: another name or value (the message lists what is accepted).
+    """
+    try:
+        return robot_model(value)
+    except RobotModelError as exc:
+        raise EnvSpecError(str(exc)) from exc

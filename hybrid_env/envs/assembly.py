@@ -7,14 +7,14 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import mujoco
 import numpy as np
-import pinocchio as pin
 
-from hybrid_env.control import CartesianImpedanceController, ControlLoop, FilterFactors
+from hybrid_env.control import CartesianImpedanceController, FilterFactors
 from hybrid_env.control.guard import GuardLimits, ReferenceGuard
 from hybrid_env.envs.actions import ENV_START_STIFFNESS, action_space
 from hybrid_env.envs.arguments import (
     RENDER_MODES,
     check_choices,
+    check_robot_model,
     control_substeps,
     offset_range,
     safety_config,
@@ -28,6 +28,7 @@ from hybrid_env.envs.reference import GuardedReferenceInput, guard_limits
 from hybrid_env.envs.rendering import EnvRenderer
 from hybrid_env.envs.rewards import compute_reward, is_success
 from hybrid_env.perception import PerceivedPose, Perception
+from hybrid_env.robot_model import RobotModel, control_loop, power_up, sensor_seed
 from hybrid_env.safety import SafetyController
 from hybrid_env.scene import HOME_Q, Scene, SceneConfig, build_scene
 from hybrid_env.scene.person import PersonObstacle
@@ -121,7 +122,9 @@ class IiwaBlockAssemblyEnv(
     original from its current state (:mod:`hybrid_env.envs.copies`), with its own window.
 
     ## Arguments
-    ``robot`` ("iiwa14" | "iiwa7"), ``perception`` ("exact" | "position_only"),
+    ``robot`` ("iiwa14" | "iiwa7"), ``robot_model`` ("ideal" | "realistic" | a ``RobotModel``:
+    friction, sensor noise, latency and payload the controller does not know, see
+    :mod:`hybrid_env.robot_model`), ``perception`` ("exact" | "position_only"),
     ``perception_noise`` (m, std), ``perception_bias`` (3, m), ``pick_offset`` and
     ``place_offset`` (a number r for ±r m in x and y, or [[x_lo, x_hi], [y_lo, y_hi]]),
     ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"), ``control_freq`` (Hz;
@@ -133,7 +136,7 @@ class IiwaBlockAssemblyEnv(
     ``obstacle`` (a :class:`~hybrid_env.scene.person.PersonObstacle` in the cell, or None).
 
     ## Version history
-    * v0: initial version.
+    * v0: initial version; ``robot_model`` added within v0.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 20}
@@ -159,10 +162,15 @@ class IiwaBlockAssemblyEnv(
         camera: str = "front",
         safety: str = "default",
         reference_guard: GuardLimits | dict[str, Any] | None = None,
+        robot_model: str | RobotModel = "ideal",
         obstacle: PersonObstacle | None = None,
     ) -> None:
         check_choices(reward_type, impedance_mode, render_mode, camera, width, height)
-        self.scene: Scene = build_scene(SceneConfig(robot, n_blocks, block_seed, obstacle=obstacle))
+        self.robot_model = check_robot_model(robot_model)
+        config = SceneConfig(
+            robot, n_blocks, block_seed, robot_model=self.robot_model, obstacle=obstacle
+        )
+        self.scene: Scene = build_scene(config)
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.n_substeps = control_substeps(control_freq, self.model.opt.timestep)
@@ -184,7 +192,7 @@ class IiwaBlockAssemblyEnv(
             filters=FilterFactors(nullspace=NULLSPACE_FILTER),
             max_wrench=self.guard.limits.max_wrench,
         )
-        self.loop = ControlLoop(self.scene, self.controller)
+        self.loop = control_loop(self.scene, self.controller, self.robot_model)
         self.safety = SafetyController(self.scene, self.loop, safety_config(safety))
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
         self._observer = Observer(self.scene, self.data, self.perception)
@@ -263,10 +271,7 @@ class IiwaBlockAssemblyEnv(
         self._observer.draw_errors(rng)
         self.controller.set_stiffness(self.stiffness)
         self.controller.set_damping_ratio(1.0)
-        q, qd = self.loop.state(self.data)
-        robot = self.scene.robot
-        # every episode starts the torque-rate limit from the holding torque, as after power-up
-        self.controller.reset(q, qd, tau=pin.nonLinearEffects(robot.model, robot.data, q, qd))
+        power_up(self.loop, self.controller, self.data, sensor_seed(self.robot_model, rng))
         self._ref_pos = self.data.site_xpos[self.scene.tcp_site].copy()
         mujoco.mju_mat2Quat(self._ref_quat, self.data.site_xmat[self.scene.tcp_site])
         self._current = 0

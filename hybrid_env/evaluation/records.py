@@ -3,9 +3,10 @@
 :class:`EpisodeRecord` is the typed record; its JSON form (:meth:`EpisodeRecord.to_json`) is the
 line the journal of ``benchmarks.compare_strategies`` holds per episode and the entry of the
 ``episodes`` list of its JSON output. Records of earlier runs, written before the journal held
-``blocks``, ``perception_bias`` and ``checkpoint``, read with those fields' defaults; records
-with the one ``peak_contact_force`` of all robot contacts (before the contact categories) are
-refused with a message saying so: their figure cannot be split into the categories.
+``blocks``, ``perception_bias``, ``checkpoint`` and ``robot_model`` (or where an episode ran:
+``node``, ``wait_s``, ``overhead_s``), read with those fields' defaults; records with the one
+``peak_contact_force`` of all robot contacts (before the contact categories) are refused with a
+message saying so: their figure cannot be split into the categories.
 """
 
 from __future__ import annotations
@@ -17,13 +18,34 @@ from typing import Any
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.scene.contacts import PEAK_FORCE_KEYS
 
-KEY_FIELDS: tuple[str, ...] = ("strategy", "robot", "perception", "condition", "seed")
+KEY_FIELDS: tuple[str, ...] = (
+    "strategy",
+    "robot",
+    "robot_model",
+    "perception",
+    "condition",
+    "seed",
+)
 """The fields that identify an episode."""
-Key = tuple[str, str, str, str, int]
-"""(strategy, robot, perception, condition, seed)."""
+Key = tuple[str, str, str, str, str, int]
+"""(strategy, robot, robot_model, perception, condition, seed)."""
+IDEAL_ROBOT = "ideal"
+"""The robot model of records written before the journal held one."""
 NO_BIAS: tuple[float, float, float] = (0.0, 0.0, 0.0)
 """A perception bias (m, world) of none."""
-OPTIONAL_FIELDS: tuple[str, ...] = ("error", "trajectory")
+DETERMINISTIC_FIELDS: tuple[str, ...] = (
+    "success",
+    "position_error",
+    "orientation_error",
+    "duration",
+    "path_length",
+    "mean_squared_jerk",
+    *PEAK_FORCE_KEYS,
+    "decisions",
+)
+"""The episode fields that do not depend on the machine, its load or the execution backend:
+two runs of the same seeded episode agree on them."""
+OPTIONAL_FIELDS: tuple[str, ...] = ("error", "trajectory", "node", "wait_s", "overhead_s")
 """The fields :meth:`EpisodeRecord.to_json` leaves out when they are None."""
 SUMMED_FORCE_FIELD = "peak_contact_force"
 """The field of records written before the contact categories: one peak over all robot
@@ -35,14 +57,17 @@ class EpisodeRecordError(HybridEnvError, ValueError):
 
 
 def episode_key(record: Mapping[str, Any]) -> Key:
-    """The key that identifies an episode: (strategy, robot, perception, condition, seed).
+    """The key that identifies an episode: (strategy, robot, robot_model, perception,
+    condition, seed).
 
     Args:
-        record: a mapping with the :data:`KEY_FIELDS` (a record's JSON form, a task).
+        record: a mapping with the :data:`KEY_FIELDS` (a record's JSON form, a task); one
+            without ``robot_model`` is of the ideal robot.
     """
     return (
         str(record["strategy"]),
         str(record["robot"]),
+        str(record.get("robot_model", IDEAL_ROBOT)),
         str(record["perception"]),
         str(record["condition"]),
         int(record["seed"]),
@@ -54,7 +79,8 @@ class EpisodeRecord:
     """One episode of one strategy in one cell of the comparison grid.
 
     Attributes:
-        strategy, robot, perception, condition, seed: the episode's key (:data:`KEY_FIELDS`).
+        strategy, robot, perception, condition, seed, robot_model: the episode's key
+            (:data:`KEY_FIELDS`; ``robot_model`` is ``"ideal"`` or ``"realistic"``).
         success: every block ended in its slot.
         position_error: final block position error (m), the worst block's; NaN if it raised.
         orientation_error: final block orientation error (rad), the worst block's.
@@ -77,6 +103,11 @@ class EpisodeRecord:
         error: ``"<class>: <message>"`` of the exception the episode raised, else None.
         trajectory: the TCP path (``positions``: [x, y, z] in m, world, every 10 ms;
             ``kinds``: the option kind per point; ``quaternions``: w-x-y-z), when kept.
+        node: where it ran (:attr:`hybrid_env.execution.Outcome.node`: a host name, or
+            ``"IP/node id"`` on Ray), when known.
+        wait_s: from its submission to its start (s), when known.
+        overhead_s: the execution backend's own time for it (s; hand-over to a worker and
+            return of the result, the queue wait not counted), when known.
     """
 
     strategy: str
@@ -103,8 +134,12 @@ class EpisodeRecord:
     blocks: int = 1
     perception_bias: tuple[float, float, float] = NO_BIAS
     checkpoint: str | None = None
+    robot_model: str = IDEAL_ROBOT
     error: str | None = None
     trajectory: dict[str, Any] | None = None
+    node: str | None = None
+    wait_s: float | None = None
+    overhead_s: float | None = None
 
     @property
     def key(self) -> Key:
@@ -112,8 +147,8 @@ class EpisodeRecord:
         return episode_key(self.__dict__)
 
     def to_json(self) -> dict[str, Any]:
-        """The record as plain JSON data, the fields in their declared order (``error`` and
-        ``trajectory`` only when set; ``perception_bias`` as a list)."""
+        """The record as plain JSON data, the fields in their declared order (those of
+        :data:`OPTIONAL_FIELDS` only when set; ``perception_bias`` as a list)."""
         data = {field.name: getattr(self, field.name) for field in fields(self)}
         data["perception_bias"] = list(self.perception_bias)
         for name in OPTIONAL_FIELDS:

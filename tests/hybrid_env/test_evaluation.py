@@ -49,6 +49,7 @@ RECORD: dict[str, Any] = {
     "blocks": 1,
     "perception_bias": [0.04, -0.032, 0.0],
     "checkpoint": None,
+    "robot_model": "realistic",
     "trajectory": {"positions": [[0.0, 0.1, 0.2]], "kinds": ["reach"], "quaternions": []},
 }
 """A journal line of a successful episode that kept its trajectory, as the benchmark writes it."""
@@ -123,7 +124,9 @@ def test_medians_and_means_skip_non_finite_values() -> None:
 def test_a_record_round_trips_its_json_exactly() -> None:
     record = EpisodeRecord.from_json(RECORD)
     assert record.perception_bias == (0.04, -0.032, 0.0)
-    assert record.key == ("hybrid", "iiwa14", "position_only", "uniform16", 3)
+    assert record.key == ("hybrid", "iiwa14", "realistic", "position_only", "uniform16", 3)
+    earlier = {k: v for k, v in RECORD.items() if k != "robot_model"}
+    assert EpisodeRecord.from_json(earlier).key[2] == "ideal"
     data = record.to_json()
     assert data == RECORD and list(data) == list(RECORD)
     assert json.dumps(data) == json.dumps(RECORD)
