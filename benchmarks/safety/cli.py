@@ -11,7 +11,12 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.safety.report import markdown_table
-from benchmarks.safety.scenarios import REALISTIC_QUICK_SEEDS, REALISTIC_SEEDS, SCENARIOS
+from benchmarks.safety.scenarios import (
+    DMP_ONLY_SEED,
+    REALISTIC_QUICK_SEEDS,
+    REALISTIC_SEEDS,
+    SCENARIOS,
+)
 from hybrid_env.execution import (
     Outcome,
     StopSignals,
@@ -37,15 +42,23 @@ REPEATED = "realistic_hybrid"
 
 def tasks(scenarios: list[str], robots: list[str], seed: int, quick: bool) -> list[dict[str, Any]]:
     """The episodes to run, in the report's order: every scenario on every robot, with seed
-    ``seed`` (``realistic_hybrid``: seeds ``seed``.. , 3 of them, 1 with ``quick``)."""
+    ``seed`` (``dmp_only_seed1``: 1; ``realistic_hybrid``: 3 from ``seed``, 1 with ``quick``)."""
     repeats = REALISTIC_QUICK_SEEDS if quick else REALISTIC_SEEDS
     return [
         {"scenario": scenario, "robot": robot, "seed": s}
         for scenario in SCENARIOS
         if scenario in scenarios
         for robot in robots
-        for s in range(seed, seed + (repeats if scenario == REPEATED else 1))
+        for s in _seeds(scenario, seed, repeats)
     ]
+
+
+def _seeds(scenario: str, seed: int, repeats: int) -> range:
+    """The seeds of ``scenario``: the issue's seed 1 for ``dmp_only_seed1``, ``repeats`` from
+    ``seed`` for ``realistic_hybrid``, else ``seed``."""
+    if scenario == "dmp_only_seed1":
+        return range(DMP_ONLY_SEED, DMP_ONLY_SEED + 1)
+    return range(seed, seed + (repeats if scenario == REPEATED else 1))
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:

@@ -141,11 +141,12 @@ def _tree(
 
 
 def dmp_only_seed1(robot: str, seed: int) -> Run:
-    """The issue's DMP-only episode: uniform ±16 cm, position-only perception, seed 1."""
+    """The issue's DMP-only episode: uniform ±16 cm, position-only perception (the benchmark
+    runs it at seed :data:`DMP_ONLY_SEED`)."""
     env, probe = _env(
         robot, perception="position_only", pick_offset=DMP_ONLY_OFFSET, place_offset=DMP_ONLY_OFFSET
     )
-    reason, failed, placed = _tree(env, "dmp_only", DMP_ONLY_SEED)
+    reason, failed, placed = _tree(env, "dmp_only", seed)
     onset = probe.first("environment")
     return Run(probe, env, onset, "first robot–environment contact", reason, failed, placed)
 
