@@ -136,6 +136,11 @@ class SimulatedRobot:
         """Whether the simulation became unstable."""
         return self.env.sim_unstable
 
+    @property
+    def safety_stop(self) -> str | None:
+        """Why the safety controller stopped the robot, or None while it runs."""
+        return self.env.safety.reason
+
     def set_reference(
         self, position: np.ndarray, quaternion: np.ndarray, twist: np.ndarray | None = None
     ) -> GuardedReference:
