@@ -14,7 +14,8 @@ physics step and :meth:`SafetyController.observe` after it.
 
 from __future__ import annotations
 
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -25,6 +26,15 @@ from hybrid_env.safety.monitors import Monitors
 from hybrid_env.safety.observer import MomentumObserver
 from hybrid_env.safety.stops import Braking, SafetyStop
 from hybrid_env.scene import Scene
+
+
+@dataclass
+class _Watch:
+    """What a switched-on safety controller runs: the estimate, the monitors, the braking."""
+
+    observer: MomentumObserver
+    monitors: Monitors
+    braking: Braking
 
 
 class SafetyController:
@@ -46,26 +56,27 @@ class SafetyController:
         self._loop = loop
         self._ctrl = np.asarray(scene.arm_actuators)
         self.profile = "off" if config is None else config.profile
-        self._observer: MomentumObserver | None = None
+        self._watch: _Watch | None = None
         if config is not None:
-            gain = config.collision.observer_gain
-            self._observer = MomentumObserver(robot.model, robot.tcp_frame, gain, dt)
-            self._monitors = Monitors(config, robot.limits, dt)
-            self._braking = Braking(robot.model, config.stops, dt)
+            self._watch = _Watch(
+                MomentumObserver(robot.model, robot.tcp_frame, config.collision.observer_gain, dt),
+                Monitors(config, robot.limits, dt),
+                Braking(robot.model, config.stops, dt),
+            )
         self._applied = np.zeros(len(self._ctrl))
         self._commanded = np.zeros(len(self._ctrl))
-        self._stop: dict[str, str | float] = {}
+        self._stop: dict[str, Any] = {}
 
     @property
     def estimate(self) -> MomentumObserver | None:
         """The external-torque estimate: ``estimate.tau_ext`` (N·m, per joint) and
         ``estimate.wrench`` (N, N·m at the TCP, world axes); ``None`` when switched off."""
-        return self._observer
+        return None if self._watch is None else self._watch.observer
 
     @property
     def stop(self) -> SafetyStop | None:
         """Why the robot is stopped, or None while it runs."""
-        return SafetyStop(**self._stop) if self._stop else None  # type: ignore[arg-type]
+        return SafetyStop(**self._stop) if self._stop else None
 
     @property
     def reason(self) -> str | None:
@@ -76,10 +87,10 @@ class SafetyController:
     def reset(self, data: mujoco.MjData) -> None:
         """Start an episode at the arm's state in ``data``: no stop, a zero estimate."""
         self._stop.clear()
-        if self._observer is not None:
+        if self._watch is not None:
             q, qd = self._loop.state(data)
-            self._observer.reset(q, qd)
-            self._monitors.reset(qd)
+            self._watch.observer.reset(q, qd)
+            self._watch.monitors.reset(qd)
 
     def acknowledge(self, data: mujoco.MjData) -> None:
         """Release a stop (the operator's acknowledgement) at the arm's state in ``data``.
@@ -94,24 +105,25 @@ class SafetyController:
         ``data.ctrl``) while running; once stopped, the braking torques, written to
         ``data.ctrl`` in their place."""
         self._commanded[:] = tau
-        if not self._stop:
+        if self._watch is None or not self._stop:
             self._applied[:] = tau
             return tau
         q, qd = self._loop.state(data)
-        self._applied[:] = self._braking.torque(q, qd)
+        self._applied[:] = self._watch.braking.torque(q, qd)
         data.ctrl[self._ctrl] = self._applied
         return self._applied
 
     def observe(self, data: mujoco.MjData) -> None:
         """After a physics step: update the estimate and, while running, check the monitors;
         a monitor that triggers starts its stop reaction."""
-        if self._observer is None:
+        watch = self._watch
+        if watch is None:
             return
         q, qd = self._loop.state(data)
-        self._observer.update(q, qd, self._applied)
+        watch.observer.update(q, qd, self._applied)
         if self._stop:
             return
-        stop = self._monitors.check(q, qd, self._commanded, self._observer, float(data.time))
+        stop = watch.monitors.check(q, qd, self._commanded, watch.observer, float(data.time))
         if stop is not None:
             self._stop.update(asdict(stop))
-            self._braking.start(stop.reaction, q, qd, self._applied)
+            watch.braking.start(stop.reaction, q, qd, self._applied)

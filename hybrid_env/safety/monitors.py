@@ -18,6 +18,8 @@ commanded torques and the momentum observer's estimate.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hybrid_env.robot import ARM_JOINTS, JointLimits
@@ -81,25 +83,26 @@ class Monitors:
         """
         rest = q + qd * np.abs(qd) / (2.0 * self._deceleration)
         over = np.maximum(rest - self._upper, self._lower - rest)
-        if np.any(over >= 0.0):
+        if over.max() >= 0.0:
             i = int(np.argmax(over))
             limit = self._upper[i] if rest[i] > self._upper[i] else self._lower[i]
             return self._stop("axis_range", i, rest[i], limit, "rad", time)
         ahead = qd + (qd - self._qd_last) * (self._lookahead / self._dt)
         speed = np.maximum(np.abs(qd), np.abs(ahead))
         self._qd_last[:] = qd
-        if np.any(speed >= self._speed):
+        if (speed >= self._speed).any():
             i = int(np.argmax(speed / self._speed))
             return self._stop("axis_velocity", i, speed[i], self._speed[i], "rad/s", time)
-        tcp = float(np.linalg.norm(estimate.tcp_twist(qd)[:3]))
+        velocity = estimate.tcp_twist(qd)[:3]
+        tcp = math.sqrt(velocity @ velocity)
         if tcp >= self._tcp_speed:
             return self._stop("cartesian_velocity", -1, tcp, self._tcp_speed, "m/s", time)
         self._at_torque = np.where(np.abs(tau) >= self._torque, self._at_torque + self._dt, 0.0)
-        if np.any(self._at_torque >= self._torque_duration):
+        if self._at_torque.max() >= self._torque_duration:
             i = int(np.argmax(self._at_torque))
             return self._stop("axis_torque", i, abs(tau[i]), self._torque[i], "N·m", time)
         external = np.abs(estimate.tau_ext)
-        if np.any(external >= self._external):
+        if (external >= self._external).any():
             i = int(np.argmax(external / self._external))
             return self._stop("collision", i, external[i], self._external[i], "N·m", time)
         if self._force is not None:
