@@ -8,8 +8,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from hybrid_env.control import CartesianImpedanceController, FilterFactors
-from hybrid_env.control.guard import GuardLimits, ReferenceGuard
+from hybrid_env.control.guard import GuardLimits
 from hybrid_env.envs.actions import ENV_START_STIFFNESS, action_space
 from hybrid_env.envs.arguments import (
     RENDER_MODES,
@@ -17,27 +16,23 @@ from hybrid_env.envs.arguments import (
     check_robot_model,
     control_substeps,
     offset_range,
-    safety_config,
 )
+from hybrid_env.envs.control_stack import control_stack
 from hybrid_env.envs.copies import FaithfulCopies, record_arguments
 from hybrid_env.envs.episode import EpisodeGuard
 from hybrid_env.envs.info import step_info
 from hybrid_env.envs.monitor import SimulationMonitor
 from hybrid_env.envs.observation import Observer, observation_space
-from hybrid_env.envs.reference import GuardedReferenceInput, guard_limits
+from hybrid_env.envs.reference import GuardedReferenceInput
 from hybrid_env.envs.rendering import EnvRenderer
 from hybrid_env.envs.rewards import compute_reward, is_success
 from hybrid_env.perception import PerceivedPose, Perception
-from hybrid_env.robot_model import RobotModel, control_loop, power_up, sensor_seed
-from hybrid_env.safety import SafetyController
+from hybrid_env.robot_model import RobotModel, power_up, sensor_seed
 from hybrid_env.scene import HOME_Q, Scene, SceneConfig, build_scene
 from hybrid_env.scene.person import PersonObstacle
 
 START_Q_NOISE = 0.02
 """Half-width (rad) of the uniform noise added to each joint of :data:`HOME_Q` at a reset."""
-
-NULLSPACE_FILTER = 0.1
-"""Per-cycle filter factor of the controller's nullspace target (a 10 ms time constant)."""
 
 
 class IiwaBlockAssemblyEnv(
@@ -186,18 +181,9 @@ class IiwaBlockAssemblyEnv(
         self.reward_type = reward_type
         self.impedance_mode = impedance_mode
         self.stiffness = np.asarray(stiffness, dtype=float)
-        self.guard = ReferenceGuard(guard_limits(reference_guard))
-        # the nullspace target follows streamed joint paths (reach option), so it is filtered
-        # as fast as the reference (10 ms) rather than the controller's cautious default
-        self.controller = CartesianImpedanceController(
-            self.scene.robot.model,
-            self.scene.robot.tcp_frame,
-            stiffness=self.stiffness,
-            filters=FilterFactors(nullspace=NULLSPACE_FILTER),
-            max_wrench=self.guard.limits.max_wrench,
-        )
-        self.loop = control_loop(self.scene, self.controller, self.robot_model)
-        self.safety = SafetyController(self.scene, self.loop, safety_config(safety))
+        stack = control_stack(self.scene, self.stiffness, reference_guard, self.robot_model, safety)
+        self.guard, self.controller, self.loop = stack.guard, stack.controller, stack.loop
+        self.safety = stack.safety
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
         self._observer = Observer(
             self.scene, self.data, self.perception, camera_mount_error, camera_calibration

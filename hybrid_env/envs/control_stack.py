@@ -1,0 +1,71 @@
+"""What drives the low-level env's arm: the reference guard, the Cartesian impedance controller,
+the control loop of the simulated robot and the safety controller beside it.
+
+:func:`control_stack` builds them from the env's arguments in the order they depend on each
+other: the guard's wrench bound is the controller's ``max_wrench``; the loop binds the controller
+to the simulated robot (ideal or realistic); the safety controller watches the loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hybrid_env.control import CartesianImpedanceController, ControlLoop, FilterFactors
+from hybrid_env.control.guard import GuardLimits, ReferenceGuard
+from hybrid_env.envs.arguments import safety_config
+from hybrid_env.envs.reference import guard_limits
+from hybrid_env.robot_model import RobotModel, control_loop
+from hybrid_env.safety import SafetyController
+from hybrid_env.scene import Scene
+
+NULLSPACE_FILTER = 0.1
+"""Per-cycle filter factor of the controller's nullspace target (a 10 ms time constant): the
+target follows streamed joint paths (the reach option), so it is filtered as fast as the
+reference rather than at the controller's cautious default."""
+
+
+@dataclass(frozen=True)
+class ControlStack:
+    """The env's guard, controller, loop and safety controller."""
+
+    guard: ReferenceGuard
+    controller: CartesianImpedanceController
+    loop: ControlLoop
+    safety: SafetyController
+
+
+def control_stack(
+    scene: Scene,
+    stiffness: np.ndarray,
+    reference_guard: GuardLimits | dict[str, Any] | None,
+    robot_model: RobotModel,
+    safety: str | Path,
+) -> ControlStack:
+    """Build the control stack of a low-level env.
+
+    Args:
+        scene: the work cell.
+        stiffness: (6,) the controller's start stiffness (N/m, then N·m/rad; TCP axes).
+        reference_guard: the env argument ``reference_guard`` (limits, their fields or None).
+        robot_model: the simulated robot (ideal or realistic).
+        safety: the env argument ``safety`` (a profile name, ``"off"`` or a YAML path).
+
+    Raises:
+        EnvSpecError: invalid guard limits or safety configuration.
+    """
+    guard = ReferenceGuard(guard_limits(reference_guard))
+    controller = CartesianImpedanceController(
+        scene.robot.model,
+        scene.robot.tcp_frame,
+        stiffness=stiffness,
+        filters=FilterFactors(nullspace=NULLSPACE_FILTER),
+        max_wrench=guard.limits.max_wrench,
+    )
+    loop = control_loop(scene, controller, robot_model)
+    return ControlStack(
+        guard, controller, loop, SafetyController(scene, loop, safety_config(safety))
+    )
