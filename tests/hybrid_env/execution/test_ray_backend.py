@@ -7,11 +7,12 @@ starts."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import socket
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -74,6 +75,18 @@ def _drain(backend: RayBackend) -> dict[int, Outcome]:
     return outcomes
 
 
+def _poll(backend: RayBackend, started: Callable[[], bool], timeout: float = 60.0) -> list[Outcome]:
+    """Drive ``backend`` (its actors get their tasks as it collects) until ``started()``; the
+    outcomes it collected meanwhile."""
+    deadline = time.monotonic() + timeout
+    outcomes: list[Outcome] = []
+    while not started():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"no task started as expected in {timeout} s")
+        outcomes += backend.finished(0.05)
+    return outcomes
+
+
 def test_values_errors_and_deaths_come_back_as_outcomes(cluster: Any) -> None:
     with RayBackend(2, address=cluster.address, tasks_per_process=None, max_retries=0) as ray:
         ids = [ray.submit(tasks.square, x) for x in range(3)]
@@ -86,7 +99,10 @@ def test_values_errors_and_deaths_come_back_as_outcomes(cluster: Any) -> None:
     assert isinstance(error, ValueError) and str(error) == "simulator exploded"
     assert "in worker process" in error.__notes__[0]
     assert isinstance(outcomes[dying].error, WorkerDiedError)
-    assert "did not finish on Ray (tried 1 times): WorkerCrashedError" in str(outcomes[dying].error)
+    assert re.search(
+        r"did not finish on Ray \(tried 1 times\): worker process \d+ exited with status 3 on ",
+        str(outcomes[dying].error),
+    )
     assert isinstance(outcomes[odd].error, TaskResultError)
     assert outcomes[odd].argument is None and outcomes[dying].argument == 3
     ran = [outcomes[i] for i in (*ids, failing, odd)]
@@ -117,6 +133,7 @@ def test_cancel_drops_queued_tasks_and_kills_running_ones(cluster: Any, tmp_path
         task = {"sleep": LONG_S, "value": 1, "pid_dir": str(tmp_path)}
         running = ray.submit(tasks.sleep_then_echo, task)
         queued = ray.submit(tasks.square, 2)
+        assert _poll(ray, lambda: any(tmp_path.glob("*.pid"))) == []
         (pid,) = wait_for_pids(tmp_path, 1)
         assert ray.cancel(running=False) == [queued] and ray.busy == 1
         assert ray.cancel(running=True) == [running] and ray.busy == 0
@@ -149,23 +166,14 @@ def test_a_node_removed_mid_run_loses_no_task_and_reports_none_twice(
     work = [{"sleep": 3.0, "value": value, "dir": str(tmp_path)} for value in range(3)]
     with RayBackend(3, address=cluster.address) as ray:
         ids = [ray.submit(tasks.note_ray_node_then_sleep, task) for task in work]
-        _wait_for_a_task_on(tmp_path, extra.node_id)
+        early = _poll(ray, lambda: any(tmp_path.glob(f"{extra.node_id}.*.node")))
         cluster.remove_node(extra, allow_graceful=False)
-        outcomes = _drain(ray)
+        outcomes = {outcome.task_id: outcome for outcome in early} | _drain(ray)
     assert sorted(outcomes) == ids and [outcomes[i].value for i in ids] == [0, 1, 2]
     assert all(outcome.error is None for outcome in outcomes.values())
     assert {outcome.node for outcome in outcomes.values()} <= _nodes(cluster)
     pids = {path.name.split(".")[1] for path in tmp_path.glob("*.node")}
     assert len(pids) == 4  # three tasks in fresh processes, the removed node's one twice
-
-
-def _wait_for_a_task_on(folder: Path, node_id: str, timeout: float = 60.0) -> None:
-    """Wait until a task has started on the node ``node_id`` (its ``.node`` file exists)."""
-    deadline = time.monotonic() + timeout
-    while not list(folder.glob(f"{node_id}.*.node")):
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"no task started on node {node_id} in {timeout} s")
-        time.sleep(0.05)
 
 
 def _closed_port() -> int:
