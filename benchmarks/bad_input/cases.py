@@ -42,6 +42,9 @@ ZIP = r"is not a readable zip archive"
 TRUNCATED_ZIP = (
     r"truncated.zip (is not a readable zip archive|lacks the members \['data', 'policy.pth'\])"
 )
+ADDRESS = r"expected HOST:PORT \(a host name or IP address, a port in \[1, 65535\]\), got "
+CLOSED = "127.0.0.1:1"
+"""A loopback port where no Ray cluster listens (the TCP probe is refused at once)."""
 POSE = ("0.5", "0", "0.9", "0", "1", "0", "0")
 Q = ("0", "0.5", "0", "-1.2", "0", "0.8", "0")
 
@@ -81,6 +84,11 @@ CASES: list[Case] = [
     Case(CS, (*OUT, "--blocks", "2", "--strategies", "dmp_only"), 2, r"dmp_only places one block", "conflicting"),
     Case(CS, (*OUT, "--strategies", "learned_options"), 2, r"learned_options needs --checkpoint PATH.zip", "missing"),
     Case(CS, (*OUT, "--quick", "--nosuch"), 2, r"unrecognized arguments: --nosuch", "unknown"),
+    Case(CS, (*OUT, "--backend", "spark"), 2, r"--backend: invalid choice: 'spark' \(choose from 'pool', 'ray'\)", "unknown"),
+    Case(CS, (*OUT, "--backend", "ray", "--address", "head"), 2, rf"--address: {ADDRESS}'head'", "malformed"),
+    Case(CS, (*OUT, "--backend", "ray", "--address", "127.0.0.1:0"), 2, rf"--address: {ADDRESS}'127.0.0.1:0'", "out of range"),
+    Case(CS, (*OUT, "--address", "127.0.0.1:6379"), 2, r"--address: needs --backend ray, got --backend pool", "conflicting"),
+    Case(CS, (*OUT, "--strategies", "planning_only", "--episodes", "1", "--no-progress", "--backend", "ray", "--address", CLOSED), 2, rf"cannot reach the Ray cluster at {CLOSED}: .*Connection refused", "missing"),
     # ---------------------------------------------------------------------- scripts.evaluate
     Case(EV, (), 2, r"the following arguments are required: checkpoint", "missing"),
     Case(EV, ("{tmp}/none.zip",), 2, r"argument checkpoint: checkpoint .*none.zip does not exist", "missing"),
@@ -102,6 +110,9 @@ CASES: list[Case] = [
     Case(EV, ("--json", "{dir}", "{policy}"), 2, r"argument --json: .* is a folder", "unwritable"),
     Case(EV, ("--json", "{readonly}/e.json", "{policy}"), 2, rf"--json: {READONLY}", "unwritable"),
     Case(EV, ("--json", "{file}/e.json", "{policy}"), 2, rf"--json: {FOLDER}", "unwritable"),
+    Case(EV, ("--backend", "spark", "{policy}"), 2, r"--backend: invalid choice: 'spark' \(choose from 'pool', 'ray'\)", "unknown"),
+    Case(EV, ("--backend", "ray", "--address", "head:port", "{policy}"), 2, rf"--address: {ADDRESS}'head:port'", "malformed"),
+    Case(EV, ("--address", "127.0.0.1:6379", "{policy}"), 2, r"--address: needs --backend ray, got --backend pool", "conflicting"),
     # ------------------------------------------------------------------ scripts.run_assembly
     Case(RA, ("--offset", "nan"), 2, r"--offset: expected a finite number >= 0 \(m\), got 'nan'", "out of range"),
     Case(RA, ("--offset", "-0.1"), 2, r"--offset: expected a finite number >= 0 \(m\), got '-0.1'", "out of range"),
