@@ -12,8 +12,11 @@ seeds 0..N-1) with 1 and 2 workers on the process pool and on the cluster, and r
 - whether every run gave the same episode records (the fields that do not depend on the
   machine, :data:`hybrid_env.evaluation.DETERMINISTIC_FIELDS`) and on which nodes they ran.
 
-Both backends start a fresh worker process per episode (OMPL's generator is seeded once per
-process), so that start is part of either backend's overhead.
+Both backends run each episode in a fresh worker process (OMPL's generator is seeded once per
+process): the pool starts a fresh Python per episode, whose start and imports are part of its
+overhead; Ray forks it from a long-lived actor per worker that imported everything once, whose
+own start (once per worker, a Ray worker process and the imports) is part of the first
+episodes' wait, not of their overhead.
 
 Usage: ``python -m benchmarks.ray_overhead [--quick] --json OUT.json [--strategies
 planning_only,hybrid] [--episodes 2]`` (``--quick``: planning_only, 2 episodes).
@@ -131,7 +134,7 @@ def _line(label: str, run: dict[str, Any]) -> str:
         f"| {label} | {run['episodes']} | {run['wall_time_s']:.1f} | "
         f"{timing['overhead_s_median']:.2f} | {100 * timing['overhead_ratio_median']:.2f} | "
         f"{100 * timing['overhead_ratio_max']:.2f} | {timing['compute_s_median']:.1f} | "
-        f"{len(timing['nodes'])} |"
+        f"{timing['wait_s_median']:.1f} | {len(timing['nodes'])} |"
     )
 
 
@@ -162,9 +165,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     write_output(args.json, json.dumps(result, indent=2) + "\n")
     print(
         "| run | episodes | wall (s) | overhead median (s) | overhead / compute median (%) | "
-        "max (%) | compute median (s) | nodes |"
+        "max (%) | compute median (s) | wait median (s) | nodes |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for label, run in result["runs"].items():
         print(_line(label, run))
     speedup = result["speedup_1_to_2_workers"]

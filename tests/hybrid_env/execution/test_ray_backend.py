@@ -34,6 +34,7 @@ from hybrid_env.execution import (
     run_tasks,
 )
 from hybrid_env.execution.backend import NODE_ID_CHARS
+from hybrid_env.execution.ray_cluster import connect
 from skills.cli import run_main
 
 cluster_utils = pytest.importorskip("ray.cluster_utils")
@@ -47,7 +48,10 @@ LONG_S = 600.0
 @pytest.fixture(scope="module")
 def cluster() -> Iterator[Any]:
     """A two-node Ray cluster (one CPU each) bound to the loopback interface (tests/conftest.py
-    sets ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` before ray is imported)."""
+    sets ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` before ray is imported), this process
+    connected to it once for every test's backends."""
+    import ray
+
     with pytest.MonkeyPatch.context() as patch:
         patch.delenv("RAY_ADDRESS", raising=False)
         ray_cluster = cluster_utils.Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
@@ -55,8 +59,10 @@ def cluster() -> Iterator[Any]:
             ray_cluster.add_node(num_cpus=1)
             ray_cluster.wait_for_nodes()
             assert ray_cluster.address.startswith(f"{LOOPBACK}:")
+            assert connect(ray, ray_cluster.address, None)
             yield ray_cluster
         finally:
+            ray.shutdown()
             ray_cluster.shutdown()
 
 
@@ -108,6 +114,17 @@ def test_values_errors_and_deaths_come_back_as_outcomes(cluster: Any) -> None:
     ran = [outcomes[i] for i in (*ids, failing, odd)]
     assert {outcome.node for outcome in ran} <= _nodes(cluster)
     assert all(0.0 <= o.overhead_s <= o.wait_s and 0.0 <= o.run_s < 60.0 for o in ran)
+
+
+def test_each_task_runs_in_a_fresh_process_forked_from_one_actor_and_close_ends_both(
+    cluster: Any,
+) -> None:
+    with RayBackend(1, address=cluster.address) as ray:
+        for _ in range(3):
+            ray.submit(tasks.pid_and_parent, None)
+        pids, parents = zip(*(outcome.value for outcome in _drain(ray).values()), strict=True)
+    assert len(set(pids)) == 3 and len(set(parents)) == 1 and parents[0] not in pids
+    assert wait_gone([*pids, parents[0]]) == []
 
 
 def test_reused_workers_run_their_initializer_once(cluster: Any) -> None:
@@ -214,7 +231,7 @@ def test_the_records_are_those_of_the_process_pool(cluster: Any, tmp_path: Path)
         "robots": ("iiwa14",),
         "perceptions": ("exact",),
         "conditions": ("none",),
-        "seeds": (0, 1),
+        "seeds": (0, 1),  # one episode per node
         "progress": False,
         "figures": False,
     }
