@@ -6,7 +6,9 @@
   default): fresh worker processes that ignore SIGINT/SIGTERM and die with their parent
   whatever ends it (SIGKILL included);
 - :mod:`~hybrid_env.execution.ray_backend`: :class:`RayBackend`, tasks on a Ray cluster (or a
-  local Ray instance), retried when their worker or node dies;
+  local Ray instance), retried when their worker, actor or node dies; its worker slots
+  (:mod:`~hybrid_env.execution.ray_actor`: long-lived actors that fork a worker process per
+  task) and the connection (:mod:`~hybrid_env.execution.ray_cluster`);
 - :mod:`~hybrid_env.execution.factory`: ``--backend pool|ray`` and ``--address`` of every
   command, :class:`BackendSpec` and :func:`make_backend`;
 - :mod:`~hybrid_env.execution.worker`: the worker side;

@@ -15,7 +15,9 @@ arguments and replies pickled by value, a task's exception its outcome):
   once and runs each task in a worker process forked from itself (a fresh one per
   ``tasks_per_process`` tasks; the initializer runs once per forked process). A task is handed
   to an actor once it has started, so the actors' start (a Ray worker process and those
-  imports, once per slot) is part of the first tasks' wait, not of any task's overhead. The
+  imports, once per slot) is part of the first tasks' wait, not of any task's overhead; the
+  hand-over happens in :meth:`RayBackend.submit` and :meth:`RayBackend.finished`, so a driver
+  waits in ``finished`` (as :func:`~hybrid_env.execution.run.run_tasks` does). The
   backend connects with the driver's ``sys.path`` as the workers' ``PYTHONPATH`` (the job's
   runtime environment), so the workers need the project at the driver's paths: the same
   checkout and virtual environment on every node.
