@@ -7,11 +7,12 @@ starts."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import socket
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +34,7 @@ from hybrid_env.execution import (
     run_tasks,
 )
 from hybrid_env.execution.backend import NODE_ID_CHARS
+from hybrid_env.execution.ray_cluster import connect
 from skills.cli import run_main
 
 cluster_utils = pytest.importorskip("ray.cluster_utils")
@@ -46,7 +48,10 @@ LONG_S = 600.0
 @pytest.fixture(scope="module")
 def cluster() -> Iterator[Any]:
     """A two-node Ray cluster (one CPU each) bound to the loopback interface (tests/conftest.py
-    sets ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` before ray is imported)."""
+    sets ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` before ray is imported), this process
+    connected to it once for every test's backends."""
+    import ray
+
     with pytest.MonkeyPatch.context() as patch:
         patch.delenv("RAY_ADDRESS", raising=False)
         ray_cluster = cluster_utils.Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
@@ -54,8 +59,10 @@ def cluster() -> Iterator[Any]:
             ray_cluster.add_node(num_cpus=1)
             ray_cluster.wait_for_nodes()
             assert ray_cluster.address.startswith(f"{LOOPBACK}:")
+            assert connect(ray, ray_cluster.address, None)
             yield ray_cluster
         finally:
+            ray.shutdown()
             ray_cluster.shutdown()
 
 
@@ -74,6 +81,18 @@ def _drain(backend: RayBackend) -> dict[int, Outcome]:
     return outcomes
 
 
+def _poll(backend: RayBackend, started: Callable[[], bool], timeout: float = 60.0) -> list[Outcome]:
+    """Drive ``backend`` (its actors get their tasks as it collects) until ``started()``; the
+    outcomes it collected meanwhile."""
+    deadline = time.monotonic() + timeout
+    outcomes: list[Outcome] = []
+    while not started():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"no task started as expected in {timeout} s")
+        outcomes += backend.finished(0.05)
+    return outcomes
+
+
 def test_values_errors_and_deaths_come_back_as_outcomes(cluster: Any) -> None:
     with RayBackend(2, address=cluster.address, tasks_per_process=None, max_retries=0) as ray:
         ids = [ray.submit(tasks.square, x) for x in range(3)]
@@ -86,12 +105,26 @@ def test_values_errors_and_deaths_come_back_as_outcomes(cluster: Any) -> None:
     assert isinstance(error, ValueError) and str(error) == "simulator exploded"
     assert "in worker process" in error.__notes__[0]
     assert isinstance(outcomes[dying].error, WorkerDiedError)
-    assert "did not finish on Ray (tried 1 times): WorkerCrashedError" in str(outcomes[dying].error)
+    assert re.search(
+        r"did not finish on Ray \(tried 1 times\): worker process \d+ exited with status 3 on ",
+        str(outcomes[dying].error),
+    )
     assert isinstance(outcomes[odd].error, TaskResultError)
     assert outcomes[odd].argument is None and outcomes[dying].argument == 3
     ran = [outcomes[i] for i in (*ids, failing, odd)]
     assert {outcome.node for outcome in ran} <= _nodes(cluster)
     assert all(0.0 <= o.overhead_s <= o.wait_s and 0.0 <= o.run_s < 60.0 for o in ran)
+
+
+def test_each_task_runs_in_a_fresh_process_forked_from_one_actor_and_close_ends_both(
+    cluster: Any,
+) -> None:
+    with RayBackend(1, address=cluster.address) as ray:
+        for _ in range(3):
+            ray.submit(tasks.pid_and_parent, None)
+        pids, parents = zip(*(outcome.value for outcome in _drain(ray).values()), strict=True)
+    assert len(set(pids)) == 3 and len(set(parents)) == 1 and parents[0] not in pids
+    assert wait_gone([*pids, parents[0]]) == []
 
 
 def test_reused_workers_run_their_initializer_once(cluster: Any) -> None:
@@ -117,6 +150,7 @@ def test_cancel_drops_queued_tasks_and_kills_running_ones(cluster: Any, tmp_path
         task = {"sleep": LONG_S, "value": 1, "pid_dir": str(tmp_path)}
         running = ray.submit(tasks.sleep_then_echo, task)
         queued = ray.submit(tasks.square, 2)
+        assert _poll(ray, lambda: any(tmp_path.glob("*.pid"))) == []
         (pid,) = wait_for_pids(tmp_path, 1)
         assert ray.cancel(running=False) == [queued] and ray.busy == 1
         assert ray.cancel(running=True) == [running] and ray.busy == 0
@@ -149,23 +183,14 @@ def test_a_node_removed_mid_run_loses_no_task_and_reports_none_twice(
     work = [{"sleep": 3.0, "value": value, "dir": str(tmp_path)} for value in range(3)]
     with RayBackend(3, address=cluster.address) as ray:
         ids = [ray.submit(tasks.note_ray_node_then_sleep, task) for task in work]
-        _wait_for_a_task_on(tmp_path, extra.node_id)
+        early = _poll(ray, lambda: any(tmp_path.glob(f"{extra.node_id}.*.node")))
         cluster.remove_node(extra, allow_graceful=False)
-        outcomes = _drain(ray)
+        outcomes = {outcome.task_id: outcome for outcome in early} | _drain(ray)
     assert sorted(outcomes) == ids and [outcomes[i].value for i in ids] == [0, 1, 2]
     assert all(outcome.error is None for outcome in outcomes.values())
     assert {outcome.node for outcome in outcomes.values()} <= _nodes(cluster)
     pids = {path.name.split(".")[1] for path in tmp_path.glob("*.node")}
     assert len(pids) == 4  # three tasks in fresh processes, the removed node's one twice
-
-
-def _wait_for_a_task_on(folder: Path, node_id: str, timeout: float = 60.0) -> None:
-    """Wait until a task has started on the node ``node_id`` (its ``.node`` file exists)."""
-    deadline = time.monotonic() + timeout
-    while not list(folder.glob(f"{node_id}.*.node")):
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"no task started on node {node_id} in {timeout} s")
-        time.sleep(0.05)
 
 
 def _closed_port() -> int:
@@ -206,7 +231,7 @@ def test_the_records_are_those_of_the_process_pool(cluster: Any, tmp_path: Path)
         "robots": ("iiwa14",),
         "perceptions": ("exact",),
         "conditions": ("none",),
-        "seeds": (0, 1),
+        "seeds": (0, 1),  # one episode per node
         "progress": False,
         "figures": False,
     }
