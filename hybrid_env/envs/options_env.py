@@ -132,8 +132,8 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
     ## Episode end
     Terminated when the block is in its slot (5 mm, 5°, at rest, released), or when the safety
     controller stopped the robot (``info["safety_stop"]``, the reason; the option failed with
-    it). Truncated when the simulation becomes unstable and by the ``TimeLimit`` wrapper
-    (``max_episode_steps`` = 30). A step before the first reset or after the episode ended
+    it) in a stable simulation. Truncated when the simulation becomes unstable and by the
+    ``TimeLimit`` wrapper (``max_episode_steps`` = 30). A step before the first reset or after the episode ended
     raises ``gymnasium.error.ResetNeeded``.
 
     ## Rendering
@@ -340,7 +340,8 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
         if self.render_mode == "human":
             info["window_closed"] = self.low.renderer.closed_by_user()
             truncated = truncated or info["window_closed"]
-        terminated = bool(success or info["safety_stop"])
+        # an unstable simulation truncates: a safety stop it set off is not the robot's
+        terminated = bool(success or (info["safety_stop"] and not self.low.sim_unstable))
         self._episode.finish(terminated, truncated)
         return obs, reward, terminated, bool(truncated), info
 
