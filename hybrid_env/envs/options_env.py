@@ -133,8 +133,8 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
     Terminated when the block is in its slot (5 mm, 5°, at rest, released), or when the safety
     controller stopped the robot (``info["safety_stop"]``, the reason; the option failed with
     it) in a stable simulation. Truncated when the simulation becomes unstable and by the
-    ``TimeLimit`` wrapper (``max_episode_steps`` = 30). A step before the first reset or after the episode ended
-    raises ``gymnasium.error.ResetNeeded``.
+    ``TimeLimit`` wrapper (``max_episode_steps`` = 30). A step before the first reset or after
+    the episode ended raises ``gymnasium.error.ResetNeeded``.
 
     ## Rendering
     As the low-level env's; ``human`` shows the options as they run, a frame every
