@@ -37,12 +37,22 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from hybrid_env.execution import (
+    Outcome,
+    StopSignals,
+    add_backend_arguments,
+    backend_spec,
+    interrupted,
+    make_backend,
+    run_tasks,
+)
 from hybrid_env.perception import ObjectNotSeenError
 from hybrid_env.perception.camera.estimator import Estimator, View
 from hybrid_env.perception.camera.model import CameraModel
 from hybrid_env.perception.camera.sensor import DepthCamera
 from hybrid_env.scene import HOME_Q, Scene, build_scene
 from skills import spatial
+from skills.arguments import integer
 from skills.cli import make_parser, run_main, write_output
 from skills.file_arguments import output_file
 from skills.fileio import atomic_write
@@ -258,6 +268,37 @@ def table(summaries: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def conditions(quick: bool) -> list[dict[str, Any]]:
+    """The benchmark's tasks: one per condition and patch seed, each the keyword arguments of
+    :func:`run_condition` plus the condition's ``name``."""
+    layouts, few = (3, 2) if quick else (50, 25)
+    todo = [
+        {"name": name, "patch_seeds": (patch_seed,), "layouts": layouts, "hand": hand}
+        for name, hand in (("clear", False), ("hand", True))
+        for patch_seed in PATCH_SEEDS
+    ]
+    todo += [
+        {"name": f"height_{h}", "patch_seeds": (0,), "layouts": few, "height": h, "seed": 1}
+        for h in HEIGHTS
+    ]
+    todo.append(
+        {
+            "name": "mis_mounted",
+            "patch_seeds": (0,),
+            "layouts": few,
+            "mount_error": MOUNT_ERROR,
+            "seed": 2,
+        }
+    )
+    return todo
+
+
+def run_task(task: dict[str, Any]) -> list[dict[str, Any]]:
+    """Run one task of :func:`conditions` (a worker's function)."""
+    kwargs = {key: value for key, value in task.items() if key != "name"}
+    return run_condition(**kwargs)
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     """Run the benchmark, print a table and write the JSON file and the figures."""
     parser = make_parser("benchmarks.perception", __doc__)
@@ -266,27 +307,51 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument(
         "--figure", type=output_file(".png"), default=DOCS_FIGURE, help="histogram figure (PNG)"
     )
+    parser.add_argument(
+        "--workers",
+        type=integer(1),
+        default=1,
+        help="tasks at a time (default 1: the estimate times are measured alone)",
+    )
+    add_backend_arguments(parser)
     args = parser.parse_args(argv)
-    layouts, few = (3, 2) if args.quick else (50, 25)
-    records = {
-        "clear": run_condition(PATCH_SEEDS, layouts),
-        "hand": run_condition(PATCH_SEEDS, layouts, hand=True),
-        **{f"height_{h}": run_condition((0,), few, height=h, seed=1) for h in HEIGHTS},
-        "mis_mounted": run_condition((0,), few, mount_error=MOUNT_ERROR, seed=2),
-    }
+    backend = backend_spec(args)
+    todo = conditions(args.quick)
+    command = [
+        sys.executable,
+        "-m",
+        "benchmarks.perception",
+        *(sys.argv[1:] if argv is None else argv),
+    ]
+    done: dict[int, list[dict[str, Any]]] = {}
+
+    def keep(outcome: Outcome) -> None:
+        if outcome.error is not None:
+            raise outcome.error
+        done[todo.index(outcome.argument)] = outcome.value
+
+    with StopSignals() as stop, make_backend(backend, args.workers) as pool:
+        report = run_tasks(pool, run_task, todo, keep, stop)
+    if report.signum is not None:
+        raise interrupted(stop, f"{len(done)} of {len(todo)} tasks finished (not written)", command)
+    records: dict[str, list[dict[str, Any]]] = {}
+    for index in sorted(done):
+        records.setdefault(todo[index]["name"], []).extend(done[index])
     summaries = {name: summarise(found) for name, found in records.items()}
     print(table(summaries))
     figure(Path(args.figure), records)
     overlay(Path(args.figure).with_name(Path(args.figure).stem + "_overlay.png"))
-    report = {
+    report_document = {
         "benchmark": "perception",
         "camera": "Intel RealSense D435 depth model, 848 x 480, 87° HFOV, overhead",
         "offset_m": OFFSET,
         "patch_seeds": list(PATCH_SEEDS),
+        "workers": args.workers,
+        "backend": backend.describe(),
         "conditions": summaries,
     }
-    write_output(args.json, json.dumps(report, indent=2) + "\n")
-    return report
+    write_output(args.json, json.dumps(report_document, indent=2) + "\n")
+    return report_document
 
 
 if __name__ == "__main__":
