@@ -12,10 +12,15 @@ from hybrid_env.display import NoDisplayError
 from hybrid_env.envs.rewards import REWARD_TYPES
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.robot_model import RobotModel, RobotModelError, robot_model
+from hybrid_env.scene.cameras import DEPTH_HEIGHT, DEPTH_WIDTH
 
 IMPEDANCE_MODES: tuple[str, ...] = ("fixed", "variable")
 RENDER_MODES: tuple[str, ...] = ("human", "rgb_array", "depth_array")
 CAMERAS: tuple[str, ...] = ("front", "top")
+OBSERVATION_MODES: tuple[str, ...] = ("state", "rgbd")
+MIN_OBSERVED_IMAGE = 36
+"""Smallest height and width (pixels) of the ``rgbd`` image: what NatureCNN's three
+convolutions (8 stride 4, 4 stride 2, 3 stride 1) need."""
 MIN_IMAGE_SIZE, MAX_IMAGE_SIZE = 16, 4096
 """Accepted range of the rendered image's width and height (pixels)."""
 SUBSTEP_TOLERANCE = 1e-9
@@ -122,3 +127,31 @@ def check_robot_model(value: str | RobotModel) -> RobotModel:
         return robot_model(value)
     except RobotModelError as exc:
         raise EnvSpecError(str(exc)) from exc
+
+
+def check_observation_mode(mode: str, image_size: tuple[int, int]) -> tuple[int, int] | None:
+    """The (height, width) in pixels of the ``rgbd`` observation's image, None in ``state``
+    mode (:mod:`hybrid_env.envs.images`).
+
+    Raises:
+        EnvSpecError: an unknown mode, or an image size that is not two integers, the height in
+            [:data:`MIN_OBSERVED_IMAGE`, 480] and the width in [:data:`MIN_OBSERVED_IMAGE`,
+            848] (the depth stream's resolution).
+    """
+    if mode not in OBSERVATION_MODES:
+        raise EnvSpecError(
+            f"unknown observation_mode {mode!r}; accepted: {', '.join(OBSERVATION_MODES)}"
+        )
+    size = tuple(image_size) if isinstance(image_size, tuple | list) else ()
+    if not (
+        len(size) == 2
+        and all(isinstance(n, int) and not isinstance(n, bool) for n in size)
+        and MIN_OBSERVED_IMAGE <= size[0] <= DEPTH_HEIGHT
+        and MIN_OBSERVED_IMAGE <= size[1] <= DEPTH_WIDTH
+    ):
+        raise EnvSpecError(
+            f"image_size must be (height, width) integers, height in [{MIN_OBSERVED_IMAGE}, "
+            f"{DEPTH_HEIGHT}] and width in [{MIN_OBSERVED_IMAGE}, {DEPTH_WIDTH}] pixels, got "
+            f"{image_size!r}"
+        )
+    return (size[0], size[1]) if mode == "rgbd" else None

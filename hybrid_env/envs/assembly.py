@@ -14,12 +14,14 @@ from hybrid_env.envs.actions import ENV_START_STIFFNESS, action_space
 from hybrid_env.envs.arguments import (
     RENDER_MODES,
     check_choices,
+    check_observation_mode,
     check_robot_model,
     control_substeps,
     offset_range,
 )
 from hybrid_env.envs.copies import FaithfulCopies, record_arguments
 from hybrid_env.envs.episode import EpisodeGuard
+from hybrid_env.envs.images import IMAGE_SIZE
 from hybrid_env.envs.info import step_info
 from hybrid_env.envs.monitor import SimulationMonitor
 from hybrid_env.envs.observation import Observer, observation_space
@@ -67,7 +69,9 @@ class IiwaBlockAssemblyEnv(
 
     ## Observation space
     ``Dict`` with ``observation`` (49,), ``achieved_goal`` (7,) and ``desired_goal`` (7,),
-    float64. Poses are position (m, world) then quaternion (w, x, y, z).
+    float64; poses are position (m, world) then quaternion (w, x, y, z). With
+    ``observation_mode="rgbd"`` also ``rgbd``, the overhead camera's colour and depth image
+    (uint8, (``image_size``, 4), :mod:`hybrid_env.envs.images`).
 
     | slice | observation |
     | --- | --- |
@@ -128,10 +132,11 @@ class IiwaBlockAssemblyEnv(
     1 / control_freq must be a whole number of 1 ms physics steps), ``impedance_mode``
     ("fixed" | "variable"), ``stiffness`` (6, fixed mode), ``render_mode`` ("human",
     "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top"),
-    ``reference_guard`` (a :class:`~hybrid_env.control.guard.GuardLimits` or its fields).
+    ``reference_guard`` (a :class:`~hybrid_env.control.guard.GuardLimits` or its fields),
+    ``observation_mode`` ("state" | "rgbd"), ``image_size`` ((height, width) pixels).
 
     ## Version history
-    * v0: initial version; ``robot_model`` added within v0.
+    * v0: initial version; ``robot_model``, ``observation_mode``, ``image_size`` added in v0.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 20}
@@ -159,6 +164,8 @@ class IiwaBlockAssemblyEnv(
         camera: str = "front",
         reference_guard: GuardLimits | dict[str, Any] | None = None,
         robot_model: str | RobotModel = "ideal",
+        observation_mode: str = "state",
+        image_size: tuple[int, int] = IMAGE_SIZE,
     ) -> None:
         check_choices(reward_type, impedance_mode, render_mode, camera, width, height)
         self.robot_model = check_robot_model(robot_model)
@@ -187,14 +194,15 @@ class IiwaBlockAssemblyEnv(
         )
         self.loop = control_loop(self.scene, self.controller, self.robot_model)
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
+        images = check_observation_mode(observation_mode, image_size)
         self._observer = Observer(
-            self.scene, self.data, self.perception, camera_mount_error, camera_calibration
+            self.scene, self.data, self.perception, camera_mount_error, camera_calibration, images
         )
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
         self.renderer = EnvRenderer(self.model, self.data, self.metadata["render_fps"])
         self.action_space = action_space(impedance_mode)
-        self.observation_space = observation_space()
+        self.observation_space = observation_space(self._observer.images)
         self._home_feeder = self.scene.feeder_xy.copy()
         self._home_assembly = self.scene.assembly_xy.copy()
         self._ref_pos = np.zeros(3)
@@ -336,17 +344,12 @@ class IiwaBlockAssemblyEnv(
         self.after_step()
         if self._monitor.unstable:
             assert self._last_obs is not None
-            info = step_info(
-                self._monitor, self._current, self._last_obs, self.reward_type, (0.0, 0.0, 0.0)
-            )
+            obs = self._last_obs
+            info = step_info(self._monitor, self._current, obs, self.reward_type, (0.0, 0.0, 0.0))
             info["sim_unstable"] = True
-            reward = float(
-                self.compute_reward(
-                    self._last_obs["achieved_goal"], self._last_obs["desired_goal"], info
-                )
-            )
+            reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
             self._episode.finish(False, True)
-            return self._last_obs, reward, False, True, info
+            return obs, reward, False, True, info
         obs = self.observation()
         info = self.step_info(obs)
         reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))

@@ -4,7 +4,8 @@ The observation table is in :class:`~hybrid_env.envs.assembly.IiwaBlockAssemblyE
 docstring. Block and slot enter it only through the perception model (an oracle, or the
 overhead camera's :class:`~hybrid_env.perception.camera.perception.CameraPerception`, which
 looks at every observation); ``achieved_goal`` and ``desired_goal`` are the true block pose and
-its true target pose.
+its true target pose. The ``rgbd`` observation mode adds the overhead camera's image
+(:mod:`hybrid_env.envs.images`).
 
 Frames and units: world frame unless a name says otherwise (``*_in_tcp``: the TCP frame);
 metres, radians; quaternions (w, x, y, z).
@@ -17,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hybrid_env.envs.arguments import EnvSpecError
+from hybrid_env.envs.images import IMAGE_KEY, ImageObserver
 from hybrid_env.perception import CAMERA_MODES, PerceivedPose, Perception, PerceptionSpecError
 from hybrid_env.perception.camera.calibration_file import load_camera
 from hybrid_env.perception.camera.model import CameraModel
@@ -30,15 +32,17 @@ GOAL_SIZE = 7
 """Length of a goal: position (3, m) then quaternion (4, w-x-y-z)."""
 
 
-def observation_space() -> spaces.Dict:
-    """``Dict`` of ``observation`` (49,), ``achieved_goal`` (7,) and ``desired_goal`` (7,)."""
-    return spaces.Dict(
-        {
-            "observation": spaces.Box(-np.inf, np.inf, (OBSERVATION_SIZE,), np.float64),
-            "achieved_goal": spaces.Box(-np.inf, np.inf, (GOAL_SIZE,), np.float64),
-            "desired_goal": spaces.Box(-np.inf, np.inf, (GOAL_SIZE,), np.float64),
-        }
-    )
+def observation_space(images: ImageObserver | None = None) -> spaces.Dict:
+    """``Dict`` of ``observation`` (49,), ``achieved_goal`` (7,) and ``desired_goal`` (7,),
+    plus the image (:data:`~hybrid_env.envs.images.IMAGE_KEY`) of ``images`` when given."""
+    entries: dict[str, spaces.Space] = {
+        "observation": spaces.Box(-np.inf, np.inf, (OBSERVATION_SIZE,), np.float64),
+        "achieved_goal": spaces.Box(-np.inf, np.inf, (GOAL_SIZE,), np.float64),
+        "desired_goal": spaces.Box(-np.inf, np.inf, (GOAL_SIZE,), np.float64),
+    }
+    if images is not None:
+        entries[IMAGE_KEY] = images.space()
+    return spaces.Dict(entries)
 
 
 def block_pose(scene: Scene, data: mujoco.MjData, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -62,6 +66,8 @@ class Observer:
         calibration: a calibration file whose extrinsics the estimator uses instead of the
             nominal mount (:func:`~hybrid_env.perception.camera.calibration_file.load_camera`);
             camera modes only.
+        image_size: (height, width) of the ``rgbd`` observation's image (pixels); None for
+            the ``state`` observation.
 
     Raises:
         PerceptionSpecError: a mount error that is not six finite numbers, a mount error or a
@@ -71,6 +77,7 @@ class Observer:
     Attributes:
         block_error, slot_error: the episode's perception errors (m) of the block and its slot.
         camera: the camera perception (camera modes), else None.
+        images: the camera's images (``rgbd`` mode), else None.
     """
 
     def __init__(
@@ -80,6 +87,7 @@ class Observer:
         perception: Perception,
         mount_error: tuple[float, ...] = (0.0,) * 6,
         calibration: str | None = None,
+        image_size: tuple[int, int] | None = None,
     ) -> None:
         self._scene = scene
         self._data = data
@@ -94,19 +102,24 @@ class Observer:
                 f"camera_mount_error and camera_calibration apply to the camera perceptions "
                 f"({', '.join(CAMERA_MODES)}) only, got perception {perception.mode!r}"
             )
+        mount = tuple(np.ravel(np.asarray(mount_error, dtype=float)))
+        # the images' camera first: the camera perception then sets the field of view it uses
+        self.images = None if image_size is None else ImageObserver(scene.model, image_size, mount)
         if perception.mode in CAMERA_MODES:
-            model = CameraModel(mount_error=tuple(np.ravel(np.asarray(mount_error, dtype=float))))
+            model = CameraModel(mount_error=mount)
             if calibration is not None:
                 model = load_camera(calibration, model)
             self.camera = CameraPerception(scene, data, model, perception.mode == "camera_pose")
 
     def draw_errors(self, rng: np.random.Generator) -> None:
         """Draw the episode's perception errors: the block's first, then the slot's (the
-        camera's noise seed with a camera mode)."""
+        camera's noise seed with a camera mode, then the image noise seed in ``rgbd`` mode)."""
         self.block_error = self._perception.draw_error(rng)
         self.slot_error = self._perception.draw_error(rng)
         if self.camera is not None:
             self.camera.reset(rng)
+        if self.images is not None:
+            self.images.reset(rng)
 
     def perceive(self, target: str, k: int) -> PerceivedPose:
         """What the perception model reports now of placed block ``k`` (``"block"``) or of its
@@ -132,9 +145,11 @@ class Observer:
             self.camera.after_substep()
 
     def close(self) -> None:
-        """Release the camera's renderer."""
+        """Release the cameras' renderers."""
         if self.camera is not None:
             self.camera.close()
+        if self.images is not None:
+            self.images.close()
 
     def observe(self, k: int) -> dict[str, np.ndarray]:
         """The observation of the state now while placed block ``k`` is being placed."""
@@ -170,8 +185,11 @@ class Observer:
                 seen_slot.quat,
             ]
         )
-        return {
+        obs = {
             "observation": observation,
             "achieved_goal": np.concatenate([block_pos, block_quat]),
             "desired_goal": np.concatenate([slot_pos, slot_quat]),
         }
+        if self.images is not None:
+            obs[IMAGE_KEY] = self.images.observe(data)
+        return obs

@@ -110,6 +110,8 @@ class DepthCamera:
         model: the work cell's compiled model (its camera is moved in place).
         camera: the camera's calibration and mount error.
         noise: the depth-error model.
+        shadows: whether the colour image shows shadows (the depth image never depends on
+            them; a software renderer spends most of a colour frame on the shadow map).
 
     Raises:
         PerceptionSpecError: no camera of that name in the model, or an image larger than the
@@ -117,7 +119,11 @@ class DepthCamera:
     """
 
     def __init__(
-        self, model: mujoco.MjModel, camera: CameraModel, noise: DepthNoise | None = None
+        self,
+        model: mujoco.MjModel,
+        camera: CameraModel,
+        noise: DepthNoise | None = None,
+        shadows: bool = True,
     ) -> None:
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera.name) < 0:
             names = [model.camera(i).name for i in range(model.ncam)]
@@ -137,6 +143,7 @@ class DepthCamera:
         model.cam_fovy[index] = camera.fovy
         self._options = mujoco.MjvOption()
         self._options.sitegroup[:] = 0
+        self.shadows = shadows
         self._renderer: mujoco.Renderer | None = None
 
     def render_depth(self, data: mujoco.MjData) -> np.ndarray:
@@ -172,4 +179,5 @@ class DepthCamera:
             self._renderer = mujoco.Renderer(
                 self.model, height=self.camera.height, width=self.camera.width
             )
+            self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.shadows
         return self._renderer
