@@ -95,7 +95,7 @@ def test_the_depth_image_shows_the_arm_moving_over_the_table(env):
     height, width = render_size((84, 84))
     pixel = CameraModel(width=width, height=height).project(tcp)
     pixel = (pixel + 0.5) * np.array([84 / width, 84 / height]) - 0.5
-    inside = NEIGHBOURHOOD + 1 <= pixel.min() and pixel.max() <= 84 - NEIGHBOURHOOD - 2
+    inside = pixel.min() >= NEIGHBOURHOOD + 1 and pixel.max() <= 84 - NEIGHBOURHOOD - 2
     assert inside, f"the TCP's patch is not in view: pixel {pixel}"
     change = np.mean(np.abs(_depth_near(after, pixel) - _depth_near(before, pixel)))
     assert change > 0.01  # m: the gripper now where the table was
