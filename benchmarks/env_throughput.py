@@ -8,7 +8,10 @@ For both robots, in one run so the figures compare side by side:
   at every 1 ms step, random actions) and raw ``mj_step`` on that env's own ``MjModel`` and
   ``MjData`` right after, with their ratio (goal: at least 0.5);
 - env steps per second at 20 Hz (robosuite publishes 20-100 env steps per second for its
-  MuJoCo envs at 20 Hz control).
+  MuJoCo envs at 20 Hz control);
+- for the iiwa 14, env steps per second with ``observation_mode="rgbd"`` (an 84 × 84 colour
+  and noisy depth image every step, :mod:`hybrid_env.envs.images`) and with the state
+  observation, alternating, and their ratio.
 
 Usage: ``python -m benchmarks.env_throughput [--quick] --json OUT.json``
 """
@@ -27,6 +30,9 @@ from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.scene import build_scene
 from skills.cli import make_parser, run_main, write_output
 from skills.file_arguments import output_file
+
+RGBD_ROBOT = "iiwa14"
+"""The robot whose env is also measured with the ``rgbd`` observation."""
 
 
 def raw_step_rate(robot: str, steps: int, repeats: int) -> dict[str, float]:
@@ -88,6 +94,34 @@ def env_rates(robot: str, env_steps: int, repeats: int) -> dict[str, float]:
     }
 
 
+def observation_mode_rates(robot: str, env_steps: int, repeats: int) -> dict[str, float]:
+    """Env steps per second of ``robot``'s env with the ``state`` and the ``rgbd`` observation,
+    alternating (the same seed and actions), medians over ``repeats``, and their ratio."""
+    import gymnasium as gym
+
+    import hybrid_env  # noqa: F401  (registers the env ids)
+
+    modes = ("state", "rgbd")
+    envs = {
+        mode: gym.make("hybrid_env/IiwaBlockAssembly-v0", robot=robot, observation_mode=mode)
+        for mode in modes
+    }
+    envs["state"].action_space.seed(0)
+    actions = [envs["state"].action_space.sample() * 0.3 for _ in range(env_steps)]
+    rates: dict[str, list[float]] = {mode: [] for mode in modes}
+    for _ in range(repeats):
+        for mode, env in envs.items():
+            env.reset(seed=0)
+            start = time.perf_counter()
+            for action in actions:
+                env.step(action)
+            rates[mode].append(env_steps / (time.perf_counter() - start))
+    for env in envs.values():
+        env.close()
+    state, rgbd = (float(np.median(rates[mode])) for mode in modes)
+    return {"state_steps_per_second": state, "rgbd_steps_per_second": rgbd, "ratio": rgbd / state}
+
+
 def main(argv: list[str] | None = None) -> dict[str, object]:
     """Run the benchmark, print a table and write the JSON file."""
     parser = make_parser("benchmarks.env_throughput", __doc__)
@@ -98,6 +132,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     results = {name: raw_step_rate(name, steps, repeats) for name in ROBOT_NAMES}
     env_steps = 40 if args.quick else 200
     envs = {name: env_rates(name, env_steps, repeats) for name in ROBOT_NAMES}
+    rgbd = observation_mode_rates(RGBD_ROBOT, env_steps, repeats)
     report = {
         "benchmark": "env_throughput",
         "machine": {"python": platform.python_version(), "processor": platform.machine()},
@@ -106,6 +141,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
         "repeats": repeats,
         "raw_mj_step": results,
         "env": envs,
+        "observation_modes": {RGBD_ROBOT: rgbd},
     }
     print(f"{'robot':8s} {'mj_step/s (median)':>20s} {'min':>10s} {'max':>10s} {'x realtime':>11s}")
     for name, row in results.items():
@@ -123,6 +159,10 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
             f"{row['raw_mj_step_per_second_same_model']:14.0f} "
             f"{row['ratio_env_physics_to_raw']:6.2f}"
         )
+    print(
+        f"\n{RGBD_ROBOT} env steps/s: state {rgbd['state_steps_per_second']:.1f}, rgbd "
+        f"{rgbd['rgbd_steps_per_second']:.1f} (ratio {rgbd['ratio']:.2f})"
+    )
     write_output(args.json, json.dumps(report, indent=2) + "\n")
     return report
 
