@@ -98,7 +98,8 @@ class IiwaBlockAssemblyOptionsEnv(gym.Env[dict[str, np.ndarray], Any]):
     nothing.
 
     ## Observation space
-    The low-level env's ``Dict(observation (49,), achieved_goal (7,), desired_goal (7,))`` plus
+    The low-level env's ``Dict(observation (49,), achieved_goal (7,), desired_goal (7,))`` (and
+    its ``rgbd`` image with ``observation_mode="rgbd"``, :mod:`hybrid_env.envs.images`) plus
     ``stage`` (``12 + n_options``,), float64, what an option policy needs to know of the task's
     stage; it holds positions only, so it reads the same under exact and position-only
     perception:
