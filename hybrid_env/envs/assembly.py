@@ -8,8 +8,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from hybrid_env.control import CartesianImpedanceController, FilterFactors
-from hybrid_env.control.guard import GuardLimits, ReferenceGuard
+from hybrid_env.control.guard import GuardLimits
 from hybrid_env.envs.actions import ENV_START_STIFFNESS, action_space
 from hybrid_env.envs.arguments import (
     RENDER_MODES,
@@ -19,24 +18,23 @@ from hybrid_env.envs.arguments import (
     control_substeps,
     offset_range,
 )
+from hybrid_env.envs.control_stack import control_stack
 from hybrid_env.envs.copies import FaithfulCopies, record_arguments
 from hybrid_env.envs.episode import EpisodeGuard
 from hybrid_env.envs.images import IMAGE_SIZE
 from hybrid_env.envs.info import step_info
 from hybrid_env.envs.monitor import SimulationMonitor
 from hybrid_env.envs.observation import Observer, observation_space
-from hybrid_env.envs.reference import GuardedReferenceInput, guard_limits
+from hybrid_env.envs.reference import GuardedReferenceInput
 from hybrid_env.envs.rendering import EnvRenderer
 from hybrid_env.envs.rewards import compute_reward, is_success
 from hybrid_env.perception import PerceivedPose, Perception
-from hybrid_env.robot_model import RobotModel, control_loop, power_up, sensor_seed
+from hybrid_env.robot_model import RobotModel, power_up, sensor_seed
 from hybrid_env.scene import HOME_Q, Scene, SceneConfig, build_scene
+from hybrid_env.scene.person import PersonObstacle
 
 START_Q_NOISE = 0.02
 """Half-width (rad) of the uniform noise added to each joint of :data:`HOME_Q` at a reset."""
-
-NULLSPACE_FILTER = 0.1
-"""Per-cycle filter factor of the controller's nullspace target (a 10 ms time constant)."""
 
 
 class IiwaBlockAssemblyEnv(
@@ -96,7 +94,8 @@ class IiwaBlockAssemblyEnv(
     the step reward; ``info`` holds ``reward_position``, ``reward_orientation``,
     ``reward_success``, ``position_error`` (m), ``orientation_error`` (rad), ``peak_force_<c>``
     (N, the step's peak robot contact force on c: environment, block, person, self), ``is_success``,
-    ``controller_saturated``, ``block_at_rest``, ``released``, ``sim_unstable``, ``blocks_placed``.
+    ``controller_saturated``, ``block_at_rest``, ``released``, ``sim_unstable``, ``blocks_placed``,
+    ``safety_stop`` (None, or why the safety controller stopped the robot).
 
     ## Starting state
     The arm at its home configuration plus uniform noise of ±0.02 rad per joint, at rest, the
@@ -104,10 +103,11 @@ class IiwaBlockAssemblyEnv(
     offsets drawn from ``pick_offset`` and ``place_offset``; the blocks in the feeder queue.
 
     ## Episode end
-    Terminated when every block is placed. Truncated when the simulation becomes unstable
-    (``info["sim_unstable"] = True``, the last finite observation is returned) and by the
-    ``TimeLimit`` wrapper (``max_episode_steps`` = 800 at 20 Hz, 40 s). A step before the first
-    reset or after the episode ended raises ``gymnasium.error.ResetNeeded``.
+    Terminated when every block is placed or the safety controller (:mod:`hybrid_env.safety`)
+    stops the robot (``info["safety_stop"]`` the reason). Truncated when the simulation becomes
+    unstable (``info["sim_unstable"] = True``, the last finite observation is returned) and by
+    the ``TimeLimit`` wrapper (``max_episode_steps`` = 800 at 20 Hz, 40 s). A step before the
+    first reset or after the episode ended raises ``gymnasium.error.ResetNeeded``.
 
     ## Rendering
     ``rgb_array`` and ``depth_array`` return images at once. ``human`` shows the MuJoCo viewer
@@ -131,8 +131,10 @@ class IiwaBlockAssemblyEnv(
     ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"), ``control_freq`` (Hz;
     1 / control_freq must be a whole number of 1 ms physics steps), ``impedance_mode``
     ("fixed" | "variable"), ``stiffness`` (6, fixed mode), ``render_mode`` ("human",
-    "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top"),
+    "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top"), ``safety``
+    ("default" | "collaborative" | "off" | the path of a safety configuration YAML),
     ``reference_guard`` (a :class:`~hybrid_env.control.guard.GuardLimits` or its fields),
+    ``obstacle`` (a :class:`~hybrid_env.scene.person.PersonObstacle` in the cell, or None),
     ``observation_mode`` ("state" | "rgbd"), ``image_size`` ((height, width) pixels).
 
     ## Version history
@@ -162,14 +164,18 @@ class IiwaBlockAssemblyEnv(
         width: int = 480,
         height: int = 480,
         camera: str = "front",
+        safety: str = "default",
         reference_guard: GuardLimits | dict[str, Any] | None = None,
         robot_model: str | RobotModel = "ideal",
+        obstacle: PersonObstacle | None = None,
         observation_mode: str = "state",
         image_size: tuple[int, int] = IMAGE_SIZE,
     ) -> None:
         check_choices(reward_type, impedance_mode, render_mode, camera, width, height)
         self.robot_model = check_robot_model(robot_model)
-        config = SceneConfig(robot, n_blocks, block_seed, robot_model=self.robot_model)
+        config = SceneConfig(
+            robot, n_blocks, block_seed, robot_model=self.robot_model, obstacle=obstacle
+        )
         self.scene: Scene = build_scene(config)
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
@@ -182,17 +188,9 @@ class IiwaBlockAssemblyEnv(
         self.reward_type = reward_type
         self.impedance_mode = impedance_mode
         self.stiffness = np.asarray(stiffness, dtype=float)
-        self.guard = ReferenceGuard(guard_limits(reference_guard))
-        # the nullspace target follows streamed joint paths (reach option), so it is filtered
-        # as fast as the reference (10 ms) rather than the controller's cautious default
-        self.controller = CartesianImpedanceController(
-            self.scene.robot.model,
-            self.scene.robot.tcp_frame,
-            stiffness=self.stiffness,
-            filters=FilterFactors(nullspace=NULLSPACE_FILTER),
-            max_wrench=self.guard.limits.max_wrench,
-        )
-        self.loop = control_loop(self.scene, self.controller, self.robot_model)
+        stack = control_stack(self.scene, self.stiffness, reference_guard, self.robot_model, safety)
+        self.guard, self.controller, self.loop = stack.guard, stack.controller, stack.loop
+        self.safety = stack.safety
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
         images = check_observation_mode(observation_mode, image_size)
         self._observer = Observer(
@@ -205,8 +203,7 @@ class IiwaBlockAssemblyEnv(
         self.observation_space = observation_space(self._observer.images)
         self._home_feeder = self.scene.feeder_xy.copy()
         self._home_assembly = self.scene.assembly_xy.copy()
-        self._ref_pos = np.zeros(3)
-        self._ref_quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self._ref_pos, self._ref_quat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
         self._current = 0
         self._last_obs: dict[str, np.ndarray] | None = None
         self._episode = EpisodeGuard()
@@ -228,9 +225,13 @@ class IiwaBlockAssemblyEnv(
         """The observation of the current state (see the class documentation)."""
         return self._observer.observe(self._current)
 
-    def step_info(self, obs: dict[str, np.ndarray]) -> dict[str, Any]:
-        """The ``info`` dict that :meth:`step` would return for ``obs`` now."""
-        return step_info(self._monitor, self._current, obs, self.reward_type)
+    def step_info(
+        self, obs: dict[str, np.ndarray], terms: tuple[float, float, float] | None = None
+    ) -> dict[str, Any]:
+        """The ``info`` dict that :meth:`step` would return for ``obs`` now (with the reward
+        ``terms`` instead of those of ``reward_type`` if given; a reset reports zeros)."""
+        reason = self.safety.reason
+        return step_info(self._monitor, self._current, obs, self.reward_type, terms, reason)
 
     @property
     def current_block(self) -> int:
@@ -276,13 +277,16 @@ class IiwaBlockAssemblyEnv(
         self._current = 0
         self.guard.reset()
         self._monitor.start_episode()
+        self.safety.reset(self.data)
 
     def before_substep(self) -> None:
-        """Compute the impedance controller's torques for this 1 ms step."""
-        self._monitor.check_torque(self.loop.apply(self.data))
+        """The impedance controller's torques for this 1 ms step, or the safety's braking."""
+        self._monitor.check_torque(self.safety.command(self.data, self.loop.apply(self.data)))
 
     def after_substep(self) -> None:
-        """Track the peak contact force, detect instability, note a closing of the gripper."""
+        """Safety monitoring, the peak robot contact force, simulator instability, a closing of
+        the gripper."""
+        self.safety.observe(self.data)
         self._monitor.after_substep()
         self._observer.after_substep()
 
@@ -291,11 +295,8 @@ class IiwaBlockAssemblyEnv(
         self._monitor.after_step()
 
     def physics_step(self) -> None:
-        """One 1 ms physics step with its hooks: controller torques, ``mj_step``, bookkeeping.
-
-        Skills that drive the controller's reference at 1 kHz (the reach and fine options) call
-        this instead of :meth:`step`.
-        """
+        """One 1 ms physics step with its hooks: controller and safety torques, ``mj_step``,
+        bookkeeping. Skills that drive the reference at 1 kHz call this instead of :meth:`step`."""
         self.before_substep()
         mujoco.mj_step(self.model, self.data)
         self.after_substep()
@@ -320,7 +321,7 @@ class IiwaBlockAssemblyEnv(
         self.initialize_episode()
         obs = self.observation()
         self._last_obs = obs
-        info = step_info(self._monitor, self._current, obs, self.reward_type, (0.0, 0.0, 0.0))
+        info = self.step_info(obs, (0.0, 0.0, 0.0))
         self._episode.start()
         if self.render_mode == "human":
             self.render()
@@ -344,8 +345,7 @@ class IiwaBlockAssemblyEnv(
         self.after_step()
         if self._monitor.unstable:
             assert self._last_obs is not None
-            obs = self._last_obs
-            info = step_info(self._monitor, self._current, obs, self.reward_type, (0.0, 0.0, 0.0))
+            obs, info = self._last_obs, self.step_info(self._last_obs, (0.0, 0.0, 0.0))
             info["sim_unstable"] = True
             reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
             self._episode.finish(False, True)
@@ -358,7 +358,7 @@ class IiwaBlockAssemblyEnv(
             info["blocks_placed"] = self._current
             obs = self.observation()
         self._last_obs = obs
-        terminated = bool(info["blocks_placed"] == self.scene.n_blocks)
+        terminated = bool(info["blocks_placed"] == self.scene.n_blocks or info["safety_stop"])
         truncated = False
         if self.render_mode == "human":
             self.render()
