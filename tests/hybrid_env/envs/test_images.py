@@ -27,8 +27,9 @@ ENV_ID = "hybrid_env/IiwaBlockAssembly-v0"
 OPTIONS_ID = "hybrid_env/IiwaBlockAssemblyOptions-v0"
 STATE_KEYS = ("observation", "achieved_goal", "desired_goal")
 MOVE_STEPS = 40
-"""Env steps of actions toward the robot base and down (the guard lets the TCP lead about 1 cm a
-step) that bring the TCP from x = 0.6 m to 0.38 m and 15 cm lower, into the camera's view."""
+"""Env steps of actions toward the base, the feeder's side and down (the guard lets the TCP lead
+about 1 cm a step) that bring the TCP from (0.6, 0) m to (0.37, -0.35) m and 12 cm lower, into
+the camera's view, short of the elbow's safety range."""
 NEIGHBOURHOOD = 2
 """Half-width (pixels) of the patch around the TCP's pixel."""
 
@@ -87,7 +88,7 @@ def _depth_near(obs, pixel):
 def test_the_depth_image_shows_the_arm_moving_over_the_table(env):
     before, _ = env.reset(seed=1)
     action = np.zeros(7)
-    action[[0, 2]] = -1.0, -0.5
+    action[:3] = -0.6, -1.0, -0.5
     for _ in range(MOVE_STEPS):
         after, *_ = env.step(action)
     unwrapped = env.unwrapped
