@@ -13,6 +13,7 @@ from hybrid_env.envs.actions import ENV_START_STIFFNESS, action_space
 from hybrid_env.envs.arguments import (
     RENDER_MODES,
     check_choices,
+    check_observation_mode,
     check_robot_model,
     control_substeps,
     offset_range,
@@ -20,6 +21,7 @@ from hybrid_env.envs.arguments import (
 from hybrid_env.envs.control_stack import control_stack
 from hybrid_env.envs.copies import FaithfulCopies, record_arguments
 from hybrid_env.envs.episode import EpisodeGuard
+from hybrid_env.envs.images import IMAGE_SIZE
 from hybrid_env.envs.info import step_info
 from hybrid_env.envs.monitor import SimulationMonitor
 from hybrid_env.envs.observation import Observer, observation_space
@@ -65,7 +67,9 @@ class IiwaBlockAssemblyEnv(
 
     ## Observation space
     ``Dict`` with ``observation`` (49,), ``achieved_goal`` (7,) and ``desired_goal`` (7,),
-    float64. Poses are position (m, world) then quaternion (w, x, y, z).
+    float64; poses are position (m, world) then quaternion (w, x, y, z). With
+    ``observation_mode="rgbd"`` also ``rgbd``, the overhead camera's colour and depth image
+    (uint8, (``image_size``, 4), :mod:`hybrid_env.envs.images`).
 
     | slice | observation |
     | --- | --- |
@@ -130,10 +134,11 @@ class IiwaBlockAssemblyEnv(
     "rgb_array", "depth_array"), ``width``, ``height``, ``camera`` ("front" | "top"), ``safety``
     ("default" | "collaborative" | "off" | the path of a safety configuration YAML),
     ``reference_guard`` (a :class:`~hybrid_env.control.guard.GuardLimits` or its fields),
-    ``obstacle`` (a :class:`~hybrid_env.scene.person.PersonObstacle` in the cell, or None).
+    ``obstacle`` (a :class:`~hybrid_env.scene.person.PersonObstacle` in the cell, or None),
+    ``observation_mode`` ("state" | "rgbd"), ``image_size`` ((height, width) pixels).
 
     ## Version history
-    * v0: initial version; ``robot_model`` added within v0.
+    * v0: initial version; ``robot_model``, ``observation_mode``, ``image_size`` added in v0.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 20}
@@ -163,6 +168,8 @@ class IiwaBlockAssemblyEnv(
         reference_guard: GuardLimits | dict[str, Any] | None = None,
         robot_model: str | RobotModel = "ideal",
         obstacle: PersonObstacle | None = None,
+        observation_mode: str = "state",
+        image_size: tuple[int, int] = IMAGE_SIZE,
     ) -> None:
         check_choices(reward_type, impedance_mode, render_mode, camera, width, height)
         self.robot_model = check_robot_model(robot_model)
@@ -185,14 +192,15 @@ class IiwaBlockAssemblyEnv(
         self.guard, self.controller, self.loop = stack.guard, stack.controller, stack.loop
         self.safety = stack.safety
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
+        images = check_observation_mode(observation_mode, image_size)
         self._observer = Observer(
-            self.scene, self.data, self.perception, camera_mount_error, camera_calibration
+            self.scene, self.data, self.perception, camera_mount_error, camera_calibration, images
         )
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
         self.renderer = EnvRenderer(self.model, self.data, self.metadata["render_fps"])
         self.action_space = action_space(impedance_mode)
-        self.observation_space = observation_space()
+        self.observation_space = observation_space(self._observer.images)
         self._home_feeder = self.scene.feeder_xy.copy()
         self._home_assembly = self.scene.assembly_xy.copy()
         self._ref_pos, self._ref_quat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
