@@ -17,6 +17,7 @@ from benchmarks.compare_strategies.report import markdown_table
 from hybrid_env.evaluation import NO_BIAS
 from hybrid_env.execution import add_backend_arguments, backend_spec
 from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
+from hybrid_env.perception.oracle import ORACLE_MODES
 from hybrid_env.robot_model import ROBOT_MODELS
 from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
 from hybrid_env.training.checkpoints import policy_checkpoint
@@ -75,7 +76,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument(
         "--perceptions",
         type=name_list(PERCEPTIONS, "perception"),
-        help="comma-separated (default both)",
+        help="comma-separated (default the oracle ones: exact, position_only; camera and "
+        "camera_pose render every look)",
     )
     parser.add_argument(
         "--conditions",
@@ -122,7 +124,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         strategies=strategies,
         robots=robots,
         robot_models=args.robot_models,
-        perceptions=args.perceptions or PERCEPTIONS,
+        perceptions=args.perceptions or ORACLE_MODES,
         conditions=conditions,
         seeds=range(args.seeds, args.seeds + episodes),
         blocks=args.blocks,

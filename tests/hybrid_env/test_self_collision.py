@@ -81,7 +81,8 @@ def test_flange_clears_link5_over_the_whole_range_of_joint6(
     model, data = arm
     link5 = model.geom("link5_col").id
     # link 7 and the gripper: the bodies after link 6
-    wrist_geoms = np.flatnonzero(model.geom_bodyid > model.body("link6").id)
+    colliding = (model.geom_contype | model.geom_conaffinity) != 0
+    wrist_geoms = np.flatnonzero((model.geom_bodyid > model.body("link6").id) & colliding)
     assert model.geom("link7_col").id in wrist_geoms and len(wrist_geoms) == 9
     lower, upper = model.jnt_range[5]
     nearest = np.inf
