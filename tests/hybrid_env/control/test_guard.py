@@ -117,8 +117,12 @@ def test_limits_are_validated() -> None:
 
 @pytest.fixture(scope="module")
 def press_env() -> IiwaBlockAssemblyEnv:
+    """The guard alone: the safety controller would stop the pressing arm (collision detection)
+    before the guard's bound shows."""
     env = IiwaBlockAssemblyEnv(
-        stiffness=(PRESS_STIFFNESS,) * 3 + (60.0,) * 3, reference_guard=PRESS_LIMITS
+        stiffness=(PRESS_STIFFNESS,) * 3 + (60.0,) * 3,
+        reference_guard=PRESS_LIMITS,
+        safety="off",
     )
     return env
 
