@@ -11,9 +11,11 @@ Usage: ``python -m benchmarks.vec_env_throughput [--config CONFIG.yaml] [--n-env
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import platform
+import re
 import sys
 import time
 from pathlib import Path
@@ -21,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from hybrid_env.resources import config_path
-from hybrid_env.training.config import load_config
+from hybrid_env.training.config import ADDRESS_PATTERN, load_config
 from hybrid_env.training.envs import make_vec_env
 from skills.arguments import integer
 from skills.cli import make_parser, run_main, write_output
@@ -62,6 +64,16 @@ def step_rate(
     return {"env_steps_per_second": steps * config.n_envs / elapsed, "start_seconds": started}
 
 
+def _ray_address(text: str) -> str:
+    """``--address`` as the training config accepts ``ray_address`` (checked before any env
+    is built, not after the subprocess envs have been timed)."""
+    if re.fullmatch(ADDRESS_PATTERN, text) is None:
+        raise argparse.ArgumentTypeError(
+            f"expected auto, local, HOST:PORT or ray://HOST:PORT, got {text!r}"
+        )
+    return text
+
+
 def main(argv: list[str] | None = None) -> dict[str, object]:
     """Run the benchmark, print a table and write the JSON file."""
     parser = make_parser("benchmarks.vec_env_throughput", __doc__)
@@ -73,7 +85,9 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     )
     parser.add_argument("--n-envs", type=integer(1), default=2, help="envs of each kind")
     parser.add_argument("--steps", type=integer(1), default=200, help="vectorised steps timed")
-    parser.add_argument("--address", help="a Ray cluster (default: a local instance)")
+    parser.add_argument(
+        "--address", type=_ray_address, help="a Ray cluster (default: a local instance)"
+    )
     parser.add_argument("--json", type=output_file(".json"), required=True, help="output JSON file")
     args = parser.parse_args(argv)
     if args.address is None:

@@ -25,10 +25,12 @@ the path has been followed and holds the goal configuration while the joints set
 ``scripts.move_to`` asks, to reach any stored configuration, a taught one included); the
 default ``hold="path"`` keeps the controller that followed the path, as the options' reaches do.
 
-The reference goes through the env's reference guard (:mod:`hybrid_env.control.guard`); on
-the joint-space path the guard judges the path's TCP pose and, while it holds that back, the
-joint reference waits at the last sample it passed. A reach whose reference the guard has held
-back for its ``hold_time`` fails with the guard's reason.
+The reference goes through the env's reference guard (:mod:`hybrid_env.control.guard`), which
+judges the path sample's TCP pose (on the joint-space path too): while it holds a sample back
+the path waits there (time scaling: the sample advances once the arm has caught up, and the
+joint reference stays at the last sample the guard passed). A reach whose reference the guard
+has held back for its ``hold_time`` without a break fails with the guard's reason, and so does
+one that the guard held back so often that it took :data:`PATH_TIME_LIMIT` times its duration.
 
 Frames and units: world frame; metres, radians, seconds; quaternions (w, x, y, z).
 """
@@ -45,6 +47,7 @@ import pinocchio as pin
 from hybrid_env.control import CartesianImpedanceController, ControlLoop, JointImpedanceController
 from hybrid_env.control.errors import check_choice
 from hybrid_env.control.guard import GuardedReference, ReferenceGuard
+from hybrid_env.safety import SafetyController
 from hybrid_env.scene import Scene
 from skills.planning import TimedPath
 
@@ -57,6 +60,7 @@ class ArmSimulation(Protocol):
     controller: CartesianImpedanceController
     loop: ControlLoop
     guard: ReferenceGuard
+    safety: SafetyController
 
     @property
     def sim_unstable(self) -> bool:
@@ -84,6 +88,10 @@ with ``hold="joint"``."""
 
 SETTLED_SPEED = 0.05
 """Largest joint speed (rad/s) of an arm that has settled at the goal."""
+
+PATH_TIME_LIMIT = 3
+"""How many times its planned duration a path may take when the guard holds it back (the path
+waits while the guard limits); beyond that the reach fails."""
 
 HOLDS: tuple[str, ...] = ("path", "joint")
 """What holds the goal after the path: the controller that followed it, or the joint impedance
@@ -191,9 +199,12 @@ class TrajectoryFollower:
         sim.controller.set_nullspace(stiffness=nullspace_stiffness)
         self._velocity_limit = robot.limits.velocity
         self._goal = self._q_ref[-1]
-        self._total = len(self._q_ref) + round(settle_timeout / dt)
+        self._settle_steps = round(settle_timeout / dt)
+        self._total = PATH_TIME_LIMIT * len(self._q_ref) + self._settle_steps
         self._path = np.empty((self._total, 7))
         self._index = 0
+        self._cursor = 0
+        self._ended: int | None = None
         self._peak = 0.0
         self.done = False
         self.outcome: ReachOutcome | None = None
@@ -216,16 +227,16 @@ class TrajectoryFollower:
         for _ in range(n_steps):
             if self.done:
                 break
-            i = self._index
-            k = min(i, path_length - 1)
-            if i == path_length and self._holder is not None:
+            i, k = self._index, self._cursor
+            moving = self._ended is None
+            if not moving and self._holder is not None:
                 self._joint, self._holder = self._holder, None
                 sim.loop.switch(self._joint, data)
             if self._joint is not None:
-                self._joint_reference(k, i < path_length)
+                self._joint_reference(k, moving)
             else:
                 sim.set_reference(
-                    self._positions[k], self._quats[k], self._twists[k] if i < path_length else zero
+                    self._positions[k], self._quats[k], self._twists[k] if moving else zero
                 )
                 controller.set_nullspace(configuration=self._q_ref[k])
             sim.physics_step()
@@ -233,27 +244,46 @@ class TrajectoryFollower:
             qd = data.qvel[scene.arm_dof]
             self._path[i] = q
             self._index = i + 1
+            if not sim.guard.limiting:
+                self._cursor = min(k + 1, path_length - 1)
+                if k == path_length - 1 and self._ended is None:
+                    self._ended = i
             self._peak = max(self._peak, float(np.max(np.abs(qd) / self._velocity_limit)))
-            if sim.sim_unstable:
-                self._finish(False, "the simulation became unstable")
-            elif sim.guard.exceeded:
-                self._finish(False, sim.guard.reason)
-            elif i >= path_length - 1:
-                error = float(np.max(np.abs(q - self._goal)))
-                if error < self.tolerance and float(np.max(np.abs(qd))) < SETTLED_SPEED:
-                    self._finish(True, f"reached the goal within {error:.4f} rad")
-                elif self._index >= self._total:
-                    self._finish(
-                        False,
-                        f"the joints did not settle within {self.tolerance} rad of the goal in "
-                        f"{self.settle_timeout} s after the path ended (error {error:.4f} rad)",
-                    )
+            self._check(q, qd)
         return self.outcome
+
+    def _check(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """Finish after a physics step if the reach is over (joints at the arm's state ``q``,
+        ``qd``; rad, rad/s)."""
+        sim, ended = self.sim, self._ended
+        if sim.sim_unstable:
+            self._finish(False, "the simulation became unstable")
+        elif sim.safety.reason is not None:
+            self._finish(False, sim.safety.reason)
+        elif sim.guard.exceeded:
+            self._finish(False, sim.guard.reason)
+        elif ended is not None:
+            error = float(np.max(np.abs(q - self._goal)))
+            if error < self.tolerance and float(np.max(np.abs(qd))) < SETTLED_SPEED:
+                self._finish(True, f"reached the goal within {error:.4f} rad")
+            elif self._index - ended >= self._settle_steps or self._index >= self._total:
+                self._finish(
+                    False,
+                    f"the joints did not settle within {self.tolerance} rad of the goal in "
+                    f"{self.settle_timeout} s after the path ended (error {error:.4f} rad)",
+                )
+        elif self._index >= self._total:
+            self._finish(
+                False,
+                f"the guard held the path back so often that it had not ended after "
+                f"{PATH_TIME_LIMIT} times its duration",
+            )
 
     def _joint_reference(self, k: int, moving: bool) -> None:
         """Set the joint controller's reference to path sample ``k``, unless the guard holds
         the sample's TCP pose back: then it stays at the last sample the guard passed (the
-        guarded pose goes to the idle Cartesian controller, which a switch resets)."""
+        guarded pose goes to the idle Cartesian controller, which a switch resets) and the
+        path waits at ``k`` until the arm has caught up."""
         assert self._joint is not None
         self.sim.set_reference(self._positions[k], self._quats[k])
         if not self.sim.guard.limiting:

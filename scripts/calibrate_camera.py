@@ -222,7 +222,10 @@ def _summary(report: dict[str, Any]) -> str:
 
 
 def _main(argv: list[str] | None) -> None:
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if Path(args.out).resolve() == Path(args.report).resolve():
+        parser.error(f"--out and --report name the same file {args.out}: give two files")
     report = run(args)
     write_output(args.report, json.dumps(report, indent=2) + "\n")
     print(_summary(report))

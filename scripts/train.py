@@ -41,6 +41,7 @@ import yaml
 
 from hybrid_env.training.checkpoints import CheckpointError
 from hybrid_env.training.config import load_config
+from hybrid_env.training.ray_vec_env import EnvActorDiedError
 from hybrid_env.training.session import train
 from skills.arguments import check_value
 from skills.cli import EXIT_OK, CommandError, make_parser, run_main
@@ -102,9 +103,10 @@ def resume_command(args: argparse.Namespace, checkpoint: Path) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (2 for an invalid config, flag or
-    checkpoint, 128 + the signal's number when a signal stopped the run)."""
+    checkpoint, 1 when a training env's Ray actor died, 128 + the signal's number when a signal
+    stopped the run)."""
     try:
-        return run_main(_main, argv)
+        return run_main(_main, argv, failures=(EnvActorDiedError,))
     except KeyboardInterrupt:
         print("interrupted before training started: nothing written", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -23,6 +23,11 @@ OD = "scripts.optimise_dmp"
 TR = "scripts.train"
 PL = "scripts.plot_learning_curves"
 RR = "benchmarks.readme_results"
+CC = "scripts.calibrate_camera"
+PE = "benchmarks.perception"
+SA = "benchmarks.safety"
+VE = "benchmarks.vec_env_throughput"
+RO = "benchmarks.ray_overhead"
 LOW = "hybrid_env/IiwaBlockAssembly-v0"
 OPT = "hybrid_env/IiwaBlockAssemblyOptions-v0"
 JSON_BENCHMARKS = (
@@ -214,6 +219,14 @@ CASES: list[Case] = [
     Case(PL, ("{dir}", "--out", "{tmp}/plots"), 2, r"curve .*existing is not a .json file", "malformed"),
     Case(PL, ("--out", "{file}", "{garbage_json}"), 2, r"--out: output folder .*plain.txt is not a folder", "unwritable"),
     Case(PL, ("--out", "{readonly}/plots", "{garbage_json}"), 2, rf"--out: {READONLY}", "unwritable"),
+    # -------------------------------------------------------------- scripts.calibrate_camera
+    Case(CC, ("--robot", "ur5"), 2, r"--robot: invalid choice: 'ur5'", "unknown"),
+    Case(CC, ("--mount-error", "1,2,3"), 2, r"--mount-error: expected 6 comma-separated finite numbers DX,DY,DZ,RX,RY,RZ, each in \[-10, 10\], got '1,2,3'", "malformed"),
+    Case(CC, ("--mount-error", "0,0,0,0,0,20"), 2, r"--mount-error: expected 6 .* each in \[-10, 10\], got '0,0,0,0,0,20'", "out of range"),
+    Case(CC, ("--poses", "0"), 2, r"--poses: expected an integer from 6 to 10, got '0'", "out of range"),
+    Case(CC, ("--out", "{tmp}/c.txt"), 2, r"--out: calibration file .*c.txt is not a .json file", "malformed"),
+    Case(CC, ("--report", "{file}/r.json"), 2, rf"--report: {FOLDER}", "unwritable"),
+    Case(CC, ("--out", "{tmp}/c.json", "--report", "{tmp}/c.json"), 2, r"--out and --report name the same file .*c.json: give two files", "conflicting"),
     # -------------------------------------------------------------- benchmarks.readme_results
     Case(RR, ("--readme", "{plain_md}"), 2, r"the following arguments are required: --json", "missing"),
     Case(RR, ("--json", "{tmp}/none.json"), 2, r"--json: file .*none.json does not exist", "missing"),
@@ -224,6 +237,31 @@ CASES: list[Case] = [
     Case(RR, ("--json", "{comparison_json}", "--readme", "{tmp}/none.md"), 2, r"--readme: README .*none.md does not exist", "missing"),
     Case(RR, ("--json", "{comparison_json}", "--readme", "{file}"), 2, r"--readme: README .*plain.txt is not a .md file", "malformed"),
     Case(RR, ("--json", "{comparison_json}", "--readme", "{plain_md}"), 2, r"plain.md has no <!-- results:begin --> … <!-- results:end --> block", "missing"),
+    # ------------------------------------------------------------------ benchmarks.perception
+    Case(PE, (), 2, r"the following arguments are required: --json", "missing"),
+    Case(PE, (*OUT, "--workers", "0"), 2, rf"--workers: {INT1}'0'", "out of range"),
+    Case(PE, (*OUT, "--figure", "{tmp}/f.jpg"), 2, r"--figure: output file .*f.jpg is not a .png file", "malformed"),
+    Case(PE, (*OUT, "--figure", "{file}/f.png"), 2, rf"--figure: {FOLDER}", "unwritable"),
+    Case(PE, (*OUT, "--address", "127.0.0.1:6379"), 2, r"--address: needs --backend ray, got --backend pool", "conflicting"),
+    # ---------------------------------------------------------------------- benchmarks.safety
+    Case(SA, (), 2, r"the following arguments are required: --json", "missing"),
+    Case(SA, (*OUT, "--robots", "ur5"), 2, r"--robots: unknown robot 'ur5'; accepted: iiwa14, iiwa7", "unknown"),
+    Case(SA, (*OUT, "--scenarios", "elbow_push,meteor"), 2, r"--scenarios: unknown scenario 'meteor'; accepted: dmp_only_seed1, obstacle_in_reach", "unknown"),
+    Case(SA, (*OUT, "--seed", "-1"), 2, r"--seed: expected an integer from 0 to .* got '-1'", "out of range"),
+    Case(SA, (*OUT, "--backend", "ray", "--address", "127.0.0.1:0"), 2, rf"--address: {ADDRESS}'127.0.0.1:0'", "out of range"),
+    # ---------------------------------------------------------- benchmarks.vec_env_throughput
+    Case(VE, (), 2, r"the following arguments are required: --json", "missing"),
+    Case(VE, (*OUT, "--n-envs", "0"), 2, rf"--n-envs: {INT1}'0'", "out of range"),
+    Case(VE, (*OUT, "--steps", "1.5"), 2, rf"--steps: {INT1}'1.5'", "malformed"),
+    Case(VE, (*OUT, "--config", "{tmp}/none.yaml"), 2, r"--config: training config .*none.yaml does not exist", "missing"),
+    Case(VE, (*OUT, "--config", "{garbage_yaml}"), 2, r"garbage.yaml: cannot read the training config", "corrupt"),
+    Case(VE, (*OUT, "--address", "head"), 2, r"--address: expected auto, local, HOST:PORT or ray://HOST:PORT, got 'head'", "malformed"),
+    # ---------------------------------------------------------------- benchmarks.ray_overhead
+    Case(RO, (), 2, r"the following arguments are required: --json", "missing"),
+    Case(RO, (*OUT, "--strategies", "magic"), 2, r"--strategies: unknown strategy 'magic'; accepted: planning_only", "unknown"),
+    Case(RO, (*OUT, "--strategies", ","), 2, r"--strategies: expected one or more comma-separated strategy names", "missing"),
+    Case(RO, (*OUT, "--episodes", "0"), 2, rf"--episodes: {INT1}'0'", "out of range"),
+    Case(RO, ("--json", "{tmp}/o.csv"), 2, r"--json: output file .*o.csv is not a .json file", "malformed"),
     # ------------------------------------------------ benchmarks writing one JSON file each
     *(
         Case(module, args, 2, message, kind)

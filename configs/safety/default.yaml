@@ -12,8 +12,8 @@ axis_velocity:         # stop when a joint's speed, 2 ms ahead, reaches 90 % of 
   fraction: 0.9
   lookahead: 0.002
   reaction: stop1
-cartesian_velocity:    # TCP speed limit (our choice: above every nominal skill's TCP speed)
-  tcp_speed: 1.0
+cartesian_velocity:    # TCP speed limit (our choice: above every skill's TCP speed; fifty planned
+  tcp_speed: 2.0       # random reaches reach 1.3 m/s (iiwa 14) and 1.62 m/s (iiwa 7))
   reaction: stop1
 axis_torque:           # a joint torque at its limit for longer than 0.5 s
   fraction: 1.0

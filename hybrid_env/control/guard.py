@@ -4,8 +4,8 @@ Every skill (the DMP follower, the path follower, the straight move, the low-lev
 actions) hands its desired reference pose to a :class:`ReferenceGuard` before the controller
 sees it. Given the desired pose ``(p_d, q_d)`` and the measured TCP pose ``(p, q)`` the guard
 
-1. keeps the reference position inside the workspace box (nothing below the table top plus a
-   margin): :math:`p_w = \\mathrm{clip}(p_d, low, high)`;
+1. keeps the reference position inside the workspace box (by default the cell: nothing below
+   the table top, nothing beyond the arm's reach): :math:`p_w = \\mathrm{clip}(p_d, low, high)`;
 2. bounds the lead :math:`l = p_w - p` by scaling it, direction kept, by
    :math:`s = \\min(1, L / |l|, \\min_i F_i / (K_i |l_i|))`: the lead limit ``L`` and the force
    limit ``F`` that the stiffness ``K`` may produce (:math:`K_i |l_i| ≤ F_i`, the part of the
@@ -46,11 +46,14 @@ MAX_FORCE = 150.0
 """Default largest force (N) per world axis that the stiffness may make of the lead."""
 MAX_TORQUE = 30.0
 """Default largest torque (N·m) per world axis that the rotational stiffness may make."""
-WORKSPACE_MARGIN = 0.015
-"""Height (m) above the table top of the lowest reference position."""
-WORKSPACE_LOW = [-0.6, -0.9, TABLE_TOP + WORKSPACE_MARGIN]
-WORKSPACE_HIGH = [0.7, 0.9, TABLE_TOP + 0.6]
-"""Default box (m, world) that bounds the reference position."""
+CELL_REACH = 1.5
+"""Half-width (m) of the default box around the robot base and its height above the table top:
+beyond either arm's TCP (the iiwa 14's stretched arm puts it 1.42 m above the base)."""
+WORKSPACE_LOW = [-CELL_REACH, -CELL_REACH, TABLE_TOP]
+WORKSPACE_HIGH = [CELL_REACH, CELL_REACH, TABLE_TOP + CELL_REACH]
+"""Default box (m, world; the base stands at (0, 0, table top)) that bounds the reference
+position: the cell, nothing below the table top. The low-level env's RL actions move their
+reference within a smaller box over the table first (:mod:`hybrid_env.envs.actions`)."""
 HOLD_TIME = 0.5
 """Default time (s) a skill's reference may be held back without a break before it fails."""
 INSIDE = 1e-9
@@ -119,7 +122,7 @@ class Limitation:
     axis: int | None = None
 
     def describe(self) -> str:
-        """One phrase, e.g. ``"workspace limit: z 0.650 m below 0.765 m"``."""
+        """One phrase, e.g. ``"workspace limit: z 0.650 m below 0.750 m"``."""
         if self.constraint == "workspace":
             side = "below" if self.value < self.limit else "above"
             name = "xyz"[self.axis or 0]

@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from hybrid_env.scene import TABLE_TOP
 from skills import spatial as quat
 
 MAX_POSITION_STEP = 0.02
@@ -33,6 +34,12 @@ DAMPING_RATIO_LOW, DAMPING_RATIO_HIGH = 0.5, 2.0
 
 FIXED_ACTION_SIZE, VARIABLE_ACTION_SIZE = 7, 19
 """Action sizes of the fixed and the variable impedance mode."""
+
+ACTION_WORKSPACE_LOW = np.array([-0.6, -0.9, TABLE_TOP + 0.015])
+ACTION_WORKSPACE_HIGH = np.array([0.7, 0.9, TABLE_TOP + 0.6])
+"""Box (m, world) over the table within which an RL action moves the reference position (the
+fingertips, 15 mm below the TCP, stay above the table top); the env's reference guard then
+bounds it within its own workspace, the cell's."""
 
 MIN_ROTATION = 1e-12
 """Smallest reference rotation (rad) an action applies; below it the orientation stays."""
@@ -65,12 +72,15 @@ def stepped_reference(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The desired reference after ``action`` (clipped): position (m) and quaternion (w, x, y, z).
 
-    The position moves by ``MAX_POSITION_STEP · action[:3]``, the orientation turns by the
+    The position moves by ``MAX_POSITION_STEP · action[:3]`` within the box
+    :data:`ACTION_WORKSPACE_LOW`–:data:`ACTION_WORKSPACE_HIGH`, the orientation turns by the
     world-frame rotation vector ``MAX_ROTATION_STEP · action[3:6]``. The env's
-    :class:`~hybrid_env.control.guard.ReferenceGuard` then keeps it within the workspace box and
-    at most :data:`~hybrid_env.control.guard.MAX_REFERENCE_LEAD` ahead of the TCP.
+    :class:`~hybrid_env.control.guard.ReferenceGuard` then keeps it at most
+    :data:`~hybrid_env.control.guard.MAX_REFERENCE_LEAD` ahead of the TCP.
     """
-    target = ref_pos + MAX_POSITION_STEP * action[:3]
+    target = np.clip(
+        ref_pos + MAX_POSITION_STEP * action[:3], ACTION_WORKSPACE_LOW, ACTION_WORKSPACE_HIGH
+    )
     rotation = MAX_ROTATION_STEP * action[3:6]
     angle = float(np.linalg.norm(rotation))
     if angle > MIN_ROTATION:

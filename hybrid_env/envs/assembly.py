@@ -62,8 +62,8 @@ class IiwaBlockAssemblyEnv(
 
     Out-of-range actions are clipped; NaN or infinite actions raise ``ValueError`` before they
     reach the simulator. The reference goes through the env's reference guard (``guard``, as
-    every skill's :meth:`set_reference`): within a workspace box over the table, at most 5 cm
-    and 0.5 rad ahead of the TCP, at most 150 N and 30 N·m of stiffness wrench per axis.
+    every skill's :meth:`set_reference`) once the action moved it within a box over the table:
+    at most 5 cm and 0.5 rad ahead of the TCP, 150 N and 30 N·m of stiffness wrench per axis.
 
     ## Observation space
     ``Dict`` with ``observation`` (49,), ``achieved_goal`` (7,) and ``desired_goal`` (7,),

@@ -111,6 +111,7 @@ class SimulatedRobot:
         self.controller = env.controller
         self.loop = env.loop
         self.guard = env.guard
+        self.safety = env.safety
         self.dt = env.model.opt.timestep
         robot = self.scene.robot
         self.checker = WorkCellChecker(self.scene)

@@ -219,7 +219,8 @@ def teach(
 
 def start_at(sim: TeachableArm, q: ArrayLike) -> None:
     """Put the arm at rest at ``q`` (rad), the gripper closed, the blocks in the feeder, and let
-    the impedance controller hold it there (reference = the TCP pose at ``q``).
+    the impedance controller hold it there (reference = the TCP pose at ``q``); the reference
+    guard and the safety controller start afresh there (a jump of the arm is no collision).
 
     Raises:
         TeachingSpecError: ``q`` is not 7 finite joint positions.
@@ -236,3 +237,5 @@ def start_at(sim: TeachableArm, q: ArrayLike) -> None:
     sim.controller.reset(
         joints, zero, tau=pin.nonLinearEffects(robot.model, robot.data, joints, zero)
     )
+    sim.guard.reset()
+    sim.safety.reset(data)

@@ -55,6 +55,7 @@ class CartesianDMPState:
         tau: temporal scaling ``τ`` (s), the duration of the unperturbed movement.
         position_error_gain: phase-stopping gain ``k_p`` (1/m), 0 disables it.
         orientation_error_gain: phase-stopping gain ``k_o`` (1/rad), 0 disables it.
+        slowdown: the last step's phase-stopping factor ``τ_eff / τ`` (1 without a lag).
     """
 
     time: float
@@ -70,6 +71,7 @@ class CartesianDMPState:
     tau: float
     position_error_gain: float = 0.0
     orientation_error_gain: float = 0.0
+    slowdown: float = 1.0
 
     def with_goal(
         self, position: ArrayLike | None = None, quaternion: ArrayLike | None = None
@@ -152,7 +154,12 @@ def step(
     """Advance an online run by one semi-implicit Euler step of ``dt``.
 
     With phase stopping enabled in :meth:`begin`, the measured pose slows the whole system
-    for this step: ``τ_eff = τ (1 + k_p |p_actual - p_ref| + k_o ∠(q_actual, q_ref))``.
+    for this step: ``τ_eff = τ (1 + k_p |p_actual - p_ref| + k_o ∠(q_actual, q_ref))``. The
+    scaled velocities ``τ_eff v`` are the state that carries over from step to step (as ``z =
+    τ ẏ`` in the classic formulation), so the velocities change by the ratio of successive
+    ``τ_eff``: a run held back slows at once. (Carrying ``v`` itself over let a reference that
+    was descending when the TCP met a contact coast on, with its braking weakened by
+    ``1 / τ_eff²``: a held block's DMP went 3 cm below its goal.)
 
     Args:
         state: the current state (from :meth:`begin` or the previous step).
@@ -188,7 +195,9 @@ def step(
     inputs = self._forcing_inputs(
         self._weights @ self._basis(state.phase), state.phase, start_error
     )
-    velocity = np.concatenate((state.velocity, state.angular_velocity))
+    velocity = np.concatenate((state.velocity, state.angular_velocity)) * (
+        state.slowdown / slowdown
+    )
     velocity = velocity + dt * transformation.acceleration(
         self._gains, tau, error, velocity, inputs
     )
@@ -202,4 +211,5 @@ def step(
         velocity=velocity[:3],
         quaternion=np.array(attitude) / math.hypot(*attitude),
         angular_velocity=velocity[3:],
+        slowdown=slowdown,
     )

@@ -23,9 +23,11 @@ BASES = {
     "mixed": np.array([0.5, -0.3, 1.0, 1.2, -1.0, -0.8, 0.7]),
 }
 """Configurations (rad) of the joints not being swept."""
-FOLDED_WRIST_HEIGHT = 0.10
-"""Height (m) above the base plate below which a wrist centre (link 6's origin) lies in or at
-the base: there the real arm folds into its base too, and a contact with link0 is genuine."""
+FOLDED_WRIST_HEIGHT = 0.15
+"""Height (m) above the base plate below which a wrist centre (link 6's origin) lies so low at
+the base that the real arm folds into it too (the gripper reaches 0.25 m past the wrist; the
+iiwa 14's fingers touch link0 with the wrist 0.11 m high), and a contact with link0 is
+genuine."""
 FLANGE_CLEARANCE = 0.005
 """Smallest distance (m) that the flange disc keeps from link 5 over joint 6's range."""
 

@@ -17,7 +17,6 @@ from hybrid_env.control.guard import (
     MAX_FORCE,
     MAX_REFERENCE_LEAD,
     WORKSPACE_LOW,
-    WORKSPACE_MARGIN,
     GuardLimits,
     ReferenceGuard,
 )
@@ -98,10 +97,10 @@ def test_the_workspace_keeps_the_reference_above_the_table_and_times_the_limitin
     below = np.array([0.5, 0.0, TABLE_TOP - 0.1])
     for step in range(501):
         out = guard.apply(below, IDENTITY, None, tcp, IDENTITY, K, step * 1e-3)
-        assert out.position[2] == pytest.approx(TABLE_TOP + WORKSPACE_MARGIN)
+        assert out.position[2] == pytest.approx(TABLE_TOP)
         assert guard.exceeded == (step >= 500)
     assert guard.limited_for == pytest.approx(HOLD_TIME)
-    assert guard.limitations[0].describe() == "workspace limit: z 0.650 m below 0.765 m"
+    assert guard.limitations[0].describe() == "workspace limit: z 0.650 m below 0.750 m"
     assert "0.50 s" in guard.reason and "workspace limit" in guard.reason
     guard.apply(tcp, IDENTITY, None, tcp, IDENTITY, K, 0.6)
     assert not guard.limiting and guard.limited_for == 0.0 and not guard.exceeded
@@ -109,7 +108,7 @@ def test_the_workspace_keeps_the_reference_above_the_table_and_times_the_limitin
 
 def test_limits_are_validated() -> None:
     with pytest.raises(GainError, match=r"reference_guard: workspace_low .* must lie below"):
-        IiwaBlockAssemblyEnv(reference_guard={"workspace_low": [0.0, 0.0, 2.0]})
+        IiwaBlockAssemblyEnv(reference_guard={"workspace_low": [0.0, 0.0, 3.0]})
     with pytest.raises(EnvSpecError, match="reference_guard: field 'max_lead' must be a number"):
         IiwaBlockAssemblyEnv(reference_guard={"max_lead": -1.0})
     assert GuardLimits().workspace_low == WORKSPACE_LOW
