@@ -110,7 +110,6 @@ def run_episode(
     block_seed: int = 0,
     perception_bias: tuple[float, float, float] = (0.0, 0.0, 0.0),
     robot_model: str = "ideal",
-    safety: str = "default",
 ) -> EpisodeResult:
     """Run one seeded episode of ``strategy``.
 
@@ -133,8 +132,6 @@ def run_episode(
             camera calibration error; position-only perception only.
         robot_model: ``"ideal"`` (the simulated robot is the controller's model) or
             ``"realistic"`` (friction, sensor noise, latency, payload it does not know).
-        safety: the env's safety configuration (``"default"``, ``"collaborative"``, ``"off"``
-            or a YAML path; see :mod:`hybrid_env.safety`).
 
     Raises:
         StrategyError: an unknown strategy, or ``dmp_only`` with more than one block.
@@ -157,7 +154,6 @@ def run_episode(
         block_seed=block_seed,
         perception_bias=tuple(perception_bias),
         robot_model=robot_model,
-        safety=safety,
     ).unwrapped
     env.reset(seed=seed)
     operator = Operator(np.random.default_rng([seed, 1])) if human_gripper else None

@@ -57,11 +57,7 @@ def test_hybrid_builds_a_three_block_patch():
 
 @pytest.mark.slow
 def test_dmp_only_assembles_at_the_demonstrated_layout():
-    # Without the safety controller, as published. With it (the default), collision detection
-    # stops this episode at 55.2 s: the DMP's grasp lands 6 mm off the demonstrated one, the held
-    # block catches on the slot's edge and the hand presses it with 27 N (joint 2: 15 N·m); its
-    # release then drops the fingers onto the table (206 N). See the README's DMP-only notes.
-    result = run_episode("dmp_only", perception="position_only", seed=0, safety="off")
+    result = run_episode("dmp_only", perception="position_only", seed=0)
     assert result.success, result.run.reason
     assert result.position_error < 0.005 and np.degrees(result.orientation_error) < 5.0
     # one DMP drives the whole assembly: no planned segment
