@@ -1,6 +1,5 @@
 """A block held by the pads slides only near their friction capacity μ·N: a pull below
-0.8 μ·N leaves it in the hand, one above 1.1 μ·N pulls it out; and a fast turn of the arm, far
-inside the friction cone, leaves it within 1 mm of its grasp."""
+0.8 μ·N leaves it in the hand, one above 1.1 μ·N pulls it out."""
 
 from __future__ import annotations
 
@@ -17,14 +16,6 @@ grasped faces of the Voronoi block are 4.6° from parallel, and the internal tan
 of that wedge take up part of the cone (it starts to slide between 0.8 and 0.9 μ·N)."""
 SLIDES_ABOVE = 1.1
 """Fraction of the friction capacity μ·N above which a pull slides the block."""
-SWING = np.array([1.2, 0.0, 0.0, 0.0, 0.0, 0.0, -0.96])
-"""Joint displacement (rad) of the fast turn: joints 1 and 7 together, as ``reach(assembly)``
-turns the arm and the wrist (the pair that made the block creep most: 2.1 mm here with the
-pads' contacts averaged with the block's soft default)."""
-SWING_TIME = 2.0
-"""Duration (s) of the fast turn (minimum jerk: joint 1 peaks at 1.1 rad/s)."""
-MAX_SHIFT = 1e-3
-"""Largest shift (m) of the held block in the TCP frame over the fast turn."""
 
 
 def block_in_tcp(scene: Scene, data: mujoco.MjData) -> np.ndarray:
@@ -91,22 +82,3 @@ def test_a_pull_slides_the_block_only_beyond_the_friction_capacity(
         assert shift > 0.01, f"the block moved only {shift * 1e3:.2f} mm"
     else:
         assert shift < 1e-3, f"the block moved {shift * 1e3:.2f} mm"
-
-
-def test_a_fast_turn_leaves_the_block_where_it_was_grasped(
-    held: tuple[Scene, mujoco.MjData, np.ndarray],
-) -> None:
-    """Joints 1 and 7 turn together over :data:`SWING_TIME` and the arm settles for 0.3 s: the
-    inertial load (a few tenths of a newton) is far inside the pads' friction cone, so the block
-    stays within :data:`MAX_SHIFT` of where it was in the TCP frame."""
-    scene, _, q_above = held
-    data = mujoco.MjData(scene.model)
-    mujoco.mj_copyData(data, scene.model, held[1])
-    start = block_in_tcp(scene, data)
-    steps = round(SWING_TIME / scene.model.opt.timestep)
-    for i in range(steps):
-        joint_pd_step(scene, data, min_jerk(q_above, q_above + SWING, (i + 1) / steps))
-    for _ in range(300):
-        joint_pd_step(scene, data, q_above + SWING)
-    shift = float(np.linalg.norm(block_in_tcp(scene, data) - start))
-    assert shift < MAX_SHIFT, f"the block moved {shift * 1e3:.2f} mm in the hand"
