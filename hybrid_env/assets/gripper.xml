@@ -9,12 +9,9 @@
     struck the block at 0.5 m/s, and the hand's recoil (157 N on the block) read as a collision
     on the safety controller's external-torque estimate (23 N m at joint 2). The
     opening actuator "open" pulls against the band: ctrl in [0, 1] maps to 0..45 N, so ctrl = 1
-    opens fully and ctrl = 0 lets the band close the finger. Foam pads on the inner faces have high
-    friction and torsional friction (condim 4) and a 2 ms contact time constant (the stiffest the
-    1 ms step allows); priority 1 makes the pad, not the block, set a pad contact's parameters
-    (without it MuJoCo averages them with the block's default 20 ms, and a held block creeps
-    along the pads while the arm turns, about 6 mm over a reach). A block is held by contact and
-    friction alone.
+    opens fully and ctrl = 0 lets the band close the finger. Foam pads on the inner faces are soft
+    (10 ms contact time constant) with high friction and torsional friction (condim 4). A block is
+    held by contact and friction alone.
 
     Frame: z along the flange axis (the approach direction), y the closing direction (the movable
     finger moves along +y when opening). The joint value is the pad-to-pad opening in metres.
@@ -26,7 +23,7 @@
     <default class="gripper">
       <geom contype="1" conaffinity="1" condim="3" friction="0.6 0.005 0.0001" rgba="0.75 0.75 0.78 1"/>
       <default class="pad">
-        <geom type="box" condim="4" friction="1.0 0.02 0.0002" priority="1" solref="0.002 1"
+        <geom type="box" condim="4" friction="1.0 0.02 0.0002" solref="0.005 1"
               solimp="0.95 0.99 0.002 0.5 2" rgba="0.15 0.15 0.15 1"/>
       </default>
     </default>
