@@ -21,7 +21,7 @@ def test_profiles_load(profile: str) -> None:
 def test_profiles_tcp_speeds() -> None:
     default, collaborative = safety_config("default"), safety_config("collaborative")
     assert default is not None and collaborative is not None
-    assert default.cartesian_velocity.tcp_speed == pytest.approx(1.0)
+    assert default.cartesian_velocity.tcp_speed == pytest.approx(2.0)
     assert collaborative.cartesian_velocity.tcp_speed == pytest.approx(0.25)
 
 
