@@ -4,10 +4,7 @@
     a mount on the flange, a palm carrying a dovetail channel, two static fingers on one side and
     one movable finger that slides in the channel (the prismatic joint "finger"). An elastic band
     pulls the movable finger closed: modelled as the joint spring (stiffness 150 N/m towards a
-    pre-stretched reference of -0.05 m, so a 0.10 m block is squeezed with about 22 N), the slide
-    damped (120 N s/m) so that the band closes the finger at most about 0.2 m/s: at 40 N s/m it
-    struck the block at 0.5 m/s, and the hand's recoil (157 N on the block) read as a collision
-    on the safety controller's external-torque estimate (23 N m at joint 2). The
+    pre-stretched reference of -0.05 m, so a 0.10 m block is squeezed with about 22 N). The
     opening actuator "open" pulls against the band: ctrl in [0, 1] maps to 0..45 N, so ctrl = 1
     opens fully and ctrl = 0 lets the band close the finger. Foam pads on the inner faces are soft
     (10 ms contact time constant) with high friction and torsional friction (condim 4). A block is
@@ -46,7 +43,7 @@
       <body name="movable_finger">
         <inertial pos="0 -0.038 0.085" mass="0.08" diaginertia="6e-5 6e-5 2e-5"/>
         <joint name="finger" type="slide" axis="0 1 0" range="0.005 0.13" stiffness="150"
-               springref="-0.05" damping="120" armature="0.01" solreflimit="0.004 1"/>
+               springref="-0.05" damping="40" armature="0.01" solreflimit="0.004 1"/>
         <geom name="movable_finger" type="box" size="0.016 0.006 0.0375" pos="0 -0.038 0.0875"/>
         <geom name="movable_pad" class="pad" size="0.016 0.003 0.0225" pos="0 -0.047 0.1025"/>
       </body>
