@@ -272,6 +272,31 @@ def test_phase_stopping_holds_the_phase_while_the_robot_lags() -> None:
     )
 
 
+def test_a_lag_slows_the_run_at_once_and_a_blocked_run_does_not_coast_past_its_goal() -> None:
+    """Phase stopping scales the whole system: the scaled velocity ``τ_eff v`` carries over, so
+    a lag that doubles ``τ_eff`` halves the reference's speed in the same step; and a descent
+    whose robot meets a wall 3 cm above the goal keeps its reference within 1 mm of the goal
+    (carrying ``v`` over let it coast 2.2 mm past the goal here, 3.5 cm in the DMP-only episode
+    whose held block caught on a slot's edge)."""
+    t = 0.01 * np.arange(101)
+    descent = np.array([0.5, 0.0, 0.2]) + quat.minimum_jerk(t)[:, None] * np.array([0, 0, -0.2])
+    down = np.repeat(np.array([[0.0, 1.0, 0.0, 0.0]]), len(t), axis=0)
+    dmp = CartesianDMP.fit(t, descent, down, n_basis=15)
+    moving = dmp.begin(position_error_gain=20.0)
+    while moving.time < 0.3:
+        moving = dmp.step(moving, 1e-3, actual_position=moving.position)
+    lagging = dmp.step(moving, 1e-5, actual_position=moving.position + np.array([0.05, 0, 0]))
+    assert lagging.slowdown == pytest.approx(2.0)
+    np.testing.assert_allclose(lagging.velocity, moving.velocity / 2.0, rtol=1e-3)
+    run, lowest = dmp.begin(position_error_gain=20.0), np.inf
+    while run.time < 3.0:
+        blocked = run.position.copy()
+        blocked[2] = max(blocked[2], 0.03)
+        run = dmp.step(run, 1e-3, actual_position=blocked)
+        lowest = min(lowest, float(run.position[2]))
+    assert -0.001 < lowest < 0.0 and abs(run.position[2]) < 1e-4
+
+
 # --- integrators ------------------------------------------------------------------------------
 
 
