@@ -112,6 +112,12 @@ class FirstOrderFilter:
         self._scratch *= self._factor
         self.value += self._scratch
 
+    @property
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The filter's own value, target and factor arrays (not copies), for compiled kernels
+        that step the filter in place."""
+        return self.value, self.target, self._factor
+
     def settle(self) -> None:
         """Set every filtered value to its target."""
         self.value[:] = self.target
@@ -184,6 +190,12 @@ class TorqueLimiter:
     def last(self) -> np.ndarray:
         """The torque commanded at the last cycle (N·m)."""
         return self._last.copy()
+
+    @property
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The limiter's own last torque (N·m), torque limits (N·m) and rate limits (N·m per
+        cycle) arrays (not copies), for compiled kernels that limit in place."""
+        return self._last, self._upper, self._step_upper
 
     def reset(self, tau: np.ndarray) -> None:
         """Take ``tau`` (N·m, saturated to the limits) as the torque of the previous cycle."""

@@ -45,6 +45,11 @@ freely):
 projector), to :math:`JJ^T` (kinematic projector) and to the eigenvalues of ``B`` before they are
 inverted, so the law stays bounded at singular configurations.
 
+Implementation (option ``implementation``): ``"compiled"`` (default) evaluates everything after
+the model's calls in one numba kernel per cycle (:mod:`hybrid_env.control.cartesian_kernel`,
+compiled once per machine and cached, :mod:`hybrid_env.control.kernel_cache`); ``"numpy"`` is
+the numpy and LAPACK reference implementation it is tested against (same torques to 1e-9 N·m).
+
 Runtime targets (stiffness, damping ratios, nullspace stiffness, damping ratio and configuration,
 reference pose and twist, commanded wrench) are approached by the first-order filters of
 :mod:`hybrid_env.control.filters`, one step per call of
@@ -68,6 +73,17 @@ from hybrid_env.control.base import (
     check_joint_state,
     default_torque_limit,
 )
+from hybrid_env.control.cartesian_kernel import (
+    DAMPING_INERTIA,
+    DAMPING_UNIT,
+    PROJECTOR_DYNAMIC,
+    PROJECTOR_KINEMATIC,
+    STATUS_DAMPING_FAILED,
+    STATUS_GAINS_SETTLED,
+    STATUS_PROJECTION_FAILED,
+    STATUS_QUAT_SETTLED,
+    cartesian_kernel,
+)
 from hybrid_env.control.cartesian_targets import CartesianTargets
 from hybrid_env.control.damping import (
     DAMPING_DESIGNS,
@@ -87,6 +103,8 @@ from hybrid_env.control.gains import CONTROLLER_DEFAULT_STIFFNESS
 
 NullspaceProjector = Literal["dynamic", "kinematic"]
 NULLSPACE_PROJECTORS: tuple[str, ...] = ("dynamic", "kinematic")
+Implementation = Literal["compiled", "numpy"]
+IMPLEMENTATIONS: tuple[str, ...] = ("compiled", "numpy")
 
 
 class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
@@ -122,10 +140,12 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
             > 0; ``inf`` (default) switches it off. Damping is never limited.
         torque_limit: torque saturation (N·m) per joint; default the model's ``effortLimit``
             (the MJCF motors' ctrlrange).
+        implementation: ``"compiled"`` (one numba kernel per cycle) or ``"numpy"`` (the
+            reference implementation); the torques agree to 1e-9 N·m.
 
     Raises:
         GainError: a gain or limit out of range or of the wrong shape.
-        OptionError: an unknown ``damping`` or ``nullspace_projector``.
+        OptionError: an unknown ``damping``, ``nullspace_projector`` or ``implementation``.
         ControllerModelError: an unsupported model or an unknown frame.
     """
 
@@ -144,6 +164,7 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         delta_tau_max: float | Sequence[float] | np.ndarray = 1.0,
         max_wrench: float | Sequence[float] | np.ndarray = math.inf,
         torque_limit: Sequence[float] | np.ndarray | None = None,
+        implementation: Implementation = "compiled",
     ) -> None:
         n = check_controlled_model(model)
         if not 0 <= frame_id < model.nframes:
@@ -188,6 +209,26 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         self._rotvec = np.empty(3)
         self._regularisation = REGULARISATION * np.eye(6)
         self._dynamic = self._damping == "inertia" or self._projector == "dynamic"
+        self._implementation = check_choice("implementation", implementation, IMPLEMENTATIONS)
+        if self._implementation == "compiled":
+            self._kernel = cartesian_kernel()
+            self._no_minv = np.zeros((n, n))
+            self._kernel_arrays = (
+                *self._gains.kernel_arrays,
+                *self._targets.kernel_arrays,
+                self._quat,
+                self._quat_target,
+                (self._outer, self._scale, self._unit_damping, self._ns_damping),
+                self._max_wrench,
+                self._limiter.kernel_arrays,
+                self._error,
+            )
+            self._kernel_codes = (
+                DAMPING_INERTIA if self._damping == "inertia" else DAMPING_UNIT,
+                PROJECTOR_DYNAMIC if self._projector == "dynamic" else PROJECTOR_KINEMATIC,
+                float(factors.reference),
+                REGULARISATION,
+            )
 
     @property
     def frame_id(self) -> int:
@@ -203,6 +244,11 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
     def nullspace_projector(self) -> str:
         """The nullspace projector, ``"dynamic"`` or ``"kinematic"``."""
         return self._projector
+
+    @property
+    def implementation(self) -> str:
+        """How the law is evaluated, ``"compiled"`` or ``"numpy"``."""
+        return self._implementation
 
     @property
     def max_wrench(self) -> np.ndarray:
@@ -265,10 +311,13 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
             The rate-limited, saturated joint torques (N·m), a new array.
 
         Raises:
-            ControlError: the state made the task-space inertia non-finite.
+            ControlError: the state made the task-space inertia non-finite, or the nullspace
+                projection's matrix not positive definite.
         """
         if not self._initialised:
             self.reset(q, qd)
+        if self._implementation == "compiled":
+            return self._compute_compiled(q, qd)
         if self._gains_moving:
             self._gains.step()
             if self._gains.converged():
@@ -330,3 +379,40 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         tau += jac.T @ force
         tau += ns
         return self._limiter(tau)
+
+    def _compute_compiled(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """:meth:`compute` with the law in the compiled kernel, after the model's calls."""
+        model, data, frame = self._model, self._data, self._frame
+        bias = pin.nonLinearEffects(model, data, q, qd)
+        minv = pin.computeMinverse(model, data, q) if self._dynamic else self._no_minv
+        pin.computeJointJacobians(model, data, q)
+        placement = pin.updateFramePlacement(model, data, frame)
+        jac = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        tau = np.empty(self._n)
+        status = self._kernel(
+            q,
+            qd,
+            bias,
+            minv,
+            jac,
+            placement.translation,
+            placement.rotation,
+            *self._kernel_arrays,
+            tau,
+            (self._gains_moving, self._quat_moving, self._limit_wrench, *self._kernel_codes),
+        )
+        if status & STATUS_GAINS_SETTLED:
+            self._gains_moving = False
+        if status & STATUS_QUAT_SETTLED:
+            self._quat_moving = False
+        if status & STATUS_DAMPING_FAILED:
+            raise ControlError(
+                f"the damping design failed: the task-space inertia is not finite at "
+                f"q = {q.tolist()}, qd = {qd.tolist()}"
+            )
+        if status & STATUS_PROJECTION_FAILED:
+            raise ControlError(
+                "the nullspace projection failed (its matrix is not positive definite) at "
+                f"q = {q.tolist()}"
+            )
+        return tau

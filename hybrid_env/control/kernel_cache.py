@@ -1,0 +1,167 @@
+"""Compiling the controllers' numba kernels once per machine, not once per process.
+
+A kernel is compiled ahead of its first use for one explicit signature and cached on disk
+(``numba``'s ``cache=True``), so a second process — a test worker, a ``SubprocVecEnv`` worker,
+a benchmark's episode pool — loads the machine code (a few hundredths of a second) instead of
+compiling it again (several seconds per kernel). Processes that start together wait for the
+first one's compilation behind a file lock in the cache directory, then load its result.
+
+Where the cache lives, first match wins:
+
+1. ``$HYBRID_ENV_KERNEL_CACHE`` (:data:`CACHE_ENV`): a directory (created if missing), or
+   ``off`` to compile in every process without caching. A directory that cannot be written
+   falls through to 2. with a :class:`KernelCacheWarning`.
+2. numba's own choice: ``$NUMBA_CACHE_DIR`` if set, else the ``__pycache__`` folder next to the
+   kernel's source file if writable, else the user-wide ``~/.cache/numba``. A read-only install
+   therefore caches in the user's home.
+3. Nowhere writable: the kernel is compiled without a cache (a :class:`KernelCacheWarning`
+   says so) and works as usual.
+
+The cache is keyed by the content of the kernel's source file, so an edited kernel is compiled
+again, and by the CPU, so a cache shared between machines holds one entry per CPU model.
+
+Kernels reach no C library through ``ctypes`` function pointers (numba cannot cache those,
+silently); the linear algebra they need is numba's own (``np.linalg`` inside ``njit``, bound
+to LAPACK through named symbols, which caches).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import tempfile
+import warnings
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numba
+from numba.core import caching
+
+CACHE_ENV = "HYBRID_ENV_KERNEL_CACHE"
+"""Environment variable naming the kernel cache directory, or ``off`` for no cache."""
+
+LOCK_NAME = "hybrid_env_kernels.lock"
+"""The lock file, in the cache directory, that serialises first compilations."""
+
+
+class KernelCacheWarning(UserWarning):
+    """The kernel cache directory could not be used; the message says which one and what
+    happens instead."""
+
+
+def _writable(path: Path) -> bool:
+    """Whether ``path`` exists or can be created, and a file can be written into it."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=path).close()
+    except OSError:
+        return False
+    return True
+
+
+def configured_cache_dir() -> Path | bool | None:
+    """The directory ``$HYBRID_ENV_KERNEL_CACHE`` names: a writable :class:`Path`, ``False`` for
+    ``off``, ``None`` when unset or not writable (numba's own locations are then used)."""
+    value = os.environ.get(CACHE_ENV, "").strip()
+    if not value:
+        return None
+    if value.lower() == "off":
+        return False
+    path = Path(value).expanduser().resolve()
+    if _writable(path):
+        return path
+    warnings.warn(
+        f"{CACHE_ENV}={value!r} is not a writable directory; the numba kernels are cached in "
+        "numba's default location instead (NUMBA_CACHE_DIR, the package's __pycache__ or "
+        "~/.cache/numba)",
+        KernelCacheWarning,
+        stacklevel=3,
+    )
+    return None
+
+
+class _ConfiguredLocator(caching.UserProvidedCacheLocator):
+    """numba cache locator for the kernels of this package when ``$HYBRID_ENV_KERNEL_CACHE``
+    names a writable directory; other functions and the unset variable fall through to
+    numba's own locators."""
+
+    _package = str(Path(__file__).resolve().parents[1])
+
+    def __init__(self, py_func: Callable[..., Any], py_file: str) -> None:
+        super().__init__(py_func, py_file)
+        directory = configured_cache_dir()
+        assert isinstance(directory, Path)
+        self._cache_path = str(directory / self.get_suitable_cache_subpath(py_file))
+
+    @classmethod
+    def from_function(cls, py_func: Callable[..., Any], py_file: str) -> _ConfiguredLocator | None:
+        """The locator for ``py_func`` defined in ``py_file``, or None if it does not apply."""
+        if not str(Path(py_file).resolve()).startswith(cls._package):
+            return None
+        if not isinstance(configured_cache_dir(), Path):
+            return None
+        self = cls(py_func, py_file)
+        try:
+            self.ensure_cache_path()
+        except OSError:
+            return None
+        return self
+
+
+if _ConfiguredLocator not in caching.CacheImpl._locator_classes:
+    caching.CacheImpl._locator_classes.insert(0, _ConfiguredLocator)
+
+
+@contextmanager
+def _compile_lock(directory: str) -> Iterator[None]:
+    """Hold an exclusive lock on the cache directory's lock file (no lock if it cannot be
+    opened, e.g. a directory shared read-only)."""
+    try:
+        handle = open(Path(directory) / LOCK_NAME, "a")  # noqa: SIM115  (held across the yield)
+    except OSError:
+        yield
+        return
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        yield
+    finally:
+        fcntl.flock(handle, fcntl.LOCK_UN)
+        handle.close()
+
+
+def compile_kernel(
+    py_func: Callable[..., Any], signature: str | numba.core.typing.templates.Signature
+) -> numba.core.registry.CPUDispatcher:
+    """Compile ``py_func`` in nopython mode for ``signature``, from the cache where it holds
+    the machine code, else compiling it and writing the cache (see the module documentation).
+
+    Args:
+        py_func: the kernel's Python source function.
+        signature: its one signature (numba's string or type form).
+
+    Returns:
+        The compiled dispatcher; ``dispatcher.stats`` counts its cache hits and misses.
+    """
+    use_cache = configured_cache_dir() is not False
+    dispatcher = None
+    if use_cache:
+        try:
+            dispatcher = numba.njit(cache=True)(py_func)
+        except RuntimeError as error:
+            warnings.warn(
+                f"no writable cache directory for the numba kernel {py_func.__name__!r} "
+                f"({error}); it is compiled in this process without a cache. Set {CACHE_ENV} "
+                "to a writable directory to cache it",
+                KernelCacheWarning,
+                stacklevel=2,
+            )
+    if dispatcher is None:
+        dispatcher = numba.njit(cache=False)(py_func)
+        dispatcher.compile(signature)
+    else:
+        with _compile_lock(dispatcher._cache.cache_path):
+            dispatcher.compile(signature)
+    dispatcher.disable_compile()
+    return dispatcher
