@@ -8,7 +8,10 @@ placement and Jacobian): the gain and target filters and the reference slerp
 designs (:mod:`hybrid_env.control.damping`), both nullspace projectors, and the torque-rate
 limit and saturation of :class:`~hybrid_env.control.filters.TorqueLimiter`. The formulas are
 those of :mod:`hybrid_env.control.impedance`; the quaternion functions reproduce MuJoCo's
-``mju_mat2Quat``, ``mju_mulQuat``, ``mju_quat2Vel``, ``mju_subQuat`` and ``mju_quatIntegrate``.
+``mju_mat2Quat``, ``mju_mulQuat``, ``mju_quat2Vel``, ``mju_subQuat`` and ``mju_quatIntegrate``;
+the 6 × 6 symmetric eigendecomposition (cyclic Jacobi, :func:`symmetric_eigen`) and the
+Cholesky solve replace LAPACK's ``dsyev`` and ``dposv``, so the kernel calls no library and its
+machine code caches (:mod:`hybrid_env.control.kernel_cache`).
 
 The kernel works in place on the controller's own arrays (filter values, derived gains, the
 limiter's last torque), so the controller's Python side sees every update. It returns a status
@@ -80,11 +83,12 @@ def _normalize4(quat: np.ndarray) -> None:
 
 @_jit
 def mul_quat(res: np.ndarray, qa: np.ndarray, qb: np.ndarray) -> None:
-    """``res = qa ⊗ qb`` (``mju_mulQuat``; ``res`` may alias an input)."""
-    w = qa[0] * qb[0] - qa[1] * qb[1] - qa[2] * qb[2] - qa[3] * qb[3]
-    x = qa[0] * qb[1] + qa[1] * qb[0] + qa[2] * qb[3] - qa[3] * qb[2]
-    y = qa[0] * qb[2] - qa[1] * qb[3] + qa[2] * qb[0] + qa[3] * qb[1]
-    z = qa[0] * qb[3] + qa[1] * qb[2] - qa[2] * qb[1] + qa[3] * qb[0]
+    """``res = qa ⊗ qb`` (``mju_mulQuat``, its order of additions; ``res`` may alias an
+    input)."""
+    w = (qa[0] * qb[0] - qa[1] * qb[1]) + (-qa[2] * qb[2] - qa[3] * qb[3])
+    x = (qa[0] * qb[1] + qa[1] * qb[0]) + (qa[2] * qb[3] - qa[3] * qb[2])
+    y = (qa[0] * qb[2] - qa[1] * qb[3]) + (qa[2] * qb[0] + qa[3] * qb[1])
+    z = (qa[0] * qb[3] + qa[1] * qb[2]) + (-qa[2] * qb[1] + qa[3] * qb[0])
     res[0] = w
     res[1] = x
     res[2] = y
@@ -94,9 +98,8 @@ def mul_quat(res: np.ndarray, qa: np.ndarray, qb: np.ndarray) -> None:
 @_jit
 def mat_to_quat(quat: np.ndarray, mat: np.ndarray) -> None:
     """The unit quaternion of the rotation matrix ``mat`` (3, 3) (``mju_mat2Quat``)."""
-    trace = mat[0, 0] + mat[1, 1] + mat[2, 2]
-    if trace > 0.0:
-        quat[0] = 0.5 * math.sqrt(1.0 + trace)
+    if mat[0, 0] + mat[1, 1] + mat[2, 2] > 0.0:
+        quat[0] = 0.5 * math.sqrt(1.0 + mat[0, 0] + mat[1, 1] + mat[2, 2])
         quat[1] = 0.25 * (mat[2, 1] - mat[1, 2]) / quat[0]
         quat[2] = 0.25 * (mat[0, 2] - mat[2, 0]) / quat[0]
         quat[3] = 0.25 * (mat[1, 0] - mat[0, 1]) / quat[0]
@@ -203,6 +206,60 @@ def _derived_gains(
         unit_damping[i] = 2.0 * gains[6 + i] * root_i
     for i in range(n):
         ns_damping[i] = 2.0 * gains[12 + n + i] * math.sqrt(gains[12 + i])
+
+
+@_jit
+def symmetric_eigen(matrix: np.ndarray, eigenvalues: np.ndarray, vectors: np.ndarray) -> None:
+    """Eigenvalues and orthonormal eigenvectors (columns of ``vectors``) of the symmetric
+    ``matrix`` by cyclic Jacobi rotations; ``matrix`` is overwritten (its diagonal ends as the
+    eigenvalues). An off-diagonal entry is dropped once it no longer changes either diagonal
+    entry it couples in floating point, so small eigenvalues keep their relative accuracy."""
+    m = matrix.shape[0]
+    vectors[:] = 0.0
+    for i in range(m):
+        vectors[i, i] = 1.0
+    for _ in range(64):
+        rotated = False
+        for p in range(m - 1):
+            for r in range(p + 1, m):
+                apr = matrix[p, r]
+                if apr == 0.0:
+                    continue
+                app = matrix[p, p]
+                arr = matrix[r, r]
+                negligible = 100.0 * abs(apr)
+                if abs(app) + negligible == abs(app) and abs(arr) + negligible == abs(arr):
+                    matrix[p, r] = 0.0
+                    matrix[r, p] = 0.0
+                    continue
+                rotated = True
+                theta = (arr - app) / (2.0 * apr)
+                t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    t = -t
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(m):
+                    akp = matrix[k, p]
+                    akr = matrix[k, r]
+                    matrix[k, p] = c * akp - s * akr
+                    matrix[k, r] = s * akp + c * akr
+                for k in range(m):
+                    apk = matrix[p, k]
+                    ark = matrix[r, k]
+                    matrix[p, k] = c * apk - s * ark
+                    matrix[r, k] = s * apk + c * ark
+                matrix[p, r] = 0.0
+                matrix[r, p] = 0.0
+                for k in range(m):
+                    vkp = vectors[k, p]
+                    vkr = vectors[k, r]
+                    vectors[k, p] = c * vkp - s * vkr
+                    vectors[k, r] = s * vkp + c * vkr
+        if not rotated:
+            break
+    for i in range(m):
+        eigenvalues[i] = matrix[i, i]
 
 
 @_jit
@@ -371,10 +428,12 @@ def cartesian_cycle(
             for j in range(6):
                 if not math.isfinite(inverse_inertia[i, j]):
                     return status | STATUS_DAMPING_FAILED
-                # the upper triangle, as LAPACK's dsyev reads it
+                # the upper triangle, as the reference's LAPACK dsyev reads it
                 a, b = (i, j) if i <= j else (j, i)
                 weighted[i, j] = inverse_inertia[a, b] * outer[a, b]
-        eigenvalues, vectors = np.linalg.eigh(weighted)
+        eigenvalues = np.empty(6)
+        vectors = np.empty((6, 6))
+        symmetric_eigen(weighted, eigenvalues, vectors)
         scaled = scale * velocity_error
         for m in range(6):
             modal = 0.0

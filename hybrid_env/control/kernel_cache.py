@@ -20,9 +20,11 @@ Where the cache lives, first match wins:
 The cache is keyed by the content of the kernel's source file, so an edited kernel is compiled
 again, and by the CPU, so a cache shared between machines holds one entry per CPU model.
 
-Kernels reach no C library through ``ctypes`` function pointers (numba cannot cache those,
-silently); the linear algebra they need is numba's own (``np.linalg`` inside ``njit``, bound
-to LAPACK through named symbols, which caches).
+Kernels must reach no C library through ``ctypes`` function-pointer globals: numba then
+silently writes no cache. The controllers' kernels call no library at all (their 6 × 6 linear
+algebra is written out in :mod:`hybrid_env.control.cartesian_kernel`); a kernel that needs one
+must bind it by symbol name (``llvmlite.binding.add_symbol`` and
+``numba.types.ExternalFunction``), which caches.
 """
 
 from __future__ import annotations
