@@ -2,11 +2,16 @@
 
 For both robots, in one run so the figures compare side by side:
 
+- the Cartesian impedance controller's cost per call (µs), the compiled kernel
+  (``implementation="compiled"``, the default) and the numpy reference implementation,
+  interleaved, next to one ``mj_step`` of the full work cell (goal: the compiled controller at
+  most 0.6 of it);
 - raw ``mujoco.mj_step`` steps per second of the full scene (robot, gripper, feeder, assembly
   site, three blocks), the arm holding its home configuration under constant torques;
 - physics steps per second inside ``IiwaBlockAssembly-v0``'s ``step`` (the impedance controller
   at every 1 ms step, random actions) and raw ``mj_step`` on that env's own ``MjModel`` and
-  ``MjData`` right after, with their ratio (goal: at least 0.5);
+  ``MjData`` right after, with their ratio (goal: at least 0.5), with either controller
+  implementation (``controller_implementation``), alternating;
 - env steps per second at 20 Hz (robosuite publishes 20-100 env steps per second for its
   MuJoCo envs at 20 Hz control);
 - for the iiwa 14, env steps per second with ``observation_mode="rgbd"`` (an 84 × 84 colour
@@ -26,8 +31,10 @@ import time
 import mujoco
 import numpy as np
 
+from hybrid_env.control import CartesianImpedanceController
+from hybrid_env.control.impedance import IMPLEMENTATIONS
 from hybrid_env.robot import ROBOT_NAMES
-from hybrid_env.scene import build_scene
+from hybrid_env.scene import HOME_Q, build_scene
 from skills.cli import make_parser, run_main, write_output
 from skills.file_arguments import output_file
 
@@ -58,40 +65,99 @@ def raw_step_rate(robot: str, steps: int, repeats: int) -> dict[str, float]:
     }
 
 
-def env_rates(robot: str, env_steps: int, repeats: int) -> dict[str, float]:
-    """Env steps per second, physics steps per second inside ``step``, and raw ``mj_step`` on
-    the env's own model in the same process, alternating, medians over ``repeats``."""
+def controller_cost(robot: str, calls: int, repeats: int) -> dict[str, float]:
+    """Microseconds per ``CartesianImpedanceController.compute`` of each implementation and
+    per ``mj_step`` of ``robot``'s full work cell (three blocks), interleaved, medians over
+    ``repeats`` of ``calls`` calls each. The controller sees joint states scattered ±0.05 rad
+    and ±0.2 rad/s about the home configuration, and a new reference pose every 50 calls (the
+    reference filter and slerp at work)."""
+    scene = build_scene(robot=robot, n_blocks=3)
+    rng = np.random.default_rng(0)
+    states = [
+        (HOME_Q + rng.uniform(-0.05, 0.05, 7), rng.uniform(-0.2, 0.2, 7)) for _ in range(calls)
+    ]
+    controllers = {
+        name: CartesianImpedanceController(
+            scene.robot.model, scene.robot.tcp_frame, implementation=name
+        )
+        for name in IMPLEMENTATIONS
+    }
+    data = mujoco.MjData(scene.model)
+    scene.reset(data)
+    mujoco.mj_forward(scene.model, data)
+    data.ctrl[scene.arm_actuators] = data.qfrc_bias[scene.arm_dof]
+    costs: dict[str, list[float]] = {name: [] for name in (*IMPLEMENTATIONS, "mj_step")}
+    for _ in range(repeats):
+        for name, controller in controllers.items():
+            controller.reset(HOME_Q)
+            position, quat = controller.current("position"), controller.current("quaternion")
+            start = time.perf_counter()
+            for k, (q, qd) in enumerate(states):
+                if k % 50 == 0:
+                    controller.set_reference(position + 0.001 * (k % 7), quat)
+                controller.compute(q, qd)
+            costs[name].append((time.perf_counter() - start) / calls * 1e6)
+        start = time.perf_counter()
+        for _ in range(calls):
+            mujoco.mj_step(scene.model, data)
+        costs["mj_step"].append((time.perf_counter() - start) / calls * 1e6)
+    median = {name: float(np.median(values)) for name, values in costs.items()}
+    return {
+        "numpy_us": median["numpy"],
+        "compiled_us": median["compiled"],
+        "mj_step_full_cell_us": median["mj_step"],
+        "compiled_over_mj_step": median["compiled"] / median["mj_step"],
+        "numpy_over_mj_step": median["numpy"] / median["mj_step"],
+        "speedup": median["numpy"] / median["compiled"],
+    }
+
+
+def env_rates(robot: str, env_steps: int, repeats: int) -> dict[str, dict[str, float]]:
+    """Per controller implementation: env steps per second, physics steps per second inside
+    ``step``, and raw ``mj_step`` on that env's own model in the same process; the envs and
+    implementations alternate, medians over ``repeats``."""
     import gymnasium as gym
 
     import hybrid_env  # noqa: F401  (registers the env ids)
 
-    env = gym.make("hybrid_env/IiwaBlockAssembly-v0", robot=robot).unwrapped
-    env.reset(seed=0)
-    env.action_space.seed(0)
-    actions = [env.action_space.sample() * 0.3 for _ in range(env_steps)]
-    env_rate, raw_rate = [], []
-    for _ in range(repeats):
-        env.reset(seed=0)
-        start = time.perf_counter()
-        for action in actions:
-            env.step(action)
-        env_rate.append(env_steps / (time.perf_counter() - start))
-        steps = env_steps * env.n_substeps
-        start = time.perf_counter()
-        for _ in range(steps):
-            mujoco.mj_step(env.model, env.data)
-        raw_rate.append(steps / (time.perf_counter() - start))
-    env.close()
-    env_median = float(np.median(env_rate))
-    physics = env_median * env.n_substeps
-    raw = float(np.median(raw_rate))
-    return {
-        "env_steps_per_second": env_median,
-        "physics_steps_per_second_in_env": physics,
-        "raw_mj_step_per_second_same_model": raw,
-        "ratio_env_physics_to_raw": physics / raw,
-        "control_freq_hz": env.control_freq,
+    envs = {
+        name: gym.make(
+            "hybrid_env/IiwaBlockAssembly-v0", robot=robot, controller_implementation=name
+        ).unwrapped
+        for name in IMPLEMENTATIONS
     }
+    first = envs[IMPLEMENTATIONS[0]]
+    first.reset(seed=0)
+    first.action_space.seed(0)
+    actions = [first.action_space.sample() * 0.3 for _ in range(env_steps)]
+    env_rate: dict[str, list[float]] = {name: [] for name in envs}
+    raw_rate: dict[str, list[float]] = {name: [] for name in envs}
+    for _ in range(repeats):
+        for name, env in envs.items():
+            env.reset(seed=0)
+            start = time.perf_counter()
+            for action in actions:
+                env.step(action)
+            env_rate[name].append(env_steps / (time.perf_counter() - start))
+            steps = env_steps * env.n_substeps
+            start = time.perf_counter()
+            for _ in range(steps):
+                mujoco.mj_step(env.model, env.data)
+            raw_rate[name].append(steps / (time.perf_counter() - start))
+    rows = {}
+    for name, env in envs.items():
+        env.close()
+        env_median = float(np.median(env_rate[name]))
+        physics = env_median * env.n_substeps
+        raw = float(np.median(raw_rate[name]))
+        rows[name] = {
+            "env_steps_per_second": env_median,
+            "physics_steps_per_second_in_env": physics,
+            "raw_mj_step_per_second_same_model": raw,
+            "ratio_env_physics_to_raw": physics / raw,
+            "control_freq_hz": env.control_freq,
+        }
+    return rows
 
 
 def observation_mode_rates(robot: str, env_steps: int, repeats: int) -> dict[str, float]:
@@ -130,6 +196,8 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     args = parser.parse_args(argv)
     steps, repeats = (2000, 3) if args.quick else (10000, 5)
     results = {name: raw_step_rate(name, steps, repeats) for name in ROBOT_NAMES}
+    calls = 1000 if args.quick else 5000
+    controllers = {name: controller_cost(name, calls, repeats) for name in ROBOT_NAMES}
     env_steps = 40 if args.quick else 200
     envs = {name: env_rates(name, env_steps, repeats) for name in ROBOT_NAMES}
     rgbd = observation_mode_rates(RGBD_ROBOT, env_steps, repeats)
@@ -140,6 +208,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
         "steps": steps,
         "repeats": repeats,
         "raw_mj_step": results,
+        "controller": controllers,
         "env": envs,
         "observation_modes": {RGBD_ROBOT: rgbd},
     }
@@ -150,15 +219,31 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
             f"{row['steps_per_second_max']:10.0f} {row['realtime_factor']:11.1f}"
         )
     print()
-    header = ("robot", "env steps/s", "physics/s in env", "raw mj_step/s", "ratio")
-    print(f"{header[0]:8s} {header[1]:>12s} {header[2]:>17s} {header[3]:>14s} {header[4]:>6s}")
-    for name, row in envs.items():
+    header = ("robot", "numpy µs", "compiled µs", "mj_step µs", "compiled/mj_step", "speed-up")
+    print(
+        f"{header[0]:8s} {header[1]:>9s} {header[2]:>12s} {header[3]:>11s} {header[4]:>17s} "
+        f"{header[5]:>9s}"
+    )
+    for name, row in controllers.items():
         print(
-            f"{name:8s} {row['env_steps_per_second']:12.0f} "
-            f"{row['physics_steps_per_second_in_env']:17.0f} "
-            f"{row['raw_mj_step_per_second_same_model']:14.0f} "
-            f"{row['ratio_env_physics_to_raw']:6.2f}"
+            f"{name:8s} {row['numpy_us']:9.1f} {row['compiled_us']:12.1f} "
+            f"{row['mj_step_full_cell_us']:11.1f} {row['compiled_over_mj_step']:17.2f} "
+            f"{row['speedup']:9.2f}"
         )
+    print()
+    header = ("robot", "controller", "env steps/s", "physics/s in env", "raw mj_step/s", "ratio")
+    print(
+        f"{header[0]:8s} {header[1]:>10s} {header[2]:>12s} {header[3]:>17s} {header[4]:>14s} "
+        f"{header[5]:>6s}"
+    )
+    for name, rows in envs.items():
+        for implementation, row in rows.items():
+            print(
+                f"{name:8s} {implementation:>10s} {row['env_steps_per_second']:12.0f} "
+                f"{row['physics_steps_per_second_in_env']:17.0f} "
+                f"{row['raw_mj_step_per_second_same_model']:14.0f} "
+                f"{row['ratio_env_physics_to_raw']:6.2f}"
+            )
     print(
         f"\n{RGBD_ROBOT} env steps/s: state {rgbd['state_steps_per_second']:.1f}, rgbd "
         f"{rgbd['rgbd_steps_per_second']:.1f} (ratio {rgbd['ratio']:.2f})"

@@ -135,10 +135,14 @@ class IiwaBlockAssemblyEnv(
     ("default" | "collaborative" | "off" | the path of a safety configuration YAML),
     ``reference_guard`` (a :class:`~hybrid_env.control.guard.GuardLimits` or its fields),
     ``obstacle`` (a :class:`~hybrid_env.scene.person.PersonObstacle` in the cell, or None),
-    ``observation_mode`` ("state" | "rgbd"), ``image_size`` ((height, width) pixels).
+    ``observation_mode`` ("state" | "rgbd"), ``image_size`` ((height, width) pixels),
+    ``controller_implementation`` ("compiled": the impedance law in one cached numba kernel
+    per physics step, the default; "numpy": the reference implementation, same torques to
+    1e-9 N·m, several times slower).
 
     ## Version history
-    * v0: initial version; ``robot_model``, ``observation_mode``, ``image_size`` added in v0.
+    * v0: initial version; ``robot_model``, ``observation_mode``, ``image_size``,
+      ``controller_implementation`` added in v0.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 20}
@@ -170,6 +174,7 @@ class IiwaBlockAssemblyEnv(
         obstacle: PersonObstacle | None = None,
         observation_mode: str = "state",
         image_size: tuple[int, int] = IMAGE_SIZE,
+        controller_implementation: str = "compiled",
     ) -> None:
         check_choices(reward_type, impedance_mode, render_mode, camera, width, height)
         self.robot_model = check_robot_model(robot_model)
@@ -188,7 +193,14 @@ class IiwaBlockAssemblyEnv(
         self.reward_type = reward_type
         self.impedance_mode = impedance_mode
         self.stiffness = np.asarray(stiffness, dtype=float)
-        stack = control_stack(self.scene, self.stiffness, reference_guard, self.robot_model, safety)
+        stack = control_stack(
+            self.scene,
+            self.stiffness,
+            reference_guard,
+            self.robot_model,
+            safety,
+            controller_implementation,
+        )
         self.guard, self.controller, self.loop = stack.guard, stack.controller, stack.loop
         self.safety = stack.safety
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)

@@ -16,7 +16,8 @@ import numpy as np
 
 from hybrid_env.control import CartesianImpedanceController, ControlLoop, FilterFactors
 from hybrid_env.control.guard import GuardLimits, ReferenceGuard
-from hybrid_env.envs.arguments import safety_config
+from hybrid_env.control.impedance import IMPLEMENTATIONS
+from hybrid_env.envs.arguments import EnvSpecError, safety_config
 from hybrid_env.envs.reference import guard_limits
 from hybrid_env.robot_model import RobotModel, control_loop
 from hybrid_env.safety import SafetyController
@@ -44,6 +45,7 @@ def control_stack(
     reference_guard: GuardLimits | dict[str, Any] | None,
     robot_model: RobotModel,
     safety: str | Path,
+    implementation: str = "compiled",
 ) -> ControlStack:
     """Build the control stack of a low-level env.
 
@@ -53,10 +55,18 @@ def control_stack(
         reference_guard: the env argument ``reference_guard`` (limits, their fields or None).
         robot_model: the simulated robot (ideal or realistic).
         safety: the env argument ``safety`` (a profile name, ``"off"`` or a YAML path).
+        implementation: the env argument ``controller_implementation``: ``"compiled"`` (the
+            control law in one numba kernel per physics step) or ``"numpy"`` (the reference
+            implementation; same torques to 1e-9 N·m).
 
     Raises:
-        EnvSpecError: invalid guard limits or safety configuration.
+        EnvSpecError: invalid guard limits, safety configuration or implementation.
     """
+    if implementation not in IMPLEMENTATIONS:
+        raise EnvSpecError(
+            f"unknown controller_implementation {implementation!r}; accepted: "
+            f"{', '.join(IMPLEMENTATIONS)}"
+        )
     guard = ReferenceGuard(guard_limits(reference_guard))
     controller = CartesianImpedanceController(
         scene.robot.model,
@@ -64,6 +74,7 @@ def control_stack(
         stiffness=stiffness,
         filters=FilterFactors(nullspace=NULLSPACE_FILTER),
         max_wrench=guard.limits.max_wrench,
+        implementation=implementation,  # type: ignore[arg-type]  (checked above)
     )
     loop = control_loop(scene, controller, robot_model)
     return ControlStack(
