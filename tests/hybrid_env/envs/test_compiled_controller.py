@@ -1,0 +1,90 @@
+"""The low-level env with the compiled impedance controller (the default) against the numpy
+reference implementation: seeded episodes give the same observations, rewards and infos to
+1e-9 (random actions in both impedance modes, and a scripted pick with contacts)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hybrid_env  # noqa: F401  (registers the env ids)
+from hybrid_env.envs.arguments import EnvSpecError
+from hybrid_env.envs.oracle import ScriptedOracle
+
+ENV_ID = "hybrid_env/IiwaBlockAssembly-v0"
+TOLERANCE = 1e-9
+
+
+def assert_same(reference: Any, compiled: Any, where: str) -> None:
+    """Numbers and arrays within :data:`TOLERANCE` (absolute, or relative above 1), the rest
+    equal, recursively through dicts."""
+    if isinstance(reference, dict):
+        assert reference.keys() == compiled.keys(), where
+        for key in reference:
+            assert_same(reference[key], compiled[key], f"{where}[{key!r}]")
+    elif isinstance(reference, tuple | list):
+        assert len(reference) == len(compiled), where
+        for k, (ref, got) in enumerate(zip(reference, compiled, strict=True)):
+            assert_same(ref, got, f"{where}[{k}]")
+    elif isinstance(reference, np.ndarray | float | np.floating) and np.issubdtype(
+        np.asarray(reference).dtype, np.floating
+    ):
+        ref, got = np.asarray(reference, dtype=float), np.asarray(compiled, dtype=float)
+        gap = np.abs(ref - got) / np.maximum(1.0, np.abs(ref))
+        assert gap.max(initial=0.0) <= TOLERANCE, f"{where}: gap {gap.max():.3g}"
+    else:
+        assert np.array_equal(reference, compiled), where
+
+
+def run_pair(steps: int, policy: str, **kwargs: Any) -> tuple[int, int]:
+    """Step a numpy-controller env and a compiled-controller env side by side; returns the
+    number of steps compared and how many of them had the robot touching the block."""
+    envs = [
+        gym.make(ENV_ID, controller_implementation=name, **kwargs).unwrapped
+        for name in ("numpy", "compiled")
+    ]
+    assert envs[0].controller.implementation == "numpy"
+    assert envs[1].controller.implementation == "compiled"
+    resets = [env.reset(seed=5) for env in envs]
+    assert_same(resets[0], resets[1], "reset")
+    envs[0].action_space.seed(9)
+    oracle = ScriptedOracle(envs[0]) if policy == "oracle" else None
+    compared = touching = 0
+    for step in range(steps):
+        action = oracle.act() if oracle is not None else envs[0].action_space.sample() * 0.5
+        results = [env.step(action) for env in envs]
+        assert_same(
+            {"obs": results[0][0], "reward": results[0][1], "info": results[0][4]},
+            {"obs": results[1][0], "reward": results[1][1], "info": results[1][4]},
+            f"step {step}",
+        )
+        assert results[0][2:4] == results[1][2:4], f"step {step}"
+        compared += 1
+        touching += results[0][4]["peak_force_block"] > 0.0
+        if results[0][2] or results[0][3]:
+            break
+    for env in envs:
+        env.close()
+    return compared, touching
+
+
+@pytest.mark.parametrize("impedance_mode", ["fixed", "variable"])
+def test_random_actions_same_episode_as_numpy_controller(impedance_mode: str) -> None:
+    assert run_pair(20, "random", impedance_mode=impedance_mode)[0] == 20
+
+
+@pytest.mark.slow
+def test_scripted_pick_with_contacts_same_episode_as_numpy_controller() -> None:
+    """The oracle reaches the block and grasps it: robot-block contacts in many of the steps
+    (the safety controller is off, as in the oracle's own test)."""
+    compared, touching = run_pair(240, "oracle", block_seed=1, safety="off")
+    assert compared == 240
+    assert touching >= 40, touching
+
+
+def test_unknown_controller_implementation_is_refused() -> None:
+    with pytest.raises(EnvSpecError, match=r"controller_implementation 'cython'.*compiled"):
+        gym.make(ENV_ID, controller_implementation="cython")
