@@ -11,14 +11,18 @@ Where the cache lives, first match wins:
 1. ``$HYBRID_ENV_KERNEL_CACHE`` (:data:`CACHE_ENV`): a directory (created if missing), or
    ``off`` to compile in every process without caching. A directory that cannot be written
    falls through to 2. with a :class:`KernelCacheWarning`.
-2. numba's own choice: ``$NUMBA_CACHE_DIR`` if set, else the ``__pycache__`` folder next to the
-   kernel's source file if writable, else the user-wide ``~/.cache/numba``. A read-only install
-   therefore caches in the user's home.
-3. Nowhere writable: the kernel is compiled without a cache (a :class:`KernelCacheWarning`
+2. The user's cache, ``$XDG_CACHE_HOME/hybrid_env/kernels`` (default
+   ``~/.cache/hybrid_env/kernels``, :func:`default_cache_dir`), if writable.
+3. numba's own choice: ``$NUMBA_CACHE_DIR`` if set, else the ``__pycache__`` folder next to the
+   kernel's source file if writable, else ``~/.cache/numba``.
+4. Nowhere writable: the kernel is compiled without a cache (a :class:`KernelCacheWarning`
    says so) and works as usual.
 
-The cache is keyed by the content of the kernel's source file, so an edited kernel is compiled
-again, and by the CPU, so a cache shared between machines holds one entry per CPU model.
+A read-only install therefore caches in the user's home. In 1. and 2. a kernel's entry lives in
+a folder named by its source file's name and content hash, not its path: every checkout, fresh
+clone and installed wheel of the same source shares one compilation, and different versions of
+the source keep separate entries. numba keys each entry by the CPU as well, so a directory
+shared between machines holds one entry per CPU model.
 
 Kernels must reach no C library through ``ctypes`` function-pointer globals: numba then
 silently writes no cache. The controllers' kernels call no library at all (their 6 × 6 linear
@@ -63,31 +67,38 @@ def _writable(path: Path) -> bool:
     return True
 
 
+def default_cache_dir() -> Path:
+    """The user's kernel cache: ``$XDG_CACHE_HOME/hybrid_env/kernels``, by default
+    ``~/.cache/hybrid_env/kernels``."""
+    base = os.environ.get("XDG_CACHE_HOME", "").strip() or Path.home() / ".cache"
+    return Path(base).expanduser().resolve() / "hybrid_env" / "kernels"
+
+
 def configured_cache_dir() -> Path | bool | None:
-    """The directory ``$HYBRID_ENV_KERNEL_CACHE`` names: a writable :class:`Path`, ``False`` for
-    ``off``, ``None`` when unset or not writable (numba's own locations are then used)."""
+    """Where this package's kernels are cached: a writable :class:`Path`
+    (``$HYBRID_ENV_KERNEL_CACHE`` or :func:`default_cache_dir`), ``False`` for ``off``, ``None``
+    when neither is writable (numba's own locations are then tried)."""
     value = os.environ.get(CACHE_ENV, "").strip()
-    if not value:
-        return None
     if value.lower() == "off":
         return False
-    path = Path(value).expanduser().resolve()
-    if _writable(path):
-        return path
-    warnings.warn(
-        f"{CACHE_ENV}={value!r} is not a writable directory; the numba kernels are cached in "
-        "numba's default location instead (NUMBA_CACHE_DIR, the package's __pycache__ or "
-        "~/.cache/numba)",
-        KernelCacheWarning,
-        stacklevel=3,
-    )
-    return None
+    if value:
+        path = Path(value).expanduser().resolve()
+        if _writable(path):
+            return path
+        warnings.warn(
+            f"{CACHE_ENV}={value!r} is not a writable directory; the numba kernels are cached "
+            f"in the default location instead ({default_cache_dir()}, else numba's own)",
+            KernelCacheWarning,
+            stacklevel=3,
+        )
+    path = default_cache_dir()
+    return path if _writable(path) else None
 
 
 class _ConfiguredLocator(caching.UserProvidedCacheLocator):
-    """numba cache locator for the kernels of this package when ``$HYBRID_ENV_KERNEL_CACHE``
-    names a writable directory; other functions and the unset variable fall through to
-    numba's own locators."""
+    """numba cache locator for the kernels of this package in :func:`configured_cache_dir`,
+    in a folder named by the source file's name and content hash; other functions, and this
+    package's when that directory is not writable, fall through to numba's own locators."""
 
     _package = str(Path(__file__).resolve().parents[1])
 
@@ -95,7 +106,8 @@ class _ConfiguredLocator(caching.UserProvidedCacheLocator):
         super().__init__(py_func, py_file)
         directory = configured_cache_dir()
         assert isinstance(directory, Path)
-        self._cache_path = str(directory / self.get_suitable_cache_subpath(py_file))
+        digest = self.get_source_stamp().hex()[:16]
+        self._cache_path = str(directory / f"{Path(py_file).stem}-{digest}")
 
     @classmethod
     def from_function(cls, py_func: Callable[..., Any], py_file: str) -> _ConfiguredLocator | None:

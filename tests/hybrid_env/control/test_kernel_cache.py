@@ -4,6 +4,7 @@ with a warning) where no directory is writable."""
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import json
 import os
@@ -22,6 +23,7 @@ from hybrid_env.control.kernel_cache import (
     KernelCacheWarning,
     compile_kernel,
     configured_cache_dir,
+    default_cache_dir,
 )
 
 REPO = Path(__file__).resolve().parents[3]
@@ -55,11 +57,23 @@ def test_a_second_process_loads_the_kernel_from_the_cache() -> None:
 def test_configured_directory_holds_the_cache(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """The entry's folder is named by the source's content, not its path, so every checkout
+    and installed copy of the same source shares it."""
     monkeypatch.setenv(CACHE_ENV, str(tmp_path / "kernels"))
     assert configured_cache_dir() == (tmp_path / "kernels").resolve()
     cache = caching.FunctionCache(cartesian_kernel.cartesian_cycle)
-    assert Path(cache.cache_path).parent == (tmp_path / "kernels").resolve()
+    digest = hashlib.sha256(Path(cartesian_kernel.__file__).read_bytes()).hexdigest()[:16]
+    assert Path(cache.cache_path) == (tmp_path / "kernels").resolve() / f"cartesian_kernel-{digest}"
     assert Path(cache.cache_path).is_dir()
+
+
+def test_default_directory_is_the_users_cache(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv(CACHE_ENV, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert default_cache_dir() == tmp_path.resolve() / "hybrid_env" / "kernels"
+    assert configured_cache_dir() == default_cache_dir()
 
 
 def test_unwritable_configured_directory_falls_back_with_a_warning(
@@ -68,11 +82,12 @@ def test_unwritable_configured_directory_falls_back_with_a_warning(
     blocker = tmp_path / "a_file"
     blocker.write_text("not a directory\n")
     monkeypatch.setenv(CACHE_ENV, str(blocker / "kernels"))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "home_cache"))
     with pytest.warns(KernelCacheWarning, match=r"is not a writable directory.*default location"):
-        assert configured_cache_dir() is None
+        assert configured_cache_dir() == default_cache_dir()
     with pytest.warns(KernelCacheWarning):
         cache = caching.FunctionCache(cartesian_kernel.cartesian_cycle)
-    assert not Path(cache.cache_path).is_relative_to(blocker)
+    assert Path(cache.cache_path).is_relative_to(tmp_path / "home_cache")
 
 
 def test_off_compiles_without_a_cache(monkeypatch: pytest.MonkeyPatch) -> None:
