@@ -56,8 +56,9 @@ def control_stack(
         robot_model: the simulated robot (ideal or realistic).
         safety: the env argument ``safety`` (a profile name, ``"off"`` or a YAML path).
         implementation: the env argument ``controller_implementation``: ``"compiled"`` (the
-            control law in one numba kernel per physics step) or ``"numpy"`` (the reference
-            implementation; same torques to 1e-9 N·m).
+            control law and the safety controller's monitoring each in one numba kernel per
+            physics step) or ``"numpy"`` (the reference implementations; same torques to
+            1e-9 N·m).
 
     Raises:
         EnvSpecError: invalid guard limits, safety configuration or implementation.
@@ -78,5 +79,8 @@ def control_stack(
     )
     loop = control_loop(scene, controller, robot_model)
     return ControlStack(
-        guard, controller, loop, SafetyController(scene, loop, safety_config(safety))
+        guard,
+        controller,
+        loop,
+        SafetyController(scene, loop, safety_config(safety), implementation),
     )

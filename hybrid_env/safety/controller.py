@@ -9,7 +9,9 @@ torques replace them, and the robot stays stopped until the episode resets
 (:meth:`SafetyController.reset`) or the stop is acknowledged (:meth:`SafetyController.acknowledge`).
 
 The env calls :meth:`SafetyController.command` with the motion controller's torques before every
-physics step and :meth:`SafetyController.observe` after it.
+physics step and :meth:`SafetyController.observe` after it. With ``implementation="compiled"``
+(the default) the observer's update and the monitors run in one numba kernel per step after the
+model's calls (:mod:`hybrid_env.safety.kernel`); ``"numpy"`` is the reference implementation.
 """
 
 from __future__ import annotations
@@ -21,7 +23,10 @@ import mujoco
 import numpy as np
 
 from hybrid_env.control import ControlLoop
+from hybrid_env.control.errors import check_choice
+from hybrid_env.control.impedance import IMPLEMENTATIONS
 from hybrid_env.safety.config import SafetyFile
+from hybrid_env.safety.kernel import safety_kernel
 from hybrid_env.safety.monitors import Monitors
 from hybrid_env.safety.observer import MomentumObserver
 from hybrid_env.safety.stops import Braking, SafetyStop
@@ -45,12 +50,22 @@ class SafetyController:
         loop: the control loop, whose joint state readings the safety controller shares.
         config: the safety configuration; ``None`` switches the safety controller off (it then
             passes every torque on and estimates nothing).
+        implementation: ``"compiled"`` (one numba kernel per step) or ``"numpy"``.
+
+    Raises:
+        OptionError: another ``implementation``.
 
     Attributes:
         profile: the configuration's profile name (``"off"`` without one).
     """
 
-    def __init__(self, scene: Scene, loop: ControlLoop, config: SafetyFile | None) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        loop: ControlLoop,
+        config: SafetyFile | None,
+        implementation: str = "compiled",
+    ) -> None:
         robot = scene.robot
         dt = scene.model.opt.timestep
         self._loop = loop
@@ -66,6 +81,14 @@ class SafetyController:
         self._applied = np.zeros(len(self._ctrl))
         self._commanded = np.zeros(len(self._ctrl))
         self._stop: dict[str, Any] = {}
+        self._implementation = check_choice("implementation", implementation, IMPLEMENTATIONS)
+        if self._watch is not None and self._implementation == "compiled":
+            observer, monitors = self._watch.observer, self._watch.monitors
+            observer_arrays, jacobian, mass = observer.kernel_arrays
+            monitor_arrays, at_torque = monitors.kernel_arrays
+            self._kernel = safety_kernel()
+            self._kernel_arrays = (observer_arrays, jacobian, mass, monitor_arrays, at_torque)
+            self._kernel_scalars = (observer.gain, dt, *monitors.kernel_scalars)
 
     @property
     def estimate(self) -> MomentumObserver | None:
@@ -120,10 +143,27 @@ class SafetyController:
         if watch is None:
             return
         q, qd = self._loop.state(data)
-        watch.observer.update(q, qd, self._applied)
-        if self._stop:
-            return
-        stop = watch.monitors.check(q, qd, self._commanded, watch.observer, float(data.time))
+        if self._implementation == "compiled":
+            code, joint, value, limit = self._kernel(
+                q,
+                qd,
+                self._applied,
+                self._commanded,
+                *watch.observer.model_terms(q, qd),
+                *self._kernel_arrays,
+                self._kernel_scalars,
+                not self._stop,
+            )
+            if self._stop:
+                return
+            stop = watch.monitors.stop_from_kernel(
+                code, joint, value, limit, watch.observer, float(data.time)
+            )
+        else:
+            watch.observer.update(q, qd, self._applied)
+            if self._stop:
+                return
+            stop = watch.monitors.check(q, qd, self._commanded, watch.observer, float(data.time))
         if stop is not None:
             self._stop.update(asdict(stop))
             watch.braking.start(stop.reaction, q, qd, self._applied)

@@ -24,6 +24,7 @@ import numpy as np
 
 from hybrid_env.robot import ARM_JOINTS, JointLimits
 from hybrid_env.safety.config import SafetyFile
+from hybrid_env.safety.kernel import MONITOR_NAMES
 from hybrid_env.safety.observer import MomentumObserver
 from hybrid_env.safety.stops import SafetyStop
 
@@ -58,6 +59,46 @@ class Monitors:
         self._force = config.collision.tcp_force
         self._qd_last = np.zeros(len(limits.lower))
         self._at_torque = np.zeros(len(limits.lower))
+
+    @property
+    def kernel_arrays(self) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+        """The monitors' own arrays (not copies) for :func:`hybrid_env.safety.kernel.
+        safety_cycle`: (lower and upper range limits, speed limits, torque limits,
+        external-torque thresholds, last velocities) and the times at the torque limit."""
+        return (
+            (self._lower, self._upper, self._speed, self._torque, self._external, self._qd_last),
+            self._at_torque,
+        )
+
+    @property
+    def kernel_scalars(self) -> tuple[float, float, float, float]:
+        """The STOP 1 deceleration (rad/s²), the velocity lookahead (s), the TCP speed limit
+        (m/s) and the torque duration (s)."""
+        return self._deceleration, self._lookahead, self._tcp_speed, self._torque_duration
+
+    def stop_from_kernel(
+        self,
+        code: int,
+        joint: int,
+        value: float,
+        limit: float,
+        estimate: MomentumObserver,
+        time: float,
+    ) -> SafetyStop | None:
+        """The stop of a :func:`~hybrid_env.safety.kernel.safety_cycle` result (code 0: none;
+        then the TCP-force collision check of :meth:`check`, where configured)."""
+        if code:
+            monitor, unit = MONITOR_NAMES[code]
+            return self._stop(monitor, joint, value, limit, unit, time)
+        return self._force_stop(estimate, time)
+
+    def _force_stop(self, estimate: MomentumObserver, time: float) -> SafetyStop | None:
+        """The collision stop of the TCP force estimate at its threshold, or None."""
+        if self._force is not None:
+            force = float(np.linalg.norm(estimate.wrench[:3]))
+            if force >= self._force:
+                return self._stop("collision", -1, force, self._force, "N", time)
+        return None
 
     def reset(self, qd: np.ndarray) -> None:
         """Start a new episode at the joint velocities ``qd`` (rad/s)."""
@@ -97,7 +138,7 @@ class Monitors:
         tcp = math.sqrt(velocity @ velocity)
         if tcp >= self._tcp_speed:
             return self._stop("cartesian_velocity", -1, tcp, self._tcp_speed, "m/s", time)
-        self._at_torque = np.where(np.abs(tau) >= self._torque, self._at_torque + self._dt, 0.0)
+        self._at_torque[:] = np.where(np.abs(tau) >= self._torque, self._at_torque + self._dt, 0.0)
         if self._at_torque.max() >= self._torque_duration:
             i = int(np.argmax(self._at_torque))
             return self._stop("axis_torque", i, abs(tau[i]), self._torque[i], "N·m", time)
@@ -105,11 +146,7 @@ class Monitors:
         if (external >= self._external).any():
             i = int(np.argmax(external / self._external))
             return self._stop("collision", i, external[i], self._external[i], "N·m", time)
-        if self._force is not None:
-            force = float(np.linalg.norm(estimate.wrench[:3]))
-            if force >= self._force:
-                return self._stop("collision", -1, force, self._force, "N", time)
-        return None
+        return self._force_stop(estimate, time)
 
     def _stop(
         self, monitor: str, joint: int, value: float, limit: float, unit: str, time: float

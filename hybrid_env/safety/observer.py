@@ -66,6 +66,37 @@ class MomentumObserver:
         (rad/s), with the Jacobian of the last update."""
         return self._jacobian @ qd
 
+    @property
+    def kernel_arrays(self) -> tuple[tuple[np.ndarray, ...], np.ndarray, np.ndarray]:
+        """The observer's own arrays (not copies) for :func:`hybrid_env.safety.kernel.
+        safety_cycle`: (joint damping, integral, ``tau_ext``, start momentum, momentum rate),
+        the stored Jacobian and the stored mass matrix."""
+        return (
+            (self._damping, self._integral, self.tau_ext, self._momentum0, self._rate),
+            self._jacobian,
+            self._mass,
+        )
+
+    @property
+    def gain(self) -> float:
+        """:math:`K_O` (1/s)."""
+        return self._gain
+
+    def model_terms(
+        self, q: np.ndarray, qd: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The model's terms at ``q`` (rad), ``qd`` (rad/s) that :meth:`update` needs, in the
+        order it computes them: ``M`` (upper triangle), ``C``, ``g`` (N·m) and the TCP Jacobian
+        (world axes); Pinocchio's arrays, not stored here."""
+        model, data = self._model, self._data
+        mass = pin.crba(model, data, q)
+        coriolis = pin.computeCoriolisMatrix(model, data, q, qd)
+        gravity = pin.computeGeneralizedGravity(model, data, q)
+        jacobian = pin.computeFrameJacobian(
+            model, data, q, self._frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        return mass, coriolis, gravity, jacobian
+
     def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Start at the state ``q`` (rad), ``qd`` (rad/s) with a zero estimate."""
         self.tau_ext[:] = 0.0

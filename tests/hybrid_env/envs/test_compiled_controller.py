@@ -1,6 +1,7 @@
-"""The low-level env with the compiled impedance controller (the default) against the numpy
-reference implementation: seeded episodes give the same observations, rewards and infos to
-1e-9 (random actions in both impedance modes, and a scripted pick with contacts)."""
+"""The low-level env with the compiled impedance controller and safety monitoring (the default)
+against the numpy reference implementations: seeded episodes give the same observations, rewards
+and infos to 1e-9 (random actions in both impedance modes, episodes ending in a safety stop, and
+a scripted grasp with contacts)."""
 
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ def assert_same(reference: Any, compiled: Any, where: str) -> None:
         assert np.array_equal(reference, compiled), where
 
 
-def run_pair(steps: int, policy: str, **kwargs: Any) -> tuple[int, int]:
+def run_pair(steps: int, policy: str, scale: float = 0.5, **kwargs: Any) -> tuple[int, int]:
     """Step a numpy-controller env and a compiled-controller env side by side; returns the
     number of steps compared and how many of them had the robot touching the block."""
     envs = [
@@ -54,7 +55,7 @@ def run_pair(steps: int, policy: str, **kwargs: Any) -> tuple[int, int]:
     oracle = ScriptedOracle(envs[0]) if policy == "oracle" else None
     compared = touching = 0
     for step in range(steps):
-        action = oracle.act() if oracle is not None else envs[0].action_space.sample() * 0.5
+        action = oracle.act() if oracle is not None else envs[0].action_space.sample() * scale
         results = [env.step(action) for env in envs]
         assert_same(
             {"obs": results[0][0], "reward": results[0][1], "info": results[0][4]},
@@ -74,6 +75,31 @@ def run_pair(steps: int, policy: str, **kwargs: Any) -> tuple[int, int]:
 @pytest.mark.parametrize("impedance_mode", ["fixed", "variable"])
 def test_random_actions_same_episode_as_numpy_controller(impedance_mode: str) -> None:
     assert run_pair(20, "random", impedance_mode=impedance_mode)[0] == 20
+
+
+@pytest.mark.parametrize(
+    ("safety", "steps", "monitor"),
+    [("collaborative", 2, "Cartesian velocity"), ("default", 53, "axis velocity")],
+)
+def test_same_safety_stop_as_numpy_monitors(safety: str, steps: int, monitor: str) -> None:
+    """Full-scale random actions: the same monitor stops the robot at the same step, with the
+    same reason (value, limit and time), in both implementations."""
+    envs = [
+        gym.make(ENV_ID, safety=safety, controller_implementation=name).unwrapped
+        for name in ("numpy", "compiled")
+    ]
+    for env in envs:
+        env.reset(seed=5)
+    envs[0].action_space.seed(9)
+    for step in range(steps):
+        action = envs[0].action_space.sample()
+        results = [env.step(action) for env in envs]
+        assert_same(results[0], results[1], f"step {step}")
+    reason = results[0][4]["safety_stop"]
+    assert results[0][2] and monitor in reason, reason
+    assert results[1][4]["safety_stop"] == reason
+    for env in envs:
+        env.close()
 
 
 @pytest.mark.slow
