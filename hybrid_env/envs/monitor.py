@@ -28,12 +28,10 @@ REST_SPIN = 0.05
 SATURATION_TOLERANCE = 1e-9
 """Relative margin below the torque limit at which a commanded torque counts as saturated."""
 
-_UNSTABLE_WARNINGS = np.array(
-    [
-        int(mujoco.mjtWarning.mjWARN_BADQACC),
-        int(mujoco.mjtWarning.mjWARN_BADQPOS),
-        int(mujoco.mjtWarning.mjWARN_BADQVEL),
-    ]
+_BAD_QACC, _BAD_QPOS, _BAD_QVEL = (
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
 )
 
 
@@ -89,7 +87,8 @@ class SimulationMonitor:
 
     def after_substep(self) -> None:
         """Track the peak robot contact forces per category and detect simulator instability."""
-        if self._warnings[_UNSTABLE_WARNINGS].any():
+        warnings = self._warnings
+        if warnings[_BAD_QACC] or warnings[_BAD_QPOS] or warnings[_BAD_QVEL]:
             self.unstable = True
         if self._data.ncon:
             peaks = self._categories.peak_forces(self._data)
