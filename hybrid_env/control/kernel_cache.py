@@ -100,7 +100,7 @@ class _ConfiguredLocator(caching.UserProvidedCacheLocator):
     in a folder named by the source file's name and content hash; other functions, and this
     package's when that directory is not writable, fall through to numba's own locators."""
 
-    _package = str(Path(__file__).resolve().parents[1])
+    _package = Path(__file__).resolve().parents[1]
 
     def __init__(self, py_func: Callable[..., Any], py_file: str) -> None:
         super().__init__(py_func, py_file)
@@ -112,7 +112,7 @@ class _ConfiguredLocator(caching.UserProvidedCacheLocator):
     @classmethod
     def from_function(cls, py_func: Callable[..., Any], py_file: str) -> _ConfiguredLocator | None:
         """The locator for ``py_func`` defined in ``py_file``, or None if it does not apply."""
-        if not str(Path(py_file).resolve()).startswith(cls._package):
+        if not Path(py_file).resolve().is_relative_to(cls._package):
             return None
         if not isinstance(configured_cache_dir(), Path):
             return None
