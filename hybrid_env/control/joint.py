@@ -34,6 +34,7 @@ from hybrid_env.control.base import (
 from hybrid_env.control.damping import DAMPING_DESIGNS, DampingDesign
 from hybrid_env.control.errors import check_choice, check_finite, check_scalar, check_vector
 from hybrid_env.control.filters import FilterFactors, FirstOrderFilter, TorqueLimiter
+from hybrid_env.control.joint_kernel import joint_kernel
 
 
 class JointImpedanceController(LimitedTorqueController):
@@ -48,10 +49,13 @@ class JointImpedanceController(LimitedTorqueController):
             ``gains`` the stiffness and damping ratios (the other two are unused).
         delta_tau_max: largest torque change per cycle (N·m per cycle), > 0 or ``inf``.
         torque_limit: torque saturation (N·m); default the model's ``effortLimit``.
+        implementation: ``"compiled"`` (the law in one numba kernel per cycle,
+            :mod:`hybrid_env.control.joint_kernel`) or ``"numpy"`` (the reference
+            implementation); the torques agree to 1e-9 N·m.
 
     Raises:
         GainError: a gain or limit out of range or of the wrong shape.
-        OptionError: an unknown ``damping``.
+        OptionError: an unknown ``damping`` or ``implementation``.
         ControllerModelError: an unsupported model.
     """
 
@@ -65,12 +69,14 @@ class JointImpedanceController(LimitedTorqueController):
         filters: FilterFactors | None = None,
         delta_tau_max: float | Sequence[float] | np.ndarray = 1.0,
         torque_limit: Sequence[float] | np.ndarray | None = None,
+        implementation: str = "compiled",
     ) -> None:
         n = check_controlled_model(model)
         self._model = model
         self._data = model.createData()
         self._n = n
         self._damping = check_choice("damping", damping, DAMPING_DESIGNS)
+        self._implementation = check_choice("implementation", implementation, ("compiled", "numpy"))
         self._factors = filters or FilterFactors()
         self._limiter = TorqueLimiter(default_torque_limit(model, torque_limit), delta_tau_max)
         gains, reference = self._factors.gains, self._factors.reference
@@ -83,6 +89,15 @@ class JointImpedanceController(LimitedTorqueController):
         self.set_stiffness(stiffness)
         self.set_damping_ratio(damping_ratio)
         self._initialised = False
+        if self._implementation == "compiled":
+            self._kernel = joint_kernel()
+            self._kernel_arrays = (self._filter.kernel_arrays, self._limiter.kernel_arrays)
+            self._no_minv = np.zeros((n, n))
+
+    @property
+    def implementation(self) -> str:
+        """How the law is evaluated, ``"compiled"`` or ``"numpy"``."""
+        return self._implementation
 
     def current(self, name: str) -> np.ndarray:
         """The filtered value in use: ``"stiffness"``, ``"damping_ratio"``, ``"position"`` or
@@ -171,6 +186,13 @@ class JointImpedanceController(LimitedTorqueController):
         """
         if not self._initialised:
             self.reset(q, qd)
+        if self._implementation == "compiled":
+            bias = pin.nonLinearEffects(self._model, self._data, q, qd)
+            inertia = self._damping == "inertia"
+            minv = pin.computeMinverse(self._model, self._data, q) if inertia else self._no_minv
+            tau = np.empty(self._n)
+            self._kernel(q, qd, bias, minv, *self._kernel_arrays, tau, inertia)
+            return tau
         self._filter.step()
         value = self._value
         tau = pin.nonLinearEffects(self._model, self._data, q, qd).copy()

@@ -1,4 +1,5 @@
-"""The compiled Cartesian impedance kernel against the numpy reference implementation.
+"""The compiled Cartesian (and joint) impedance kernels against the numpy reference
+implementations.
 
 Both implementations run side by side on the same states, references and gains (random, over
 both damping designs, both projectors, both robots, with moving gain and reference filters, the
@@ -21,6 +22,7 @@ from hybrid_env.control import (
     CartesianImpedanceController,
     ControlError,
     FilterFactors,
+    JointImpedanceController,
     cartesian_kernel,
 )
 from hybrid_env.scene import HOME_Q, Scene, build_scene
@@ -206,3 +208,35 @@ def test_symmetric_eigen_matches_lapack_including_zero_rows() -> None:
         np.testing.assert_allclose(
             vectors @ np.diag(values) @ vectors.T, matrix, atol=1e-12 * scale
         )
+
+
+@pytest.mark.parametrize("damping", ["inertia", "unit"])
+def test_compiled_joint_law_matches_numpy_law(scene: Scene, damping: str) -> None:
+    rng = np.random.default_rng([len(scene.robot.name), len(damping)])
+    for _ in range(4):
+        options = {
+            "stiffness": rng.uniform(0.0, 500.0, 7),
+            "damping_ratio": rng.uniform(0.0, 2.0, 7),
+            "delta_tau_max": math.inf if rng.random() < 0.5 else rng.uniform(0.2, 2.0),
+            "filters": FilterFactors(
+                reference=rng.uniform(0.01, 1.0), gains=rng.uniform(0.01, 1.0)
+            ),
+        }
+        pair = [
+            JointImpedanceController(
+                scene.robot.model, damping=damping, implementation=name, **options
+            )
+            for name in ("numpy", "compiled")
+        ]
+        q0 = HOME_Q + rng.uniform(-0.4, 0.4, 7)
+        reference, velocity = q0 + rng.uniform(-0.2, 0.2, 7), rng.uniform(-0.5, 0.5, 7)
+        stiffness = rng.uniform(0.0, 800.0, 7)
+        for controller in pair:
+            controller.reset(q0)
+            controller.set_reference(reference, velocity)
+            controller.set_stiffness(stiffness)
+        for _ in range(40):
+            q, qd = q0 + rng.uniform(-0.05, 0.05, 7), rng.uniform(-1.0, 1.0, 7)
+            assert_same_torque(pair[0].compute(q, qd), pair[1].compute(q, qd))
+        for name in ("stiffness", "damping_ratio", "position", "velocity"):
+            np.testing.assert_array_equal(pair[1].current(name), pair[0].current(name))
