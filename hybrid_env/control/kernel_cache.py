@@ -2,9 +2,10 @@
 
 A kernel is compiled ahead of its first use for one explicit signature and cached on disk
 (``numba``'s ``cache=True``), so a second process — a test worker, a ``SubprocVecEnv`` worker,
-a benchmark's episode pool — loads the machine code (a few hundredths of a second) instead of
-compiling it again (several seconds per kernel). Processes that start together wait for the
-first one's compilation behind a file lock in the cache directory, then load its result.
+a benchmark's episode pool — loads the machine code (0.02–0.6 s, the first kernel of a process
+paying numba's start-up) instead of compiling it again (2–27 s per kernel on a 2-core
+machine). Processes that start together wait for the first one's compilation behind a file
+lock in the cache directory, then load its result.
 
 Where the cache lives, first match wins:
 
