@@ -10,10 +10,11 @@ orientation change of about 45°), 15 basis functions per dimension for both lib
 - reproduction error against the number of basis functions (3 to 30), also drawn as a PNG
   next to the JSON file.
 
-Both integrate at the demonstration's sampling step (the peer with ``int_dt = dt``, its default
-step functions ``rk4-cython`` and ``cython``). Times are medians of ``time.perf_counter`` over
-rounds that time ours and the peer's in alternation after a warm-up call; torch runs on one CPU
-thread (the peer is single-threaded too).
+Ours fits the samples unfiltered (``cutoff_hz=None``), as the peer does, so both regress on the
+same data. Both integrate at the demonstration's sampling step (the peer with ``int_dt = dt``,
+its default step functions ``rk4-cython`` and ``cython``). Times are medians of
+``time.perf_counter`` over rounds that time ours and the peer's in alternation after a warm-up
+call; torch runs on one CPU thread (the peer is single-threaded too).
 
 Usage: ``python -m benchmarks.dmp_peers [--quick] --json OUT.json``
 """
@@ -166,7 +167,7 @@ def basis_sweep(
     dt = float(t[1] - t[0])
     rows = []
     for n in counts:
-        _, p, q = CartesianDMP.fit(t, position, quaternion, n_basis=n).rollout(dt)
+        _, p, q = CartesianDMP.fit(t, position, quaternion, n_basis=n, cutoff_hz=None).rollout(dt)
         peer_p, peer_q = peer.rollout(peer.fit(n))
         rows.append(
             {
@@ -265,13 +266,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     t, position, quaternion = demonstration()
     dt = float(t[1] - t[0])
     peer = Peer(t, position, quaternion)
-    dmp = CartesianDMP.fit(t, position, quaternion, n_basis=N_BASIS)
+    dmp = CartesianDMP.fit(t, position, quaternion, n_basis=N_BASIS, cutoff_hz=None)
     peer_dmp = peer.fit(N_BASIS)
     state = dmp.begin()
     forward64, backward64 = batch_functions(dmp, dt, torch.float64, "cpu")
     forward32, _ = batch_functions(dmp, dt, torch.float32, "cpu")
     functions = {
-        "ours_fit": (lambda: CartesianDMP.fit(t, position, quaternion, n_basis=N_BASIS), 20),
+        "ours_fit": (
+            lambda: CartesianDMP.fit(t, position, quaternion, n_basis=N_BASIS, cutoff_hz=None),
+            20,
+        ),
         "peer_fit": (lambda: peer.fit(N_BASIS), 1),
         "ours_rollout": (lambda: dmp.rollout(dt), 10),
         "peer_rollout": (lambda: peer.rollout(peer_dmp), 1),

@@ -7,25 +7,31 @@
 
 The demonstration (default ``configs/demonstrations/<robot>/<kind>.npz``) is resampled at
 ``--dt`` (default 1 ms, the control period the fine option integrates the DMP at) and fitted
-with ``--n-basis`` basis functions per dimension (:meth:`skills.dmp.CartesianDMP.fit`,
-optionally low-passed at ``--cutoff-hz``); the DMP is written atomically to ``--out`` (default
+with ``--n-basis`` basis functions per dimension (:meth:`skills.dmp.CartesianDMP.fit`, after a
+zero-phase Butterworth low-pass at ``--cutoff-hz``, default 10 Hz, which keeps a sensor's noise
+from winding up the forcing term; ``--cutoff-hz none`` fits the samples unfiltered); the DMP is
+written atomically to ``--out`` (default
 ``configs/dmps/<robot>/<kind>.npz``). The script then rolls the DMP out open loop from the
 demonstrated start to the demonstrated goal over the demonstrated duration and prints the
 reproduction error against the recorded samples: position (mm) and orientation (degrees), mean
 and maximum, and the position error at the samples where the gripper command changes (where a
 DMP-only executor opens or closes the gripper).
 
-The committed DMPs are reproduced by::
+The committed DMPs were fitted unfiltered (the simulated teach-in records the TCP at 100 Hz
+without sensor noise; the filter came later) and are reproduced by::
 
     for robot in iiwa14 iiwa7; do
-        for kind in grasp place; do python -m scripts.train_dmp --robot $robot --kind $kind; done
-        python -m scripts.train_dmp --robot $robot --kind assembly --n-basis 150 --end-hold 6
+        for kind in grasp place; do
+            python -m scripts.train_dmp --robot $robot --kind $kind --cutoff-hz none
+        done
+        python -m scripts.train_dmp --robot $robot --kind assembly --n-basis 150 --end-hold 6 \
+            --cutoff-hz none
     done
 
-The whole-assembly demonstration lasts about 53 s and carries the block 4 m: 150 basis
-functions follow it within about 6 mm (15 leave 13 cm), and since the operator's hand still
-trembles when the recording ends, 6 s at rest are appended (``--end-hold``): without them the
-slow attractor of so long a DMP lets it drift 0.2–0.7 m from its goal after ``τ``.
+Refitted with the default filter, the grasp and place DMPs' rollouts (both robots) stay within
+0.6 mm and 0.5° of the committed ones over ``τ`` and swing less after it: the recordings end with
+the hand's tremor still moving the TCP, which the unfiltered DMPs carry past ``τ`` (up to
+5-8 mm and 2-7° from the demonstrated goal, against at most 2.3 mm and 0.8° filtered).
 
 Exit status: 0 on success, 1 when the fit fails or the DMP file cannot be written, 2 for a
 usage error or a rejected argument (a missing or unreadable demonstration, a DMP path that
@@ -48,6 +54,7 @@ from skills.arguments import check_value, finite_float, integer
 from skills.cli import CommandFailedError, make_parser, run_main
 from skills.demonstrations import Demonstration
 from skills.dmp import CartesianDMP, DMPError
+from skills.dmp.fit import DEFAULT_CUTOFF_HZ
 from skills.file_arguments import existing_file, loadable, output_file
 
 DEMONSTRATION_DIR = config_path("demonstrations")
@@ -104,15 +111,26 @@ def reproduction_error(
     )
 
 
+def cutoff(text: str) -> float | None:
+    """The ``type=`` of ``--cutoff-hz``: a finite frequency > 0 (Hz), or ``none`` (no filter).
+
+    Raises:
+        argparse.ArgumentTypeError: for anything else, naming what is accepted.
+    """
+    if text.strip().lower() == "none":
+        return None
+    return finite_float(0.0, unit="Hz", low_open=True)(text)
+
+
 def train(
     demonstration: Demonstration,
     n_basis: int = DEFAULT_N_BASIS,
     dt: float = DEFAULT_DT,
-    cutoff_hz: float | None = None,
+    cutoff_hz: float | None = DEFAULT_CUTOFF_HZ,
     end_hold: float = 0.0,
 ) -> CartesianDMP:
-    """Fit a DMP to ``demonstration`` (resampled at ``dt`` s, optionally low-passed, with
-    ``end_hold`` s of its last pose at rest appended).
+    """Fit a DMP to ``demonstration`` (resampled at ``dt`` s, low-passed at ``cutoff_hz`` Hz
+    unless it is None, with ``end_hold`` s of its last pose at rest appended).
 
     Raises:
         CommandFailedError: the fit rejected an argument.
@@ -151,8 +169,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--cutoff-hz",
-        type=finite_float(0.0, unit="Hz", low_open=True),
-        help="low-pass cut-off (Hz); default none",
+        type=cutoff,
+        default=DEFAULT_CUTOFF_HZ,
+        help=f"low-pass cut-off (Hz) or 'none'; default {DEFAULT_CUTOFF_HZ:g}",
     )
     parser.add_argument(
         "--end-hold",

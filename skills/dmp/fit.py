@@ -2,8 +2,19 @@
 
 Pipeline: check the samples, resample them onto a uniform time grid (linear interpolation; the
 quaternions component-wise and renormalised, which is accurate for densely sampled motion),
-optionally low-pass filter them (zero-phase Butterworth, ``scipy.signal.butter`` +
-``filtfilt``), take finite differences, and solve for the weights of all six dimensions at once.
+low-pass filter them (by default; :func:`low_pass`), take finite differences, and solve for the
+weights of all six dimensions at once.
+
+The filter is a zero-phase Butterworth low-pass (``scipy.signal.butter`` + ``filtfilt``, order
+2 run forward and backward: a 4th-order magnitude response, 0.5 (-6 dB) at the cut-off) with the
+cut-off :data:`DEFAULT_CUTOFF_HZ` = 10 Hz unless the caller gives another one or ``None``. A
+recorded demonstration carries sensor noise, and differentiating it twice amplifies white noise
+by ``1 / dt²``: fitted unfiltered, 0.5 mm of white noise sampled at 1 kHz winds the forcing term
+up so far that a 1 s DMP whose goal is moved 40 cm swings about 0.1 m away from it at 1.5 τ and
+is still about 10 mm off at 2 τ; filtered at 10 Hz it is within 1 mm at 2 τ
+(``tests/skills/dmp/test_cartesian.py``). Human arm motion lies below a few hertz, so the filter
+leaves a smooth demonstration nearly as it is, but not exactly: a fit that must reproduce its
+samples to rounding error (a trajectory the DMP can represent) passes ``cutoff_hz=None``.
 
 The finite differences are the exact inverse of the integrator's semi-implicit Euler step
 (backward differences for velocities, forward differences of those for accelerations, see
@@ -46,6 +57,12 @@ FloatArray = NDArray[np.float64]
 
 MIN_SAMPLES = 3
 """Fewest samples a fit accepts: second differences need three."""
+
+DEFAULT_CUTOFF_HZ = 10.0
+"""Cut-off (Hz) of the fit's default zero-phase Butterworth low-pass (see the module docstring)."""
+
+DEFAULT_FILTER_ORDER = 2
+"""Butterworth order of that filter (run forward and backward: the magnitude response squared)."""
 
 DEFAULT_REGULARISATION = 1e-12
 """Ridge coefficient ``λ`` (units of the weights squared, relative to the mean squared target)."""
@@ -126,29 +143,41 @@ def resample(
     return UniformSamples(duration / intervals, positions, quat.normalise(components))
 
 
-def low_pass(samples: UniformSamples, cutoff_hz: float, order: int = 2) -> UniformSamples:
+def low_pass(
+    samples: UniformSamples, cutoff_hz: float, order: int = DEFAULT_FILTER_ORDER
+) -> UniformSamples:
     """Zero-phase Butterworth low-pass filter of positions and quaternion components.
+
+    ``filtfilt`` runs the filter forward and backward (no phase lag, magnitude response
+    ``1 / (1 + (f / f_c)^(2 order))``), with odd extensions of ``3 × (order + 1)`` samples at
+    both ends, so the first and last positions stay where they were recorded up to the
+    filtered noise.
 
     Args:
         samples: uniform samples.
-        cutoff_hz: cut-off frequency (Hz), below the Nyquist frequency ``1 / (2 dt)``.
-        order: filter order (the zero-phase filter doubles it).
+        cutoff_hz: cut-off frequency ``f_c`` (Hz), below the Nyquist frequency ``1 / (2 dt)``.
+        order: Butterworth order (an integer >= 1; the zero-phase filter doubles it).
 
     Raises:
-        DMPError: for a cut-off outside (0, Nyquist) or too few samples to pad the filter.
+        DMPError: for a cut-off outside (0, Nyquist), an order that is not an integer >= 1,
+            or too few samples to pad the filter.
     """
+    if isinstance(order, bool) or not isinstance(order, int | np.integer) or order < 1:
+        raise DMPError(f"filter_order must be an integer >= 1, got {order!r}")
     nyquist = 0.5 / samples.dt
     cutoff = check_positive("cutoff_hz", cutoff_hz, "Hz")
     if cutoff >= nyquist:
         raise DMPError(
-            f"cutoff_hz must lie below the Nyquist frequency {nyquist:g} Hz, got {cutoff}"
+            f"cutoff_hz must lie below the Nyquist frequency {nyquist:g} Hz of the "
+            f"{samples.dt:g} s sampling grid, got {cutoff}; pass cutoff_hz=None to fit "
+            "unfiltered"
         )
     b, a = butter(order, cutoff / nyquist)
     padding = 3 * max(len(a), len(b))
     if len(samples.position) <= padding:
         raise DMPError(
             f"low-pass filtering of order {order} needs more than {padding} samples, "
-            f"got {len(samples.position)}"
+            f"got {len(samples.position)}; pass cutoff_hz=None to fit unfiltered"
         )
     position = filtfilt(b, a, samples.position, axis=0)
     quaternion = quat.make_continuous(quat.normalise(filtfilt(b, a, samples.quaternion, axis=0)))

@@ -1,10 +1,11 @@
 """Learning a Cartesian DMP from one demonstration: the method :meth:`CartesianDMP.fit`.
 
 :func:`fit` is :meth:`CartesianDMP.fit <skills.dmp.cartesian.CartesianDMP.fit>`: it runs the
-pipeline of :mod:`skills.dmp.fit` (check, resample, low-pass filter, hold at the end, ridge
-regression of the weights) and builds the DMP with the demonstration's first pose as its start,
-its last pose (or the given one) as its goal and its duration as ``τ``. Positions are in metres,
-attitudes unit quaternions w-x-y-z, both in the world frame; times in seconds.
+pipeline of :mod:`skills.dmp.fit` (check, resample, low-pass filter (zero-phase Butterworth,
+10 Hz by default), hold at the end, ridge regression of the weights) and builds the DMP with
+the demonstration's first pose as its start, its last pose (or the given one) as its goal and
+its duration as ``τ``. Positions are in metres, attitudes unit quaternions w-x-y-z, both in the
+world frame; times in seconds.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from skills.dmp.canonical import (
     check_positive,
 )
 from skills.dmp.fit import (
+    DEFAULT_CUTOFF_HZ,
+    DEFAULT_FILTER_ORDER,
     DEFAULT_REGULARISATION,
     check_samples,
     fit_weights,
@@ -43,8 +46,8 @@ def fit(
     n_basis: int = 15,
     *,
     dt: float | None = None,
-    cutoff_hz: float | None = None,
-    filter_order: int = 2,
+    cutoff_hz: float | None = DEFAULT_CUTOFF_HZ,
+    filter_order: int = DEFAULT_FILTER_ORDER,
     regularisation: float = DEFAULT_REGULARISATION,
     alpha: float = DEFAULT_ALPHA,
     beta: float | None = None,
@@ -64,8 +67,13 @@ def fit(
         n_basis: basis functions per dimension (>= 1).
         dt: resampling step (s); None keeps the number of samples. Rolling out with the
             same step reproduces a representable trajectory exactly.
-        cutoff_hz: low-pass cut-off (Hz) applied after resampling; None does not filter.
-        filter_order: Butterworth order of that filter.
+        cutoff_hz: cut-off (Hz) of the zero-phase Butterworth low-pass applied after
+            resampling and before the finite differences (:func:`skills.dmp.fit.low_pass`);
+            default :data:`~skills.dmp.fit.DEFAULT_CUTOFF_HZ` (10 Hz), which keeps sensor
+            noise from winding up the forcing term. None fits the samples unfiltered (exact
+            reproduction of a trajectory the DMP can represent).
+        filter_order: Butterworth order of that filter (default 2; doubled by the zero-phase
+            pass).
         regularisation: ridge coefficient ``λ`` >= 0.
         alpha: damping gain ``α``.
         beta: stiffness ratio ``β``; None selects ``α / 4``.

@@ -37,7 +37,8 @@ def demonstration() -> Demonstration:
 
 @pytest.fixture(scope="module")
 def dmp(demonstration: Demonstration) -> CartesianDMP:
-    return train_dmp.train(demonstration)
+    # the committed DMPs were fitted unfiltered (scripts/train_dmp.py)
+    return train_dmp.train(demonstration, cutoff_hz=None)
 
 
 @pytest.fixture(scope="module")

@@ -12,6 +12,7 @@ import torch
 from skills import spatial as quat
 from skills.dmp import CartesianDMP, DMPError, Formulation, PhaseBasis
 from skills.dmp.batch import batch_rollout
+from skills.dmp.fit import DEFAULT_CUTOFF_HZ
 from skills.errors import FileFormatError
 
 DT = 0.01
@@ -81,6 +82,7 @@ def test_fit_reproduces_a_representable_trajectory(formulation: Formulation) -> 
         position,
         quaternion,
         n_basis=source.n_basis,
+        cutoff_hz=None,
         formulation=formulation,
         goal_position=source.goal_position,
         goal_quaternion=source.goal_quaternion,
@@ -106,6 +108,60 @@ def test_fit_handles_irregular_sampling_noise_and_sign_flips() -> None:
     assert np.max(np.abs(p[:, 0] - reference)) < 2e-3
     assert np.linalg.norm(p[-1] - position[-1]) < 2e-3
     assert angle_deg(q[-1], quaternion[-1]) < 0.5
+
+
+@pytest.mark.parametrize("duration", [1.0, 4.5])
+def test_a_noisy_demonstration_settles_at_a_moved_goal_because_the_fit_filters(
+    duration: float,
+) -> None:
+    """0.5 mm of white position noise sampled at 1 kHz (a sensor's, not a hand's): fitted with
+    the default 10 Hz zero-phase low-pass, the DMP settles within 1 mm of a goal moved 40 cm
+    within 2 τ; fitted unfiltered, the twice-differentiated noise winds the forcing term up and
+    the same rollout is still far off at 2 τ. A 4.5 s demonstration is as long as the committed
+    grasp and place ones."""
+    t, position, quaternion = minimum_jerk_demo(
+        np.array([0.5, 0.0, 0.4]),
+        np.array([0.6, 0.1, 0.25]),
+        TILT,
+        np.array([0.0, 0.0, 0.5]),
+        duration=duration,
+        dt=1e-3,
+    )
+    clean = CartesianDMP.fit(t, position, quaternion)
+    for seed in range(3):
+        noisy = position + np.random.default_rng(seed).normal(scale=5e-4, size=position.shape)
+        errors = {}
+        for cutoff in (DEFAULT_CUTOFF_HZ, None):
+            dmp = CartesianDMP.fit(t, noisy, quaternion, cutoff_hz=cutoff)
+            goal = dmp.goal_position + np.array([0.4, 0.0, 0.0])
+            times, p, q = dmp.rollout(1e-3, goal_position=goal, duration=3.0 * dmp.tau)
+            error = np.linalg.norm(p - goal, axis=1)
+            errors[cutoff] = float(np.max(error[times >= 2.0 * dmp.tau - 1e-9]))
+            if cutoff is not None:
+                assert angle_deg(q[-1], quaternion[-1]) < 0.5
+                assert np.linalg.norm(dmp.goal_position - position[-1]) < 1e-3
+                _, reproduced, _ = dmp.rollout(1e-3)
+                _, reference, _ = clean.rollout(1e-3)
+                assert np.max(np.linalg.norm(reproduced - reference, axis=1)) < 2e-3
+        assert errors[DEFAULT_CUTOFF_HZ] < 1e-3, errors
+        assert errors[None] > 5e-3, errors
+
+
+def test_the_default_filter_leaves_a_smooth_demonstration_nearly_as_it_is() -> None:
+    """A smooth (minimum-jerk, 1 s) demonstration fitted with and without the default filter:
+    the two DMPs' rollouts, to the demonstrated goal and to one moved 40 cm, differ by less than
+    0.2 mm (0.12 mm measured) and 0.05° over 2 τ."""
+    t, position, quaternion = minimum_jerk_demo(
+        np.array([0.5, 0.0, 0.4]), np.array([0.6, 0.1, 0.25]), TILT, np.array([0.0, 0.0, 0.5])
+    )
+    filtered = CartesianDMP.fit(t, position, quaternion)
+    raw = CartesianDMP.fit(t, position, quaternion, cutoff_hz=None)
+    for shift in (0.0, 0.4):
+        goal = raw.goal_position + np.array([shift, 0.0, 0.0])
+        _, p, q = filtered.rollout(DT, goal_position=goal, duration=2.0)
+        _, p_raw, q_raw = raw.rollout(DT, goal_position=goal, duration=2.0)
+        assert np.max(np.linalg.norm(p - p_raw, axis=1)) < 2e-4
+        assert np.max(angle_deg(q, q_raw)) < 0.05
 
 
 def test_reproduction_improves_with_more_basis_functions() -> None:
@@ -393,7 +449,13 @@ def test_invalid_demonstrations_raise_precise_errors() -> None:
     with pytest.raises(DMPError, match=r"displacement g - y0, which is 0 in dimension 1"):
         CartesianDMP.fit(t, position, quaternion, formulation=Formulation.IJSPEERT2013)
     with pytest.raises(DMPError, match="design matrix is rank deficient"):
-        CartesianDMP.fit(t[:3], position[:3], quaternion[:3], n_basis=30, regularisation=0.0)
+        CartesianDMP.fit(
+            t[:3], position[:3], quaternion[:3], n_basis=30, regularisation=0.0, cutoff_hz=None
+        )
+    with pytest.raises(DMPError, match="needs more than 9 samples, got 3; pass cutoff_hz=None"):
+        CartesianDMP.fit(t[:3], position[:3], quaternion[:3])
+    with pytest.raises(DMPError, match="filter_order must be an integer >= 1, got 0"):
+        CartesianDMP.fit(t, position, quaternion, filter_order=0)
     with pytest.raises(DMPError, match="regularisation must be >= 0"):
         CartesianDMP.fit(t, position, quaternion, regularisation=-1.0)
 

@@ -70,9 +70,18 @@ def demonstration() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def fitted(formulation: Formulation = Formulation.HOFFMANN2009) -> CartesianDMP:
+    """The DMP fitted unfiltered (``cutoff_hz=None``): its start and goal are then exactly the
+    demonstration's ``START`` and ``GOAL``, to which the profiles below are pinned to 1e-9 m."""
     t, path, quaternion = demonstration()
     return CartesianDMP.fit(
-        t, path, quaternion, n_basis=30, alpha=ALPHA, alpha_x=ALPHA_X, formulation=formulation
+        t,
+        path,
+        quaternion,
+        n_basis=30,
+        cutoff_hz=None,
+        alpha=ALPHA,
+        alpha_x=ALPHA_X,
+        formulation=formulation,
     )
 
 
