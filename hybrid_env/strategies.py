@@ -110,6 +110,8 @@ def run_episode(
     block_seed: int = 0,
     perception_bias: tuple[float, float, float] = (0.0, 0.0, 0.0),
     robot_model: str = "ideal",
+    pick_yaw: float | tuple[float, float] = 0.0,
+    place_yaw: float | tuple[float, float] = 0.0,
 ) -> EpisodeResult:
     """Run one seeded episode of ``strategy``.
 
@@ -132,6 +134,7 @@ def run_episode(
             camera calibration error; position-only perception only.
         robot_model: ``"ideal"`` (the simulated robot is the controller's model) or
             ``"realistic"`` (friction, sensor noise, latency, payload it does not know).
+        pick_yaw, place_yaw: feeder and assembly-site yaw ranges (rad; see the env).
 
     Raises:
         StrategyError: an unknown strategy, or ``dmp_only`` with more than one block.
@@ -154,6 +157,8 @@ def run_episode(
         block_seed=block_seed,
         perception_bias=tuple(perception_bias),
         robot_model=robot_model,
+        pick_yaw=pick_yaw,
+        place_yaw=place_yaw,
     ).unwrapped
     env.reset(seed=seed)
     operator = Operator(np.random.default_rng([seed, 1])) if human_gripper else None

@@ -6,6 +6,7 @@ and what is accepted.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -120,6 +121,50 @@ def offset_range(
             f"{name} must be a range >= 0 m or [[x_lo, x_hi], [y_lo, y_hi]], got {value!r}"
         )
     return arr
+
+
+MAX_YAW_VARIATION = math.pi
+"""Largest yaw (rad) a yaw range may reach on either side: half a turn."""
+
+
+def yaw_range(name: str, value: float | tuple[float, float]) -> np.ndarray:
+    """A (2,) array [low, high] (rad, about world z) from a number r (= ±r) or a pair.
+
+    The range is added to the layout's yaw each episode; a pair with ``low == high`` turns
+    every episode by that angle.
+
+    Raises:
+        EnvSpecError: a negative or non-finite number, a pair that is not finite with
+            low <= high, or a bound beyond ±:data:`MAX_YAW_VARIATION`.
+    """
+    accepted = (
+        f"{name} must be a range r in [0, {MAX_YAW_VARIATION:.4f}] rad (for ±r) or a pair "
+        f"[low, high] with -{MAX_YAW_VARIATION:.4f} <= low <= high <= {MAX_YAW_VARIATION:.4f} "
+        f"rad, got {value!r}"
+    )
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise EnvSpecError(accepted) from error
+    if arr.shape == ():
+        if not np.isfinite(arr) or not 0.0 <= arr <= MAX_YAW_VARIATION:
+            raise EnvSpecError(accepted)
+        return np.array([-arr, arr], dtype=float)
+    if (
+        arr.shape != (2,)
+        or not np.all(np.isfinite(arr))
+        or arr[0] > arr[1]
+        or np.any(np.abs(arr) > MAX_YAW_VARIATION)
+    ):
+        raise EnvSpecError(accepted)
+    return arr
+
+
+def draw_in(rng: np.random.Generator, bounds: np.ndarray) -> float:
+    """A uniform draw from ``[low, high]``, or ``low`` without drawing when the range is a
+    single value (so an env without a yaw variation draws exactly what it drew before)."""
+    low, high = float(bounds[0]), float(bounds[1])
+    return low if low == high else float(rng.uniform(low, high))
 
 
 def safety_config(value: str | Path) -> SafetyFile | None:

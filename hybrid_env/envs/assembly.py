@@ -16,7 +16,9 @@ from hybrid_env.envs.arguments import (
     check_observation_mode,
     check_robot_model,
     control_substeps,
+    draw_in,
     offset_range,
+    yaw_range,
 )
 from hybrid_env.envs.control_stack import control_stack
 from hybrid_env.envs.copies import FaithfulCopies, record_arguments
@@ -100,7 +102,9 @@ class IiwaBlockAssemblyEnv(
     ## Starting state
     The arm at its home configuration plus uniform noise of ±0.02 rad per joint, at rest, the
     gripper closed, the reference at the TCP pose; the feeder and the assembly site moved by
-    offsets drawn from ``pick_offset`` and ``place_offset``; the blocks in the feeder queue.
+    offsets drawn from ``pick_offset`` and ``place_offset`` and turned (the blocks in the feeder,
+    the patch about its centre) by yaws drawn from ``pick_yaw`` and ``place_yaw``; the blocks in
+    the feeder queue.
 
     ## Episode end
     Terminated when every block is placed or the safety controller (:mod:`hybrid_env.safety`)
@@ -128,6 +132,8 @@ class IiwaBlockAssemblyEnv(
     ``perception_bias`` (3, m), ``camera_mount_error`` (6: m, rad), ``camera_calibration`` (a
     file of ``scripts.calibrate_camera``: the estimator's camera pose), ``pick_offset`` and
     ``place_offset`` (a number r for ±r m in x and y, or [[x_lo, x_hi], [y_lo, y_hi]]),
+    ``pick_yaw`` and ``place_yaw`` (rad about world z, added to the feeder's and the patch's
+    yaw: a number r for ±r, or [low, high]; within ±π),
     ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"), ``control_freq`` (Hz;
     1 / control_freq must be a whole number of 1 ms physics steps), ``impedance_mode``
     ("fixed" | "variable"), ``stiffness`` (6, fixed mode), ``render_mode`` ("human",
@@ -138,7 +144,8 @@ class IiwaBlockAssemblyEnv(
     ``observation_mode`` ("state" | "rgbd"), ``image_size`` ((height, width) pixels).
 
     ## Version history
-    * v0: initial version; ``robot_model``, ``observation_mode``, ``image_size`` added in v0.
+    * v0: initial version; ``robot_model``, ``observation_mode``, ``image_size``, ``pick_yaw``,
+      ``place_yaw`` added in v0.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 20}
@@ -154,6 +161,8 @@ class IiwaBlockAssemblyEnv(
         camera_calibration: str | None = None,
         pick_offset: float | tuple[tuple[float, float], tuple[float, float]] = 0.0,
         place_offset: float | tuple[tuple[float, float], tuple[float, float]] = 0.0,
+        pick_yaw: float | tuple[float, float] = 0.0,
+        place_yaw: float | tuple[float, float] = 0.0,
         n_blocks: int = 1,
         block_seed: int = 0,
         reward_type: str = "sparse",
@@ -185,6 +194,8 @@ class IiwaBlockAssemblyEnv(
         self.perception = Perception(perception, perception_noise, tuple(perception_bias))
         self.pick_offset = offset_range("pick_offset", pick_offset)
         self.place_offset = offset_range("place_offset", place_offset)
+        self.pick_yaw = yaw_range("pick_yaw", pick_yaw)
+        self.place_yaw = yaw_range("place_yaw", place_yaw)
         self.reward_type = reward_type
         self.impedance_mode = impedance_mode
         self.stiffness = np.asarray(stiffness, dtype=float)
@@ -259,13 +270,20 @@ class IiwaBlockAssemblyEnv(
 
     # ------------------------------------------------------------------ lifecycle hooks
     def initialize_episode(self) -> None:
-        """Draw the layout offsets and the start configuration; put everything at rest."""
+        """Draw the layout offsets and yaws and the start configuration; put everything at rest.
+
+        A yaw range of one value is not drawn, so an env without yaw variations draws the
+        offsets, start configuration and perception errors it drew before they existed.
+        """
         rng = self.np_random
         feeder = self._home_feeder + rng.uniform(self.pick_offset[:, 0], self.pick_offset[:, 1])
         assembly = self._home_assembly + rng.uniform(
             self.place_offset[:, 0], self.place_offset[:, 1]
         )
-        self.scene.move_layout(feeder, assembly)
+        config = self.scene.config
+        feeder_yaw = config.feeder_yaw + draw_in(rng, self.pick_yaw)
+        assembly_yaw = config.assembly_yaw + draw_in(rng, self.place_yaw)
+        self.scene.move_layout(feeder, assembly, feeder_yaw, assembly_yaw)
         q0 = HOME_Q + rng.uniform(-START_Q_NOISE, START_Q_NOISE, 7)
         self.scene.reset(self.data, q0)
         self._observer.draw_errors(rng)

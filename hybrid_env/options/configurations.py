@@ -1,10 +1,12 @@
 """Stored configurations turned to each block's grasp: the joint goals of ``reach(<name>)``.
 
 The configurations of the library's ``reference_block.configurations`` hold the TCP above the
-reference block's grasp, gripper pointing down. For another block, ``reach(<one of them>)``
-goes to the configuration with joint 7 turned by the difference of the two blocks' grasp yaws,
-so the hand arrives above the new block turned to its grasp (within joint 7's limits, else the
-reach fails with the reason).
+reference block's grasp, gripper pointing down, in the layout of the demonstrations. For
+another block, or a feeder or an assembly site turned from that layout, ``reach(<one of
+them>)`` goes to the configuration with joint 7 turned by the difference of the two blocks'
+grasp yaws plus the turn of the configuration's target (the feeder for a configuration above
+it, the site for one above the site: whichever the TCP is nearer), so the hand arrives above the
+block turned to its grasp (within joint 7's limits, else the reach fails with the reason).
 
 Units: radians.
 """
@@ -12,12 +14,14 @@ Units: radians.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 
+from hybrid_env.options.goals import DEMONSTRATION_LAYOUT
 from hybrid_env.options.library import OptionLibrary
-from hybrid_env.scene import Scene
+from hybrid_env.scene import Scene, SceneConfig
 
 NO_TURN = 1e-9
 """A turn (rad) of a block configuration below which it is left as stored."""
@@ -29,15 +33,35 @@ TOOL_AXIS_OFFSET = 1e-3
 TCP on joint 7's axis."""
 
 
+def configuration_target(
+    scene: Scene, q: np.ndarray, layout: SceneConfig = DEMONSTRATION_LAYOUT
+) -> str:
+    """``"block"`` if the TCP at ``q`` (rad) is nearer (in x, y) to the feeder than to the
+    assembly site of ``layout`` (the demonstrations' layout), else ``"slot"``."""
+    robot = scene.robot
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    xy = data.oMf[robot.tcp_frame].translation[:2]
+    to_feeder = float(np.linalg.norm(xy - np.asarray(layout.feeder_position)))
+    to_site = float(np.linalg.norm(xy - np.asarray(layout.assembly_position)))
+    return "block" if to_feeder <= to_site else "slot"
+
+
 def block_configuration(
-    library: OptionLibrary, reference_yaw: float, scene: Scene, block: int, name: str
+    library: OptionLibrary,
+    reference_yaw: float,
+    scene: Scene,
+    block: int,
+    name: str,
+    target_turn: Callable[[str], float] | None = None,
 ) -> tuple[np.ndarray | None, str]:
     """The joint goal (rad) of ``reach(name)`` for ``block``, or None and why not.
 
     A configuration of ``reference_block.configurations`` is turned about the tool axis
-    (joint 7) by the block's grasp yaw minus the reference block's, choosing among the turns
-    that differ by whole revolutions the smallest one within joint 7's limits; the other stored
-    configurations are returned as stored.
+    (joint 7) by the block's grasp yaw minus the reference block's plus the turn of its target
+    (:func:`configuration_target`), choosing among the turns that differ by whole revolutions
+    the smallest one within joint 7's limits; the other stored configurations are returned as
+    stored.
 
     Args:
         library: the option library (stored configurations, reference block).
@@ -45,6 +69,9 @@ def block_configuration(
         scene: the work cell (its robot and patch).
         block: the index of the block to reach.
         name: the configuration's name.
+        target_turn: how far (rad, about world z) a target (``"block"`` or ``"slot"``) is
+            turned from the demonstrations' layout, as far as the strategy knows; None: not
+            turned.
 
     Returns:
         The joint goal and an empty string, or None and the reason.
@@ -56,7 +83,8 @@ def block_configuration(
     if name not in library.reference.configurations:
         return q, ""
     spec = scene.patch.blocks[scene.patch.targets[block]]
-    turn = math.remainder(spec.grasp_yaw - reference_yaw, 2.0 * math.pi)
+    layout_turn = 0.0 if target_turn is None else target_turn(configuration_target(scene, q))
+    turn = math.remainder(spec.grasp_yaw - reference_yaw + layout_turn, 2.0 * math.pi)
     if abs(turn) < NO_TURN:
         return q, ""
     robot = scene.robot

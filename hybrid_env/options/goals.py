@@ -4,9 +4,13 @@ poses of the planning-only strategy.
 Fine goals: the configurations and the demonstrations were made with one block, the library's
 ``reference_block`` (a block of a patch seed, at the default layout). A fine skill's goal is the
 TCP pose relative to its target's grasp as it was demonstrated, carried over to the current
-block: ``target ∘ grasp(block) ∘ (target_ref ∘ grasp(reference))⁻¹ ∘ demonstrated goal``, the
-target's orientation being its nominal one (the feeder's or the patch's yaw; position-only
-perception measures positions only). With the block in the hand, a goal toward the slot also
+block: ``target ∘ grasp(block) ∘ (target_ref ∘ grasp(reference))⁻¹ ∘ demonstrated goal``.
+``target_ref`` is the target in the layout the skills were demonstrated in
+(:data:`DEMONSTRATION_LAYOUT`), whatever the current layout is; ``target`` is the perceived
+target with the perceived yaw where the perception measures one (exact or camera-pose
+perception) and the nominal yaw of the work cell's layout where it does not (position-only
+perception), so a strategy told the orientation puts the block down at the site's yaw.
+With the block in the hand, a goal toward the slot also
 corrects for where the block sits in the hand versus a nominal grasp, and lets go high enough
 that the fingertips clear the blocks already placed.
 
@@ -18,6 +22,7 @@ Frames and units: world frame unless named; metres, radians; quaternions (w, x, 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import mujoco
@@ -31,6 +36,9 @@ from hybrid_env.scene import TABLE_TOP, Scene, SceneConfig, slot_pose, yaw_quat
 from skills import spatial as quat
 from skills.spatial import Pose, pose_inverse, pose_multiply
 
+DEMONSTRATION_LAYOUT = SceneConfig()
+"""The layout the configurations and demonstrations were made in: the default one (feeder and
+assembly positions and yaws of :class:`~hybrid_env.scene.SceneConfig`)."""
 FINGERTIP_DEPTH = 0.015
 """How far (m) the fingertips reach below the TCP (``gripper.xml``: pad bottoms at 0.125 m from
 the flange, the TCP at 0.11 m)."""
@@ -39,15 +47,18 @@ FINGERTIP_CLEARANCE = 0.004
 
 
 def demonstrated_offsets(
-    config: SceneConfig, reference: Block, skills: Mapping[str, FineSkill]
+    reference: Block,
+    skills: Mapping[str, FineSkill],
+    layout: SceneConfig = DEMONSTRATION_LAYOUT,
 ) -> dict[str, Pose]:
     """Each fine skill's demonstrated goal in the frame of its target's grasp, both of the
-    reference block at the default layout.
+    reference block in the layout the skills were demonstrated in.
 
     Args:
-        config: the work cell's layout (feeder and assembly positions and yaws).
         reference: the block the skills were demonstrated with.
         skills: the fine skills by name.
+        layout: the layout of the demonstrations (feeder and assembly positions and yaws);
+            not the current one, which would cancel a turned site's or feeder's yaw.
 
     Returns:
         ``(target_ref ∘ grasp(reference))⁻¹ ∘ demonstrated goal`` by skill name: positions (m)
@@ -55,10 +66,10 @@ def demonstrated_offsets(
     """
     targets = {
         "block": (
-            np.array([*config.feeder_position, TABLE_TOP + reference.height / 2.0]),
-            yaw_quat(config.feeder_yaw),
+            np.array([*layout.feeder_position, TABLE_TOP + reference.height / 2.0]),
+            yaw_quat(layout.feeder_yaw),
         ),
-        "slot": slot_pose(reference, config.assembly_position, config.assembly_yaw),
+        "slot": slot_pose(reference, layout.assembly_position, layout.assembly_yaw),
     }
     grasp_inverse = pose_inverse(grasp_pose(reference))
     offsets = {}
@@ -69,23 +80,44 @@ def demonstrated_offsets(
     return offsets
 
 
-def carried_goal(
-    config: SceneConfig, target: str, position: np.ndarray, grasp: Pose, offset: Pose
-) -> Pose:
+def yaw_of(quaternion: np.ndarray) -> float:
+    """Yaw (rad, in (-π, π]) about world z of a rotation (w, x, y, z): the heading of its
+    rotated x axis projected on the horizontal plane."""
+    w, x, y, z = (float(c) for c in quaternion)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def target_yaw(seen: PerceivedPose, nominal_yaw: float) -> float:
+    """The yaw (rad, about world z) a strategy takes for a perceived target: the perceived one
+    when the perception measures orientation, else ``nominal_yaw`` (the layout's)."""
+    return yaw_of(seen.quat) if seen.has_orientation else float(nominal_yaw)
+
+
+def nominal_yaw(config: SceneConfig, target: str) -> float:
+    """The yaw (rad) of ``target`` (``"block"``: the feeder's, ``"slot"``: the patch's) in the
+    layout ``config`` the work cell was built with, which a strategy that is not told the
+    orientation assumes."""
+    return config.feeder_yaw if target == "block" else config.assembly_yaw
+
+
+def demonstrated_yaw(target: str, layout: SceneConfig = DEMONSTRATION_LAYOUT) -> float:
+    """The yaw (rad) of ``target`` in the layout of the demonstrations."""
+    return nominal_yaw(layout, target)
+
+
+def carried_goal(position: np.ndarray, yaw: float, grasp: Pose, offset: Pose) -> Pose:
     """A fine skill's TCP goal pose for the current block: ``target ∘ grasp ∘ offset``.
 
     Args:
-        config: the work cell's layout; the target's orientation is its nominal yaw (the
-            feeder's for ``"block"``, the assembly's for ``"slot"``).
-        target: ``"block"`` or ``"slot"``.
         position: the target's perceived position (m, world).
+        yaw: the target's yaw (rad, about world z; :func:`target_yaw`): the block lies flat
+            and the patch is level, so the target's orientation is this yaw.
         grasp: the TCP's pose in the current block's frame at its grasp.
         offset: the skill's demonstrated offset (:func:`demonstrated_offsets`).
 
     Returns:
         The TCP goal position (m) and quaternion (w, x, y, z), world frame.
     """
-    yaw = config.feeder_yaw if target == "block" else config.assembly_yaw
     return pose_multiply(pose_multiply((position, yaw_quat(yaw)), grasp), offset)
 
 

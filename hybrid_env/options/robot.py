@@ -36,10 +36,13 @@ from hybrid_env.options.fine import FineOption
 from hybrid_env.options.goals import (
     carried_goal,
     demonstrated_offsets,
+    demonstrated_yaw,
     grasp_target_pose,
     in_hand_shift,
+    nominal_yaw,
     place_target_pose,
     release_lift,
+    target_yaw,
 )
 from hybrid_env.options.gripper import GripperOption, Operator
 from hybrid_env.options.library import TARGETS, FineSkill, OptionLibrary
@@ -129,7 +132,7 @@ class SimulatedRobot:
         self._steps = 0
         self._approach: dict[str, np.ndarray] = {}
         self._reference = library.reference.spec
-        self._skill_offsets = demonstrated_offsets(self.scene.config, self._reference, library.fine)
+        self._skill_offsets = demonstrated_offsets(self._reference, library.fine)
 
     # ---------------------------------------------------------------- ArmSimulation
     @property
@@ -182,7 +185,12 @@ class SimulatedRobot:
     def _make(self, kind: str, argument: str, name: str) -> SimulatedOption:
         if kind == "reach":
             goal, missing = block_configuration(
-                self.library, self._reference.grasp_yaw, self.scene, self.block, argument
+                self.library,
+                self._reference.grasp_yaw,
+                self.scene,
+                self.block,
+                argument,
+                self._target_turn,
             )
             return ReachOption(self, name, goal, missing=missing)
         if kind == "fine":
@@ -260,13 +268,26 @@ class SimulatedRobot:
             self.checker.release()
         return self.planner.plan(self.data.qpos[self.scene.arm_qpos].copy(), goal)
 
+    def _target_turn(self, target: str) -> float:
+        """How far (rad, about world z) ``target`` is turned from where it was demonstrated, as
+        far as the strategy knows: its perceived yaw where the perception measures one (else
+        the layout's nominal yaw, also before a camera has seen it) minus the demonstrated."""
+        nominal = nominal_yaw(self.scene.config, target)
+        try:
+            yaw = target_yaw(self.env.perceive(target), nominal)
+        except ObjectNotSeenError:
+            yaw = nominal
+        return yaw - demonstrated_yaw(target)
+
     def _fine_pose(self, skill: FineSkill) -> Pose:
-        """The TCP goal pose of ``skill`` for the current block at its perceived target, before
-        the goal correction and the in-hand correction."""
-        position = self.env.perceive(skill.target).position
+        """The TCP goal pose of ``skill`` for the current block at its perceived target, with
+        the perceived yaw where the perception measures one (else the layout's nominal yaw),
+        before the goal correction and the in-hand correction."""
+        seen = self.env.perceive(skill.target)
+        yaw = target_yaw(seen, nominal_yaw(self.scene.config, skill.target))
         grasp = grasp_tcp_in_block(self.scene, self.block)
         offset = self._skill_offsets[skill.name]
-        return carried_goal(self.scene.config, skill.target, position, grasp, offset)
+        return carried_goal(seen.position, yaw, grasp, offset)
 
     def fine_goal(self, skill: FineSkill) -> np.ndarray:
         """The goal position (m) of ``skill`` now: the demonstrated goal carried over to the

@@ -47,6 +47,21 @@ def slot_pose(
     return position, yaw_quat(assembly_yaw)
 
 
+def check_yaw(name: str, value: float) -> float:
+    """``value`` as a float if it is a finite angle (rad).
+
+    Raises:
+        SceneSpecError: not a finite real number.
+    """
+    try:
+        yaw = float(value)
+    except (TypeError, ValueError) as error:
+        raise SceneSpecError(f"{name} must be a finite angle in radians, got {value!r}") from error
+    if not math.isfinite(yaw):
+        raise SceneSpecError(f"{name} must be a finite angle in radians, got {value!r}")
+    return yaw
+
+
 def check_on_table(name: str, value: tuple[float, float] | np.ndarray) -> np.ndarray:
     """``value`` as a (2,) array if it is a finite (x, y) at least :data:`TABLE_EDGE_MARGIN`
     inside the table edge and at least :data:`MIN_BASE_DISTANCE` from the robot base.

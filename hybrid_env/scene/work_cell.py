@@ -20,7 +20,14 @@ from hybrid_env.robot import (
     Robot,
 )
 from hybrid_env.scene.config import SceneConfig
-from hybrid_env.scene.layout import QUEUE_SPACING, TABLE_TOP, check_on_table, slot_pose, yaw_quat
+from hybrid_env.scene.layout import (
+    QUEUE_SPACING,
+    TABLE_TOP,
+    check_on_table,
+    check_yaw,
+    slot_pose,
+    yaw_quat,
+)
 
 ROBOT_PREFIX = "robot/"
 """Prefix of the robot's element names in the work cell's model."""
@@ -49,6 +56,8 @@ class Scene:
         block_geoms: geom id of each placed block (one convex mesh each).
         feeder_xy: current (x, y) of the feeder (m, world); see :meth:`move_layout`.
         assembly_xy: current (x, y) of the patch centre (m, world).
+        feeder_yaw: current yaw (rad, about world z) of the blocks lying in the feeder.
+        assembly_yaw: current yaw (rad, about world z) of the patch; every target pose has it.
     """
 
     config: SceneConfig
@@ -69,11 +78,15 @@ class Scene:
     block_geoms: np.ndarray = field(init=False)
     feeder_xy: np.ndarray = field(init=False)
     assembly_xy: np.ndarray = field(init=False)
+    feeder_yaw: float = field(init=False)
+    assembly_yaw: float = field(init=False)
 
     def __post_init__(self) -> None:
         m = self.model
         self.feeder_xy = np.array(self.config.feeder_position, dtype=float)
         self.assembly_xy = np.array(self.config.assembly_position, dtype=float)
+        self.feeder_yaw = float(self.config.feeder_yaw)
+        self.assembly_yaw = float(self.config.assembly_yaw)
         joints = [m.joint(ROBOT_PREFIX + name) for name in ARM_JOINTS]
         self.arm_qpos = np.array([int(j.qposadr[0]) for j in joints])
         self.arm_dof = np.array([int(j.dofadr[0]) for j in joints])
@@ -109,34 +122,55 @@ class Scene:
     def target_pose(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """World pose of the slot of the ``k``-th placed block: position (m), quaternion (wxyz)."""
         block = self.patch.blocks[self.patch.targets[k]]
-        return slot_pose(block, self.assembly_xy, self.config.assembly_yaw)
+        return slot_pose(block, self.assembly_xy, self.assembly_yaw)
 
     def feeder_pose(self, slot: int) -> tuple[np.ndarray, np.ndarray]:
         """World pose of a block lying in the feeder (slot 0) or waiting behind it (slot > 0)."""
         x, y = self.feeder_xy
         height = self.patch.blocks[self.patch.targets[0]].height
         position = np.array([x - slot * QUEUE_SPACING, y, TABLE_TOP + height / 2.0])
-        return position, yaw_quat(self.config.feeder_yaw)
+        return position, yaw_quat(self.feeder_yaw)
 
-    def move_layout(self, feeder_xy: np.ndarray, assembly_xy: np.ndarray) -> None:
-        """Move the feeder and the assembly site on the table without recompiling the model.
+    def move_layout(
+        self,
+        feeder_xy: np.ndarray,
+        assembly_xy: np.ndarray,
+        feeder_yaw: float | None = None,
+        assembly_yaw: float | None = None,
+    ) -> None:
+        """Move and turn the feeder and the assembly site on the table without recompiling.
+
+        The feeder's yaw turns the blocks lying in it (the next :meth:`reset` puts them there;
+        the feeder plate, a visual only, keeps its orientation); the assembly site's yaw turns
+        the patch, its fixed cells and every target pose about the patch centre.
 
         Args:
             feeder_xy: new (x, y) of the feeder (m, world).
             assembly_xy: new (x, y) of the patch centre (m, world).
+            feeder_yaw: new yaw (rad, about world z) of the blocks in the feeder; None keeps
+                the current one.
+            assembly_yaw: new yaw (rad, about world z) of the patch; None keeps the current one.
 
         Raises:
-            SceneSpecError: a position off the table.
+            SceneSpecError: a position off the table, or a yaw that is not a finite number.
         """
-        feeder_xy = check_on_table("feeder position", feeder_xy)
-        assembly_xy = check_on_table("assembly position", assembly_xy)
+        feeder_xy = check_on_table("feeder position", feeder_xy).copy()
+        assembly_xy = check_on_table("assembly position", assembly_xy).copy()
+        feeder_yaw = self.feeder_yaw if feeder_yaw is None else check_yaw("feeder yaw", feeder_yaw)
+        assembly_yaw = (
+            self.assembly_yaw if assembly_yaw is None else check_yaw("assembly yaw", assembly_yaw)
+        )
         m = self.model
         feeder_shift = feeder_xy - self.feeder_xy
         m.geom_pos[m.geom("feeder").id, :2] += feeder_shift
         m.site_pos[m.site("feeder").id, :2] += feeder_shift
-        m.body_pos[m.body("assembly_site").id, :2] = assembly_xy
+        site = m.body("assembly_site").id
+        m.body_pos[site, :2] = assembly_xy
+        m.body_quat[site] = yaw_quat(assembly_yaw)
         self.feeder_xy = feeder_xy
         self.assembly_xy = assembly_xy
+        self.feeder_yaw = feeder_yaw
+        self.assembly_yaw = assembly_yaw
         for k in range(self.n_blocks):
             m.site_pos[m.site(f"target_{k}").id] = self.target_pose(k)[0]
 
