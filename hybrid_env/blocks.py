@@ -15,7 +15,7 @@ target pose is therefore its cell's centroid with the patch orientation. Lengths
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial import HalfspaceIntersection, Voronoi
@@ -42,6 +42,31 @@ MAX_GRASP_WIDTH = 0.12
 """Widest block (m) across its grasp axis that the gripper (0.13 m stroke) takes with margin."""
 
 
+MAX_OFF_CENTRE = 0.015
+"""Farthest (m) the movable finger's contact of an alternative grasp may lie off the static
+pads' centre line (a squeeze off that line makes a moment that pivots the block). The designed
+grasps of patch seeds 0-99 lie up to 18 mm off it (13 mm or less but for one)."""
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """One three-point grasp of a block: the static pads against one side, the movable finger
+    against the farthest vertex opposite it.
+
+    Attributes:
+        point: (3,) TCP position in the block frame (m) (see :attr:`Block.grasp_point`).
+        yaw: yaw (rad) about the block z axis of the grasping gripper (see
+            :attr:`Block.grasp_yaw`).
+        width: the block's width across the grasp axis (m).
+        off_centre: how far (m) the movable finger's contact lies off the pads' centre line.
+    """
+
+    point: np.ndarray
+    yaw: float
+    width: float
+    off_centre: float
+
+
 @dataclass(frozen=True)
 class Block:
     """One Voronoi block.
@@ -59,6 +84,12 @@ class Block:
             is ``Rz(grasp_yaw) · Rx(π)`` in the block frame (approach from above, the closing
             axis along the inward normal of the block's narrowest side).
         grasp_width: the block's width across the grasp axis (m).
+        grasps: the block's three-point grasps, best first (the order of :func:`_grasps`):
+            the designed grasp, then the alternatives on sides where both static pads fit, the
+            block is at most :data:`MAX_GRASP_WIDTH` wide and the movable finger lies at most
+            :data:`MAX_OFF_CENTRE` off the pads' centre line. A robot whose wrist cannot turn
+            to the designed grasp takes an alternative (:meth:`with_grasp`); the grasp fields
+            above are the one taken.
     """
 
     index: int
@@ -69,6 +100,26 @@ class Block:
     grasp_point: np.ndarray
     grasp_yaw: float
     grasp_width: float
+    grasps: tuple[Grasp, ...] = ()
+
+    def with_grasp(self, index: int) -> Block:
+        """This block taken with its grasp ``grasps[index]`` (0: the designed one).
+
+        Raises:
+            BlockSpecError: ``index`` is not that of one of its grasps.
+        """
+        if (
+            isinstance(index, bool)
+            or not isinstance(index, int)
+            or not 0 <= index < len(self.grasps)
+        ):
+            raise BlockSpecError(
+                f"block {self.index} has grasps 0 to {len(self.grasps) - 1}, got {index!r}"
+            )
+        grasp = self.grasps[index]
+        return replace(
+            self, grasp_point=grasp.point.copy(), grasp_yaw=grasp.yaw, grasp_width=grasp.width
+        )
 
     @property
     def vertices(self) -> np.ndarray:
@@ -189,14 +240,17 @@ STATIC_PAD_SPAN = 0.025
 """Distance (m) of each static pad centre from the gripper's x = 0 plane (gripper.xml)."""
 
 
-def _grasp(polygon: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """Choose a grasp: TCP point (2,) in the block frame, gripper yaw (rad), width (m).
+def _grasps(polygon: np.ndarray) -> list[tuple[np.ndarray, float, float, float]]:
+    """The grasps of a block, best first: TCP point (2,) in the block frame, gripper yaw (rad),
+    width (m), off-centre distance (m) each.
 
     The static pads go against one side of the block and the movable finger against the
-    farthest vertex opposite it. A side qualifies if both static pads fit on it; among those the
-    grasp minimises how far the movable finger's contact lies off the pads' centre line (so the
-    squeeze makes no moment that pivots the block), then the width. Without a qualifying side
-    the narrowest side is taken.
+    farthest vertex opposite it. A side qualifies if both static pads fit on it and the block
+    is at most :data:`MAX_GRASP_WIDTH` wide across it; the qualifying sides are ranked by how far
+    the movable finger's contact lies off the pads' centre line (so the squeeze makes no moment
+    that pivots the block), then by the width. The first is the block's grasp; the others
+    within :data:`MAX_OFF_CENTRE` are its alternatives. Without a qualifying side the narrowest
+    side is the only grasp.
     """
     edges = np.roll(polygon, -1, axis=0) - polygon
     lengths = np.linalg.norm(edges, axis=1)
@@ -214,12 +268,23 @@ def _grasp(polygon: np.ndarray) -> tuple[np.ndarray, float, float]:
         score = np.where(fits, np.abs(far_along - centre_along) + 0.1 * widths, np.inf)
     else:
         score = widths
-    i = int(np.argmin(score))
-    normal = inward[i]
-    point = polygon[i] + centre_along[i] * along[i] + (GRASP_PAD_OFFSET - GRASP_CLEARANCE) * normal
-    # gripper y axis (closing direction) = Rz(yaw) · (0, -1) must equal the inward normal
-    yaw = float(np.arctan2(normal[0], -normal[1]))
-    return point, yaw, float(widths[i])
+    off_centre = np.abs(far_along - centre_along)
+    best = int(np.argmin(score))
+    others = [
+        int(i)
+        for i in np.argsort(score, kind="stable")
+        if i != best and fits[i] and off_centre[i] <= MAX_OFF_CENTRE
+    ]
+    grasps = []
+    for i in (best, *others):
+        normal = inward[i]
+        point = (
+            polygon[i] + centre_along[i] * along[i] + (GRASP_PAD_OFFSET - GRASP_CLEARANCE) * normal
+        )
+        # gripper y axis (closing direction) = Rz(yaw) · (0, -1) must equal the inward normal
+        yaw = float(np.arctan2(normal[0], -normal[1]))
+        grasps.append((point, yaw, float(widths[i]), float(off_centre[i])))
+    return grasps
 
 
 def make_patch(
@@ -288,8 +353,8 @@ def make_patch(
     for _ in range(100):
         points = grid + rng.uniform(-jitter, jitter, grid.shape) * cell_size
         cells = [shrink_convex(cell, gap) for cell in _bounded_voronoi(points, size)]
-        grasps = [_grasp(cell - polygon_centroid(cell)) for cell in cells]
-        if all(width <= MAX_GRASP_WIDTH for _, _, width in grasps):
+        grasps = [_grasps(cell - polygon_centroid(cell)) for cell in cells]
+        if all(options[0][2] <= MAX_GRASP_WIDTH for options in grasps):
             break
     else:
         raise BlockSpecError(f"no patch with graspable blocks found for seed {seed}")
@@ -297,7 +362,12 @@ def make_patch(
     for index, cell in enumerate(cells):
         centre = polygon_centroid(cell)
         polygon = cell - centre
-        point, yaw, width = grasps[index]
+        grasp_z = height / 2.0 - GRASP_TOP_OFFSET
+        candidates = tuple(
+            Grasp(np.array([*xy, grasp_z]), yaw, width, off_centre)
+            for xy, yaw, width, off_centre in grasps[index]
+        )
+        point, yaw, width = candidates[0].point, candidates[0].yaw, candidates[0].width
         blocks.append(
             Block(
                 index=index,
@@ -305,9 +375,10 @@ def make_patch(
                 height=height,
                 centre=centre,
                 mass=polygon_area(polygon) * height * density,
-                grasp_point=np.array([*point, height / 2.0 - GRASP_TOP_OFFSET]),
+                grasp_point=point.copy(),
                 grasp_yaw=yaw,
                 grasp_width=width,
+                grasps=candidates,
             )
         )
     centre_index = (rows // 2) * cols + cols // 2

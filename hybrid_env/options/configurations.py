@@ -47,6 +47,53 @@ def configuration_target(
     return "block" if to_feeder <= to_site else "slot"
 
 
+def _turned(
+    library: OptionLibrary,
+    scene: Scene,
+    name: str,
+    turn: float,
+    block: int,
+) -> tuple[np.ndarray | None, str]:
+    """Stored configuration ``name`` turned about the tool axis by ``turn`` (rad, wrapped to
+    (-π, π]), choosing among the turns that differ by whole revolutions the smallest one within
+    joint 7's limits; or None and why not."""
+    q = library.store.get(name)
+    if abs(turn) < NO_TURN:
+        return q, ""
+    robot = scene.robot
+    jacobian = pin.computeFrameJacobian(
+        robot.model, robot.model.createData(), q, robot.tcp_frame, pin.LOCAL_WORLD_ALIGNED
+    )
+    yaw_rate = float(jacobian[5, 6])
+    if abs(yaw_rate) < TOOL_AXIS_RATE or np.linalg.norm(jacobian[:3, 6]) > TOOL_AXIS_OFFSET:
+        return None, f"configuration {name!r} does not hold the tool axis vertical"
+    lower, upper = robot.limits.lower[6], robot.limits.upper[6]
+    steps = [(turn + 2.0 * math.pi * n) / yaw_rate for n in (-1, 0, 1)]
+    inside = [step for step in steps if lower <= q[6] + step <= upper]
+    if not inside:
+        return None, (
+            f"turning {name!r} by {math.degrees(turn):.0f} deg to block {block}'s grasp "
+            f"takes joint 7 out of its limits"
+        )
+    q[6] += min(inside, key=abs)
+    return q, ""
+
+
+def _turn(
+    library: OptionLibrary,
+    reference_yaw: float,
+    scene: Scene,
+    name: str,
+    grasp_yaw: float,
+    target_turn: Callable[[str], float] | None,
+) -> float:
+    """The turn (rad, in (-π, π]) of reference configuration ``name`` for a block grasped at
+    ``grasp_yaw``: the grasp yaw minus the reference block's plus the turn of its target."""
+    q = library.store.get(name)
+    layout_turn = 0.0 if target_turn is None else target_turn(configuration_target(scene, q))
+    return math.remainder(grasp_yaw - reference_yaw + layout_turn, 2.0 * math.pi)
+
+
 def block_configuration(
     library: OptionLibrary,
     reference_yaw: float,
@@ -58,7 +105,8 @@ def block_configuration(
     """The joint goal (rad) of ``reach(name)`` for ``block``, or None and why not.
 
     A configuration of ``reference_block.configurations`` is turned about the tool axis
-    (joint 7) by the block's grasp yaw minus the reference block's plus the turn of its target
+    (joint 7) by the grasp yaw the block is taken with (its current grasp, see
+    :func:`choose_grasp`) minus the reference block's plus the turn of its target
     (:func:`configuration_target`), choosing among the turns that differ by whole revolutions
     the smallest one within joint 7's limits; the other stored configurations are returned as
     stored.
@@ -79,28 +127,43 @@ def block_configuration(
     store = library.store
     if name not in store:
         return None, f"configuration {name!r} is not stored; stored: {', '.join(store.names())}"
-    q = store.get(name)
     if name not in library.reference.configurations:
-        return q, ""
+        return store.get(name), ""
     spec = scene.patch.blocks[scene.patch.targets[block]]
-    layout_turn = 0.0 if target_turn is None else target_turn(configuration_target(scene, q))
-    turn = math.remainder(spec.grasp_yaw - reference_yaw + layout_turn, 2.0 * math.pi)
-    if abs(turn) < NO_TURN:
-        return q, ""
-    robot = scene.robot
-    jacobian = pin.computeFrameJacobian(
-        robot.model, robot.model.createData(), q, robot.tcp_frame, pin.LOCAL_WORLD_ALIGNED
+    turn = _turn(library, reference_yaw, scene, name, spec.grasp_yaw, target_turn)
+    return _turned(library, scene, name, turn, block)
+
+
+def choose_grasp(
+    library: OptionLibrary,
+    reference_yaw: float,
+    scene: Scene,
+    block: int,
+    target_turn: Callable[[str], float] | None = None,
+) -> tuple[int | None, str]:
+    """The first of ``block``'s grasps (designed first, then its alternatives,
+    :attr:`hybrid_env.blocks.Block.grasps`) for which every configuration of
+    ``reference_block.configurations`` turns within joint 7's limits (see
+    :func:`block_configuration`), or None and why none does.
+
+    Args:
+        library, reference_yaw, scene, block, target_turn: as for :func:`block_configuration`.
+
+    Returns:
+        The grasp's index and an empty string, or None and the reasons, grasp by grasp.
+    """
+    spec = scene.designed_patch.blocks[scene.designed_patch.targets[block]]
+    reasons = []
+    for index, grasp in enumerate(spec.grasps):
+        failures = []
+        for name in library.reference.configurations:
+            turn = _turn(library, reference_yaw, scene, name, grasp.yaw, target_turn)
+            q, reason = _turned(library, scene, name, turn, block)
+            if q is None:
+                failures.append(reason)
+        if not failures:
+            return index, ""
+        reasons.append(f"grasp {index}: {'; '.join(failures)}")
+    return None, (
+        f"none of block {block}'s {len(spec.grasps)} grasps is reachable: {' | '.join(reasons)}"
     )
-    yaw_rate = float(jacobian[5, 6])
-    if abs(yaw_rate) < TOOL_AXIS_RATE or np.linalg.norm(jacobian[:3, 6]) > TOOL_AXIS_OFFSET:
-        return None, f"configuration {name!r} does not hold the tool axis vertical"
-    lower, upper = robot.limits.lower[6], robot.limits.upper[6]
-    steps = [(turn + 2.0 * math.pi * n) / yaw_rate for n in (-1, 0, 1)]
-    inside = [step for step in steps if lower <= q[6] + step <= upper]
-    if not inside:
-        return None, (
-            f"turning {name!r} by {math.degrees(turn):.0f} deg to block {block}'s grasp "
-            f"takes joint 7 out of its limits"
-        )
-    q[6] += min(inside, key=abs)
-    return q, ""

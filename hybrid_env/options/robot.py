@@ -30,7 +30,7 @@ from hybrid_env.grasping import (
 )
 from hybrid_env.options.base import SimulatedOption
 from hybrid_env.options.conditions import GRASP_LIFT
-from hybrid_env.options.configurations import block_configuration
+from hybrid_env.options.configurations import block_configuration, choose_grasp
 from hybrid_env.options.errors import OptionSpecError
 from hybrid_env.options.fine import FineOption
 from hybrid_env.options.goals import (
@@ -184,6 +184,10 @@ class SimulatedRobot:
 
     def _make(self, kind: str, argument: str, name: str) -> SimulatedOption:
         if kind == "reach":
+            if argument in self.library.reference.configurations and not self.block_grasped():
+                unreachable = self._choose_grasp()
+                if unreachable:
+                    return ReachOption(self, name, None, missing=unreachable)
             goal, missing = block_configuration(
                 self.library,
                 self._reference.grasp_yaw,
@@ -267,6 +271,17 @@ class SimulatedRobot:
         else:
             self.checker.release()
         return self.planner.plan(self.data.qpos[self.scene.arm_qpos].copy(), goal)
+
+    def _choose_grasp(self) -> str:
+        """Take the current block with the first of its grasps (the designed one first) that
+        every reference configuration reaches within joint 7's limits, for the targets' turns
+        as perceived now (:func:`~hybrid_env.options.configurations.choose_grasp`); returns
+        an empty string, or why none does (the designed grasp then stays)."""
+        index, reason = choose_grasp(
+            self.library, self._reference.grasp_yaw, self.scene, self.block, self._target_turn
+        )
+        self.scene.take_grasp(self.block, 0 if index is None else index)
+        return reason
 
     def _target_turn(self, target: str) -> float:
         """How far (rad, about world z) ``target`` is turned from where it was demonstrated, as

@@ -5,7 +5,7 @@ Frames and units: world frame, z up, metres, radians; quaternions (w, x, y, z).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -41,7 +41,9 @@ class Scene:
 
     Attributes:
         config: the parameters it was built from.
-        patch: the Voronoi block patch.
+        patch: the Voronoi block patch, each placed block with the grasp it is taken with
+            (:meth:`take_grasp`; :meth:`reset` restores the designed grasps).
+        designed_patch: the patch as generated, every block with its designed grasp.
         robot: the robot (its Pinocchio model is expressed in this scene's world frame).
         model: the compiled MuJoCo model.
         arm_qpos, arm_dof: qpos and dof addresses of the seven arm joints.
@@ -80,9 +82,11 @@ class Scene:
     assembly_xy: np.ndarray = field(init=False)
     feeder_yaw: float = field(init=False)
     assembly_yaw: float = field(init=False)
+    designed_patch: BlockPatch = field(init=False)
 
     def __post_init__(self) -> None:
         m = self.model
+        self.designed_patch = self.patch
         self.feeder_xy = np.array(self.config.feeder_position, dtype=float)
         self.assembly_xy = np.array(self.config.assembly_position, dtype=float)
         self.feeder_yaw = float(self.config.feeder_yaw)
@@ -174,9 +178,30 @@ class Scene:
         for k in range(self.n_blocks):
             m.site_pos[m.site(f"target_{k}").id] = self.target_pose(k)[0]
 
+    def take_grasp(self, k: int, index: int) -> None:
+        """Take the ``k``-th placed block with its grasp ``grasps[index]`` (0: the designed
+        one; :attr:`hybrid_env.blocks.Block.grasps`) from now on: every grasp pose, fine goal
+        and held-block pose reads it from :attr:`patch`.
+
+        Raises:
+            BlockSpecError: ``index`` is not one of the block's grasps.
+        """
+        cell = self.designed_patch.targets[k]
+        blocks = list(self.patch.blocks)
+        blocks[cell] = self.designed_patch.blocks[cell].with_grasp(index)
+        self.patch = replace(self.patch, blocks=tuple(blocks))
+
+    def grasp_index(self, k: int) -> int:
+        """Which of its grasps (0: the designed one) the ``k``-th placed block is taken with."""
+        block = self.patch.blocks[self.patch.targets[k]]
+        yaws = [grasp.yaw for grasp in block.grasps]
+        return int(np.argmin([abs(yaw - block.grasp_yaw) for yaw in yaws]))
+
     def reset(self, data: mujoco.MjData, q: np.ndarray | None = None) -> None:
-        """Put the arm at ``q`` (default :data:`HOME_Q`) at rest, the gripper closed, and the
-        blocks in the feeder and its queue; then run forward kinematics."""
+        """Put the arm at ``q`` (default :data:`HOME_Q`) at rest, the gripper closed, the
+        blocks in the feeder and its queue with their designed grasps; then run forward
+        kinematics."""
+        self.patch = self.designed_patch
         mujoco.mj_resetData(self.model, data)
         data.qpos[self.arm_qpos] = HOME_Q if q is None else q
         data.qpos[self.finger_qpos] = self.model.jnt_range[self.model.dof_jntid[self.finger_dof], 0]
