@@ -5,6 +5,7 @@ orientation (published Figs. 6 and 7)."""
 
 from __future__ import annotations
 
+import argparse
 import math
 from pathlib import Path
 
@@ -167,3 +168,13 @@ def test_train_script_rejects_bad_input(tmp_path: Path, capsys: pytest.CaptureFi
         )
     assert "give --kind, or both --demonstration and --out" in capsys.readouterr().err
     assert not (tmp_path / "o.npz").exists()
+
+
+def test_train_script_cutoff_accepts_a_frequency_or_none() -> None:
+    assert train_dmp.cutoff("none") is None and train_dmp.cutoff(" None ") is None
+    assert train_dmp.cutoff("12.5") == 12.5
+    for bad in ("0", "-3", "nan", "off"):
+        with pytest.raises(
+            argparse.ArgumentTypeError, match=r"expected a finite number > 0 \(Hz\)"
+        ):
+            train_dmp.cutoff(bad)
