@@ -187,3 +187,12 @@ def test_the_hybrid_assembles_at_a_turned_site_with_exact_perception(yaw_deg: fl
     assert result.success, result.run.reason
     assert result.position_error < 0.005
     assert result.orientation_error < math.radians(2.0)
+
+
+@pytest.mark.slow
+def test_the_hybrid_grasps_from_a_turned_feeder_with_exact_perception() -> None:
+    result = run_episode(
+        "hybrid", robot="iiwa14", perception="exact", seed=0, pick_yaw=(TEN_DEGREES, TEN_DEGREES)
+    )
+    assert result.success, result.run.reason
+    assert result.position_error < 0.005
