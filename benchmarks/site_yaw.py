@@ -13,7 +13,7 @@ Usage::
 
     python -m benchmarks.site_yaw --json OUT.json [--robot iiwa14] [--strategy hybrid]
         [--target site|feeder] [--yaws 3 10 30 -10] [--seeds 10] [--first-seed 0]
-        [--perception exact] [--workers 1]
+        [--perception exact] [--offset 0] [--workers 1]
 
 Units: yaws in degrees on the command line and in the JSON (``yaw_deg``), errors in mm and
 degrees.
@@ -46,14 +46,28 @@ VERSION = 1
 
 
 def episode(
-    strategy: str, robot: str, perception: str, target: str, yaw_deg: float, seed: int
+    strategy: str,
+    robot: str,
+    perception: str,
+    target: str,
+    offset: float,
+    yaw_deg: float,
+    seed: int,
 ) -> dict[str, Any]:
     """Run one episode with the ``target`` (``"site"`` or ``"feeder"``) turned by ``yaw_deg``
-    degrees; its record for the JSON file."""
+    degrees and the feeder and site moved within ±``offset`` m; its record for the JSON file."""
     yaw = math.radians(yaw_deg)
     turn = {"place_yaw" if target == "site" else "pick_yaw": (yaw, yaw)}
     start = time.perf_counter()
-    result = run_episode(strategy, robot=robot, perception=perception, seed=seed, **turn)
+    result = run_episode(
+        strategy,
+        robot=robot,
+        perception=perception,
+        seed=seed,
+        pick_offset=offset,
+        place_offset=offset,
+        **turn,
+    )
     return {
         "yaw_deg": yaw_deg,
         "seed": seed,
@@ -115,6 +129,12 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--perception", choices=PERCEPTION_MODES, default="exact")
     parser.add_argument("--target", choices=("site", "feeder"), default="site")
     parser.add_argument(
+        "--offset",
+        type=finite_float(0.0, 0.2, unit="m"),
+        default=0.0,
+        help="feeder and site offsets: uniform within ±OFFSET m in x and y",
+    )
+    parser.add_argument(
         "--yaws",
         type=finite_float(-180.0, 180.0, unit="deg"),
         nargs="+",
@@ -135,6 +155,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "strategy": args.strategy,
         "perception": args.perception,
         "target": args.target,
+        "offset_m": args.offset,
     }
     path = Path(args.json)
     episodes = load_previous(path, settings)
@@ -155,7 +176,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         futures = [
-            pool.submit(episode, args.strategy, args.robot, args.perception, args.target, yaw, seed)
+            pool.submit(
+                episode,
+                args.strategy,
+                args.robot,
+                args.perception,
+                args.target,
+                args.offset,
+                yaw,
+                seed,
+            )
             for yaw, seed in todo
         ]
         for future in futures:
