@@ -196,3 +196,16 @@ def test_the_hybrid_grasps_from_a_turned_feeder_with_exact_perception() -> None:
     )
     assert result.success, result.run.reason
     assert result.position_error < 0.005
+
+
+@pytest.mark.slow
+def test_planning_only_with_exact_perception_places_at_a_turned_site() -> None:
+    result = run_episode(
+        "planning_only",
+        robot="iiwa14",
+        perception="exact",
+        seed=0,
+        place_yaw=(TEN_DEGREES, TEN_DEGREES),
+    )
+    assert result.success, result.run.reason
+    assert result.orientation_error < math.radians(2.0)
