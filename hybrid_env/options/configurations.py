@@ -1,10 +1,12 @@
 """Stored configurations turned to each block's grasp: the joint goals of ``reach(<name>)``.
 
 The configurations of the library's ``reference_block.configurations`` hold the TCP above the
-reference block's grasp, gripper pointing down. For another block, ``reach(<one of them>)``
-goes to the configuration with joint 7 turned by the difference of the two blocks' grasp yaws,
-so the hand arrives above the new block turned to its grasp (within joint 7's limits, else the
-reach fails with the reason).
+reference block's grasp, gripper pointing down, in the layout of the demonstrations. For
+another block, or a feeder or an assembly site turned from that layout, ``reach(<one of
+them>)`` goes to the configuration with joint 7 turned by the difference of the two blocks'
+grasp yaws plus the turn of the configuration's target (the feeder for a configuration above
+it, the site for one above the site: whichever the TCP is nearer), so the hand arrives above the
+block turned to its grasp (within joint 7's limits, else the reach fails with the reason).
 
 Units: radians.
 """
@@ -12,12 +14,14 @@ Units: radians.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 
+from hybrid_env.options.goals import DEMONSTRATION_LAYOUT
 from hybrid_env.options.library import OptionLibrary
-from hybrid_env.scene import Scene
+from hybrid_env.scene import Scene, SceneConfig
 
 NO_TURN = 1e-9
 """A turn (rad) of a block configuration below which it is left as stored."""
@@ -29,34 +33,31 @@ TOOL_AXIS_OFFSET = 1e-3
 TCP on joint 7's axis."""
 
 
-def block_configuration(
-    library: OptionLibrary, reference_yaw: float, scene: Scene, block: int, name: str
+def configuration_target(
+    scene: Scene, q: np.ndarray, layout: SceneConfig = DEMONSTRATION_LAYOUT
+) -> str:
+    """``"block"`` if the TCP at ``q`` (rad) is nearer (in x, y) to the feeder than to the
+    assembly site of ``layout`` (the demonstrations' layout), else ``"slot"``."""
+    robot = scene.robot
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    xy = data.oMf[robot.tcp_frame].translation[:2]
+    to_feeder = float(np.linalg.norm(xy - np.asarray(layout.feeder_position)))
+    to_site = float(np.linalg.norm(xy - np.asarray(layout.assembly_position)))
+    return "block" if to_feeder <= to_site else "slot"
+
+
+def _turned(
+    library: OptionLibrary,
+    scene: Scene,
+    name: str,
+    turn: float,
+    block: int,
 ) -> tuple[np.ndarray | None, str]:
-    """The joint goal (rad) of ``reach(name)`` for ``block``, or None and why not.
-
-    A configuration of ``reference_block.configurations`` is turned about the tool axis
-    (joint 7) by the block's grasp yaw minus the reference block's, choosing among the turns
-    that differ by whole revolutions the smallest one within joint 7's limits; the other stored
-    configurations are returned as stored.
-
-    Args:
-        library: the option library (stored configurations, reference block).
-        reference_yaw: the reference block's grasp yaw (rad).
-        scene: the work cell (its robot and patch).
-        block: the index of the block to reach.
-        name: the configuration's name.
-
-    Returns:
-        The joint goal and an empty string, or None and the reason.
-    """
-    store = library.store
-    if name not in store:
-        return None, f"configuration {name!r} is not stored; stored: {', '.join(store.names())}"
-    q = store.get(name)
-    if name not in library.reference.configurations:
-        return q, ""
-    spec = scene.patch.blocks[scene.patch.targets[block]]
-    turn = math.remainder(spec.grasp_yaw - reference_yaw, 2.0 * math.pi)
+    """Stored configuration ``name`` turned about the tool axis by ``turn`` (rad, wrapped to
+    (-π, π]), choosing among the turns that differ by whole revolutions the smallest one within
+    joint 7's limits; or None and why not."""
+    q = library.store.get(name)
     if abs(turn) < NO_TURN:
         return q, ""
     robot = scene.robot
@@ -76,3 +77,93 @@ def block_configuration(
         )
     q[6] += min(inside, key=abs)
     return q, ""
+
+
+def _turn(
+    library: OptionLibrary,
+    reference_yaw: float,
+    scene: Scene,
+    name: str,
+    grasp_yaw: float,
+    target_turn: Callable[[str], float] | None,
+) -> float:
+    """The turn (rad, in (-π, π]) of reference configuration ``name`` for a block grasped at
+    ``grasp_yaw``: the grasp yaw minus the reference block's plus the turn of its target."""
+    q = library.store.get(name)
+    layout_turn = 0.0 if target_turn is None else target_turn(configuration_target(scene, q))
+    return math.remainder(grasp_yaw - reference_yaw + layout_turn, 2.0 * math.pi)
+
+
+def block_configuration(
+    library: OptionLibrary,
+    reference_yaw: float,
+    scene: Scene,
+    block: int,
+    name: str,
+    target_turn: Callable[[str], float] | None = None,
+) -> tuple[np.ndarray | None, str]:
+    """The joint goal (rad) of ``reach(name)`` for ``block``, or None and why not.
+
+    A configuration of ``reference_block.configurations`` is turned about the tool axis
+    (joint 7) by the grasp yaw the block is taken with (its current grasp, see
+    :func:`choose_grasp`) minus the reference block's plus the turn of its target
+    (:func:`configuration_target`), choosing among the turns that differ by whole revolutions
+    the smallest one within joint 7's limits; the other stored configurations are returned as
+    stored.
+
+    Args:
+        library: the option library (stored configurations, reference block).
+        reference_yaw: the reference block's grasp yaw (rad).
+        scene: the work cell (its robot and patch).
+        block: the index of the block to reach.
+        name: the configuration's name.
+        target_turn: how far (rad, about world z) a target (``"block"`` or ``"slot"``) is
+            turned from the demonstrations' layout, as far as the strategy knows; None: not
+            turned.
+
+    Returns:
+        The joint goal and an empty string, or None and the reason.
+    """
+    store = library.store
+    if name not in store:
+        return None, f"configuration {name!r} is not stored; stored: {', '.join(store.names())}"
+    if name not in library.reference.configurations:
+        return store.get(name), ""
+    spec = scene.patch.blocks[scene.patch.targets[block]]
+    turn = _turn(library, reference_yaw, scene, name, spec.grasp_yaw, target_turn)
+    return _turned(library, scene, name, turn, block)
+
+
+def choose_grasp(
+    library: OptionLibrary,
+    reference_yaw: float,
+    scene: Scene,
+    block: int,
+    target_turn: Callable[[str], float] | None = None,
+) -> tuple[int | None, str]:
+    """The first of ``block``'s grasps (designed first, then its alternatives,
+    :attr:`hybrid_env.blocks.Block.grasps`) for which every configuration of
+    ``reference_block.configurations`` turns within joint 7's limits (see
+    :func:`block_configuration`), or None and why none does.
+
+    Args:
+        library, reference_yaw, scene, block, target_turn: as for :func:`block_configuration`.
+
+    Returns:
+        The grasp's index and an empty string, or None and the reasons, grasp by grasp.
+    """
+    spec = scene.designed_patch.blocks[scene.designed_patch.targets[block]]
+    reasons = []
+    for index, grasp in enumerate(spec.grasps):
+        failures = []
+        for name in library.reference.configurations:
+            turn = _turn(library, reference_yaw, scene, name, grasp.yaw, target_turn)
+            q, reason = _turned(library, scene, name, turn, block)
+            if q is None:
+                failures.append(reason)
+        if not failures:
+            return index, ""
+        reasons.append(f"grasp {index}: {'; '.join(failures)}")
+    return None, (
+        f"none of block {block}'s {len(spec.grasps)} grasps is reachable: {' | '.join(reasons)}"
+    )
