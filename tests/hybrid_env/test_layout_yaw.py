@@ -180,7 +180,7 @@ def test_fine_goals_and_reaches_follow_the_yaw_the_strategy_is_told(turned) -> N
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("yaw_deg", [3.0, 10.0, 30.0, -10.0])
+@pytest.mark.parametrize("yaw_deg", [30.0, -10.0])  # 3 and 10 degrees: benchmarks.site_yaw
 def test_the_hybrid_assembles_at_a_turned_site_with_exact_perception(yaw_deg: float) -> None:
     yaw = math.radians(yaw_deg)
     result = run_episode("hybrid", robot="iiwa14", perception="exact", seed=0, place_yaw=(yaw, yaw))
