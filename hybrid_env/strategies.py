@@ -110,6 +110,7 @@ def run_episode(
     block_seed: int = 0,
     perception_bias: tuple[float, float, float] = (0.0, 0.0, 0.0),
     robot_model: str = "ideal",
+    perception_noise: float = 0.0,
 ) -> EpisodeResult:
     """Run one seeded episode of ``strategy``.
 
@@ -132,6 +133,8 @@ def run_episode(
             camera calibration error; position-only perception only.
         robot_model: ``"ideal"`` (the simulated robot is the controller's model) or
             ``"realistic"`` (friction, sensor noise, latency, payload it does not know).
+        perception_noise: standard deviation (m) of the Gaussian error of every perceived
+            position coordinate, one draw per object and episode; position-only perception only.
 
     Raises:
         StrategyError: an unknown strategy, or ``dmp_only`` with more than one block.
@@ -153,6 +156,7 @@ def run_episode(
         n_blocks=n_blocks,
         block_seed=block_seed,
         perception_bias=tuple(perception_bias),
+        perception_noise=perception_noise,
         robot_model=robot_model,
     ).unwrapped
     env.reset(seed=seed)

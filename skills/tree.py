@@ -3,7 +3,7 @@
 The published system sequences its skills with a behaviour tree (BehaviorTree.CPP). Here the
 leaves are :class:`OptionBehaviour` (runs an option of an :class:`~skills.options.OptionProvider`
 tick by tick) and :class:`ConditionBehaviour` (a named predicate); the composites are py_trees'
-sequences and selectors (fallbacks) with memory, and a retry decorator.
+sequences and selectors (fallbacks) with memory, a retry decorator, and a recovery node.
 
 Tree files (YAML)::
 
@@ -17,6 +17,14 @@ Tree files (YAML)::
           attempts: 2
           child: {option: reach(grasp)}
         - condition: block_grasped
+        - recover: place            # on the child's failure, run the recovery, then fail
+          child: {option: fine(place)}
+          recovery: {option: retreat(up)}
+
+A ``recover`` node fails whenever its child fails, after running its recovery (which leaves the
+robot where a retry above it can start again: moved away from the block); the tree's reason is
+then the child's, not the recovery's. Wrapped in a ``retry``, it gives a bounded
+retreat-and-try-again.
 
 A run ticks the tree until the root succeeds or fails, or a tick limit is hit (then it fails:
 a tree never hangs), and logs every tick's leaf statuses and the options' reasons.
@@ -43,7 +51,7 @@ from skills.schema_types import Accepts
 
 TREE_KIND = "behaviour_tree"
 TREE_VERSION = 1
-NODE_KINDS = ("sequence", "fallback", "retry", "option", "condition")
+NODE_KINDS = ("sequence", "fallback", "retry", "recover", "option", "condition")
 """The keys that name a node's kind; a node has exactly one of them."""
 _STATUS = {
     OptionStatus.RUNNING: py_trees.common.Status.RUNNING,
@@ -201,6 +209,15 @@ class RetryNode(StrictModel, frozen=True):
     child: Node
 
 
+class RecoverNode(StrictModel, frozen=True):
+    """A node named ``recover`` that runs ``child``; when it fails, runs ``recovery`` and fails
+    (whether the recovery succeeds or not)."""
+
+    recover: NodeName
+    child: Node
+    recovery: Node
+
+
 class SequenceNode(StrictModel, frozen=True):
     """A sequence (with memory) named ``sequence``."""
 
@@ -224,6 +241,7 @@ Node = Annotated[
     Annotated[SequenceNode, Tag("sequence")]
     | Annotated[FallbackNode, Tag("fallback")]
     | Annotated[RetryNode, Tag("retry")]
+    | Annotated[RecoverNode, Tag("recover")]
     | Annotated[OptionNode, Tag("option")]
     | Annotated[ConditionNode, Tag("condition")],
     Discriminator(_node_kind),
@@ -242,12 +260,13 @@ class TreeFile(StrictModel, frozen=True):
 
 
 RetryNode.model_rebuild()
+RecoverNode.model_rebuild()
 SequenceNode.model_rebuild()
 FallbackNode.model_rebuild()
 
 
 def _behaviour(
-    node: SequenceNode | FallbackNode | RetryNode | OptionNode | ConditionNode,
+    node: SequenceNode | FallbackNode | RetryNode | RecoverNode | OptionNode | ConditionNode,
     provider: OptionProvider,
     log: list[TickRecord],
 ) -> py_trees.behaviour.Behaviour:
@@ -258,6 +277,14 @@ def _behaviour(
     if isinstance(node, RetryNode):
         child = _behaviour(node.child, provider, log)
         return py_trees.decorators.Retry(name=node.retry, child=child, num_failures=node.attempts)
+    if isinstance(node, RecoverNode):
+        recovery = py_trees.decorators.SuccessIsFailure(
+            name=f"{node.recover}: recovery", child=_behaviour(node.recovery, provider, log)
+        )
+        child = _behaviour(node.child, provider, log)
+        return py_trees.composites.Selector(
+            name=node.recover, memory=True, children=[child, recovery]
+        )
     built = [_behaviour(c, provider, log) for c in node.children]
     if isinstance(node, SequenceNode):
         return py_trees.composites.Sequence(name=node.sequence, memory=True, children=built)

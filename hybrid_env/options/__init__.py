@@ -5,8 +5,9 @@ start, step at the library's tick and end in success or failure. This package se
 simulation. :class:`SimulatedRobot` implements :class:`skills.options.OptionProvider` on a
 low-level env (:class:`~hybrid_env.envs.assembly.IiwaBlockAssemblyEnv`): options by name
 (``reach(<configuration>)``, ``fine(<skill>)``, ``gripper(open|close)``, ``move(up)``,
-``reach_pose(block|slot)``, ``approach(block|slot)``) and the conditions ``block_grasped`` and
-``block_in_slot``, every option stepping the same 1 kHz impedance-controlled physics.
+``retreat(up)``, ``reach_pose(block|slot)``, ``approach(block|slot)``) and the conditions
+``block_grasped`` and ``block_in_slot``, every option stepping the same 1 kHz
+impedance-controlled physics.
 
 Modules:
 
@@ -17,6 +18,9 @@ Modules:
 - :mod:`~hybrid_env.options.configurations`: stored configurations turned to each block's grasp.
 - :mod:`~hybrid_env.options.conditions`: what the initiation conditions read, and their
   thresholds.
+- :mod:`~hybrid_env.options.contact`: contacts felt through the momentum observer, and the
+  library's contact settings; :mod:`~hybrid_env.options.search`: the place's spiral search;
+  :mod:`~hybrid_env.options.retreat`: ``retreat(up)``.
 - :mod:`~hybrid_env.options.base`, :mod:`~hybrid_env.options.reach`,
   :mod:`~hybrid_env.options.fine`, :mod:`~hybrid_env.options.gripper`,
   :mod:`~hybrid_env.options.move`: the option kinds.
@@ -27,6 +31,7 @@ Frames and units: world frame; metres, radians, seconds; quaternions (w, x, y, z
 """
 
 from hybrid_env.options.base import SimulatedOption
+from hybrid_env.options.contact import ContactSettings
 from hybrid_env.options.errors import OptionSpecError
 from hybrid_env.options.fine import FineOption
 from hybrid_env.options.gripper import GripperOption, Operator
@@ -39,9 +44,11 @@ from hybrid_env.options.library import (
 from hybrid_env.options.log import TrajectoryLog
 from hybrid_env.options.move import MoveOption
 from hybrid_env.options.reach import ReachOption
+from hybrid_env.options.retreat import RetreatOption
 from hybrid_env.options.robot import SimulatedRobot
 
 __all__ = [
+    "ContactSettings",
     "FineOption",
     "FineSkill",
     "GripperOption",
@@ -51,6 +58,7 @@ __all__ = [
     "OptionSpecError",
     "ReachOption",
     "ReferenceBlock",
+    "RetreatOption",
     "SimulatedOption",
     "SimulatedRobot",
     "TrajectoryLog",

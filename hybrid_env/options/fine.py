@@ -12,8 +12,10 @@ import numpy as np
 from hybrid_env.fine import DMPFollower, tcp_pose
 from hybrid_env.options.base import SimulatedOption, fails_unseen
 from hybrid_env.options.conditions import GRIPPER_OPEN_ABOVE, gripper_commanded_open
+from hybrid_env.options.contact import CHECK_STEPS, ContactSense
 from hybrid_env.options.library import FineSkill
 from hybrid_env.options.move import MoveOption
+from hybrid_env.options.search import SpiralSearch
 from skills.options import OptionResult, OptionStatus
 
 if TYPE_CHECKING:
@@ -44,6 +46,9 @@ DESCENT_FRACTION = 0.5
 """A fine skill approaches its target from above, as demonstrated: it starts with the TCP at
 least this fraction of the demonstrated descent (start height minus goal height) above its
 goal."""
+MIN_CONTACT_OFFSET = 0.01
+"""Least horizontal offset (m) of a felt contact from the TCP that tells the side a grasp
+re-centres toward (the pads and the finger are 5 cm or more from it)."""
 
 
 class FineOption(SimulatedOption):
@@ -62,6 +67,12 @@ class FineOption(SimulatedOption):
     skill makes at its start. Without the block in the hand :data:`GRASP_CHECK_DELAY` after
     closing, it stops and fails.
 
+    The skills that leave the gripper alone feel their contacts (with the safety controller's
+    momentum observer; :mod:`hybrid_env.options.contact`): the place sets the block down where
+    it feels the slot floor, or runs a spiral search (:mod:`hybrid_env.options.search`) where it
+    feels the block on a wall; the grasp re-centres when a finger or pad lands on the block.
+    Without an observer (the safety controller switched off) they run as plain DMPs.
+
     Args:
         robot: the robot.
         name: the option name.
@@ -79,6 +90,11 @@ class FineOption(SimulatedOption):
         self._events: list[tuple[float, float]] = []
         self._regoal = skill.target == "slot" and bool(skill.gripper_events)
         self._grasp_deadline = 0.0
+        self._sense = ContactSense(robot.safety.estimate, robot.library.contact, robot.dt)
+        self._feels = skill.target if not skill.gripper_events and self._sense.available else None
+        self._search: SpiralSearch | None = None
+        self._moves: list[tuple[MoveOption, bool]] = []
+        self._recentres = 0
 
     @fails_unseen
     def can_start(self) -> OptionResult:
@@ -129,6 +145,7 @@ class FineOption(SimulatedOption):
         return self._begin_dmp()
 
     def _begin_dmp(self) -> OptionResult:
+        self._sense.reset()
         self._follower = DMPFollower(
             self.robot,
             self.skill.dmp,
@@ -162,6 +179,10 @@ class FineOption(SimulatedOption):
                     f"{self.name}: aligning over the target: {aligned.reason}"
                 )
             return self._begin_dmp()
+        if self._moves:
+            return self._advance_moves()
+        if self._search is not None:
+            return self._search.step(self.steps_per_tick)
         assert self._follower is not None
         while self._events and self._follower.state.phase <= self._events[0][0]:
             self.robot.set_gripper(self._events.pop(0)[1])
@@ -175,7 +196,15 @@ class FineOption(SimulatedOption):
                 f"{self.name}: no block in the hand {GRASP_CHECK_DELAY:.0f} s (demonstration "
                 "time) after the gripper closed: the grasp missed"
             )
-        outcome = self._follower.step(self.steps_per_tick)
+        outcome = None
+        for _ in range(0, self.steps_per_tick, CHECK_STEPS):
+            outcome = self._follower.step(CHECK_STEPS)
+            if outcome is not None:
+                break
+            if self._feels is not None and self._sense.update(CHECK_STEPS * self.robot.dt):
+                felt = self._on_contact()
+                if felt is not None:
+                    return felt
         if outcome is None:
             return OptionResult.running()
         for _, ctrl in self._events:
@@ -183,3 +212,79 @@ class FineOption(SimulatedOption):
         if outcome.success:
             return OptionResult.success(f"{self.name}: {outcome.reason}")
         return OptionResult.failure(f"{self.name}: {outcome.reason}")
+
+    def _on_contact(self) -> OptionResult | None:
+        """What a felt contact means (see the class documentation); None: go on as before."""
+        robot, settings = self.robot, self.robot.library.contact
+        position, quaternion = tcp_pose(robot)
+        above = float(position[2] - self._goal[2])
+        if above <= settings.floor_band:
+            if self._feels == "block":
+                return None
+            robot.hold_here()
+            return OptionResult.success(
+                f"{self.name}: set down on the slot floor (contact {above * 1e3:+.1f} mm from "
+                "the goal)"
+            )
+        if self._feels == "slot":
+            self._search = SpiralSearch(robot, self.name, settings, quaternion, self._goal[2])
+            return OptionResult.running()
+        return self._recentre(above)
+
+    def _recentre(self, above: float) -> OptionResult:
+        """A finger landed on the block ``above`` (m) over the grasp height: rise, move toward
+        the contact's side, descend again; or fail once the re-centres are used up."""
+        robot, settings = self.robot, self.robot.library.contact
+        landed = (
+            f"{self.name}: a finger landed on the block {above * 1e3:.0f} mm above the grasp height"
+        )
+        if self._recentres >= settings.recentre_attempts:
+            robot.hold_here()
+            return OptionResult.failure(f"{landed}; {self._recentres} re-centres did not clear it")
+        offset = self._sense.offset()
+        distance = float(np.linalg.norm(offset))
+        if distance < MIN_CONTACT_OFFSET:
+            robot.hold_here()
+            return OptionResult.failure(
+                f"{landed}, {distance * 1e3:.0f} mm from the TCP: cannot tell on which side"
+            )
+        self._recentres += 1
+        shift = np.zeros(3)
+        shift[:2] = offset / distance * settings.recentre_step
+        lift = np.array([0.0, 0.0, settings.recentre_lift])
+        self._goal = self._goal + shift
+        goal = self._goal.copy()
+        self._moves = [
+            (MoveOption(robot, self.name, lambda: (tcp_pose(robot)[0] + lift, None)), False),
+            (MoveOption(robot, self.name, lambda: (tcp_pose(robot)[0] + shift, None)), False),
+            (MoveOption(robot, self.name, lambda: (goal, None), tolerance=FINE_TOLERANCE), True),
+        ]
+        return self._moves[0][0].start()
+
+    def _advance_moves(self) -> OptionResult:
+        """One tick of a re-centre's moves; the last one, down to the shifted goal, feels for
+        the block again."""
+        move, feels = self._moves[0]
+        moved = move.step()
+        if feels and not moved.done and self._sense.update(self.steps_per_tick * self.robot.dt):
+            felt = self._on_contact()
+            if felt is not None:
+                return felt
+        if not moved.done:
+            return OptionResult.running()
+        if moved.status is OptionStatus.FAILURE:
+            return OptionResult.failure(f"{self.name}: re-centring: {moved.reason}")
+        self._moves.pop(0)
+        if not self._moves:
+            return OptionResult.success(
+                f"{self.name}: reached the goal after {self._recentres} re-centre(s)"
+            )
+        if self._moves[0][1]:
+            self._sense.reset()
+        return self._moves[0][0].start()
+
+    def abort(self) -> None:
+        """Stop now (a search gives the controller its stiffness back first)."""
+        if self._search is not None:
+            self._search.restore()
+        super().abort()

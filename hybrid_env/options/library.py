@@ -16,6 +16,10 @@ planner settings, the tick length and the reference block::
       place: {dmp: ../dmps/iiwa14/place.npz, target: slot}
       assembly: {dmp: ../dmps/iiwa14/assembly.npz, target: slot,
                  demonstration: ../demonstrations/iiwa14/assembly.npz}  # gripper events
+    contact: {search_radius: 0.012}   # optional: contact sensing, search and retreat settings
+
+The ``contact`` section is :class:`~hybrid_env.options.contact.ContactSettings` (documented in
+:mod:`hybrid_env.options.contact`).
 
 The file's schema is :class:`LibraryFile`. The configurations and the demonstrations were made
 with one block, the library's ``reference_block`` (a block of a patch seed, at the default layout);
@@ -26,7 +30,7 @@ other blocks.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Literal, get_args
 
@@ -38,6 +42,7 @@ from typing_extensions import TypedDict
 from hybrid_env.blocks import Block, make_patch
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.options.conditions import GRIPPER_OPEN_ABOVE
+from hybrid_env.options.contact import ContactSettings
 from hybrid_env.resources import config_path
 from hybrid_env.robot import (
     ARM_JOINTS,
@@ -127,6 +132,7 @@ class LibraryFile(StrictModel, frozen=True):
     tick: float = Field(DEFAULT_TICK, gt=0, allow_inf_nan=False)
     reference_block: ReferenceBlockEntry = ReferenceBlockEntry()
     fine: dict[str, FineEntry]
+    contact: ContactSettings = ContactSettings()
 
 
 @dataclass(frozen=True)
@@ -185,6 +191,8 @@ class OptionLibrary:
         planner: the settings of its joint-space planner.
         tick: simulated time (s) of one option step.
         reference: the block its configurations and demonstrations were made with.
+        contact: how its fine skills feel and search, and how far ``retreat(up)`` rises
+            (:mod:`hybrid_env.options.contact`).
     """
 
     robot: str
@@ -193,6 +201,7 @@ class OptionLibrary:
     planner: PlannerSettings
     tick: float
     reference: ReferenceBlock = ReferenceBlock()
+    contact: ContactSettings = field(default_factory=ContactSettings)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> OptionLibrary:
@@ -223,7 +232,7 @@ class OptionLibrary:
             fine[name] = FineSkill(name, dmp, entry.target, events, entry.align)
         planner = PlannerSettings(**spec.planner)
         reference = _reference_block(spec.reference_block, path, store)
-        return cls(spec.robot, store, fine, planner, spec.tick, reference)
+        return cls(spec.robot, store, fine, planner, spec.tick, reference, spec.contact)
 
 
 def _reference_block(

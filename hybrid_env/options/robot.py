@@ -46,6 +46,7 @@ from hybrid_env.options.library import TARGETS, FineSkill, OptionLibrary
 from hybrid_env.options.log import LOG_INTERVAL, TrajectoryLog
 from hybrid_env.options.move import MoveOption
 from hybrid_env.options.reach import ReachOption
+from hybrid_env.options.retreat import RetreatOption
 from hybrid_env.perception import ObjectNotSeenError
 from hybrid_env.robot import GRIPPER_CLOSED, GRIPPER_OPEN
 from hybrid_env.scene import HOME_Q, TABLE_TOP
@@ -72,6 +73,9 @@ class SimulatedRobot:
       (:class:`~hybrid_env.options.gripper.GripperOption`).
     - ``move(up)``: a straight Cartesian move 10 cm up
       (:class:`~hybrid_env.options.move.MoveOption`).
+    - ``retreat(up)``: open unless a block is held, then straight up to a clearance height
+      above the perceived target, from wherever the hand is
+      (:class:`~hybrid_env.options.retreat.RetreatOption`).
     - ``reach_pose(block)`` / ``reach_pose(slot)``: the planning-only strategy: IK to 10 cm
       above the perceived target (a full pose with exact perception; the position only,
       orientation left to the IK's default, with position-only perception), plan and follow;
@@ -196,6 +200,8 @@ class SimulatedRobot:
             return GripperOption(self, name, GRIPPER_OPEN if argument == "open" else GRIPPER_CLOSED)
         if kind == "move" and argument == "up":
             return MoveOption(self, name, self._above)
+        if kind == "retreat" and argument == "up":
+            return RetreatOption(self, name)
         if kind == "reach_pose" and argument in TARGETS:
             try:
                 return ReachOption(self, name, self._pose_goal(argument))
@@ -205,7 +211,8 @@ class SimulatedRobot:
             return MoveOption(self, name, lambda: self._approach_goal(argument))
         raise OptionSpecError(
             f"unknown option {name!r}; accepted: reach(<configuration>), fine(<skill>), "
-            "gripper(open|close), move(up), reach_pose(block|slot), approach(block|slot)"
+            "gripper(open|close), move(up), retreat(up), reach_pose(block|slot), "
+            "approach(block|slot)"
         )
 
     def condition(self, name: str) -> bool:

@@ -79,6 +79,10 @@ class FakeWorld:
             self.at = "block"
         elif name == "fine(place)":
             self.at = "slot" if self.grasped else "nowhere"
+        elif name == "retreat(up)":
+            if not self.grasped:
+                self.gripper_closed = False
+            self.at = "above"
         elif name.startswith("reach("):
             self.at = name
             if name == "reach(assembly)" and self.grasped and self.slips_during_transport:
@@ -99,7 +103,7 @@ def test_the_hybrid_tree_assembles_in_the_published_order():
         "reach(assembly)",
         "fine(place)",
         "gripper(open)",
-        "move(up)",
+        "retreat(up)",
     ]
 
 
@@ -119,6 +123,54 @@ def test_a_slipped_block_triggers_a_regrasp():
     assert run.success and world.in_slot
     assert world.started.count("fine(grasp)") == 2
     assert world.started.count("gripper(close)") == 2
+
+
+def test_a_failed_grasp_retreats_and_grasps_again():
+    world = FakeWorld(fail_next={"fine(grasp)": 1})
+    run = run_tree(load_tree(TREES / "hybrid.yaml", world))
+    assert run.success and world.in_slot
+    first = world.started.index("fine(grasp)")
+    assert world.started[first + 1 : first + 4] == ["retreat(up)", "gripper(open)", "reach(grasp)"]
+    assert world.started.count("fine(grasp)") == 2
+
+
+def test_a_failed_place_retreats_with_the_block_and_places_again():
+    world = FakeWorld(fail_next={"fine(place)": 1})
+    run = run_tree(load_tree(TREES / "hybrid.yaml", world))
+    assert run.success and world.in_slot
+    first = world.started.index("fine(place)")
+    assert world.started[first : first + 3] == ["fine(place)", "retreat(up)", "fine(place)"]
+
+
+def test_grasps_and_places_that_keep_failing_end_early_with_their_reason():
+    grasping = FakeWorld(fail_next={"fine(grasp)": 99})
+    run = run_tree(load_tree(TREES / "hybrid.yaml", grasping), max_ticks=10_000)
+    assert not run.success and "fine(grasp): no path" in run.reason and run.ticks < 200
+    assert grasping.started.count("fine(grasp)") == 3
+    assert grasping.started.count("retreat(up)") == 3
+    placing = FakeWorld(fail_next={"fine(place)": 99})
+    run = run_tree(load_tree(TREES / "hybrid.yaml", placing), max_ticks=10_000)
+    assert not run.success and "fine(place): no path" in run.reason and run.ticks < 200
+    assert placing.started.count("fine(place)") == 2 and placing.grasped
+
+
+def test_a_recover_node_fails_after_its_recovery_even_when_the_recovery_succeeds():
+    spec = {
+        "kind": "behaviour_tree",
+        "version": 1,
+        "name": "x",
+        "root": {
+            "recover": "r",
+            "child": {"option": "fine(place)"},
+            "recovery": {"option": "retreat(up)"},
+        },
+    }
+    world = FakeWorld(fail_next={"fine(place)": 1})
+    run = run_tree(build_tree(spec, world))
+    assert not run.success and world.started == ["fine(place)", "retreat(up)"]
+    assert "fine(place): no path" in run.reason
+    healthy = FakeWorld()
+    assert run_tree(build_tree(spec, healthy)).success and healthy.started == ["fine(place)"]
 
 
 def test_an_unreachable_configuration_fails_with_its_reason_and_never_hangs():
@@ -180,6 +232,16 @@ def test_planning_and_dmp_only_trees_load():
             },
             TreeSpecError,
             "non-empty list",
+        ),
+        (
+            {
+                "kind": "behaviour_tree",
+                "version": 1,
+                "name": "x",
+                "root": {"recover": "r", "child": {"option": "a"}},
+            },
+            TreeSpecError,
+            "recovery",
         ),
     ],
 )

@@ -1,0 +1,182 @@
+"""Contact-aware fine skills: what they feel, and the settings of the option library's ``contact``.
+
+The fine skills of a robot with joint-torque sensing feel their contacts through the external
+wrench that the safety controller's generalised-momentum observer estimates
+(:class:`~hybrid_env.safety.observer.MomentumObserver`): the joint torques that the robot's own
+dynamic model does not explain, mapped to a force and a moment at the TCP. They never read the
+simulator's contact list. A contact is a rise of the upward external force on the TCP over its
+value when the skill started to descend (which holds the weight of a block in the hand that the
+controller's model does not know) by more than ``contact_force``, for ``contact_time``.
+
+- The **place** (a fine skill toward the slot that leaves the gripper alone) descends as its DMP
+  demonstrates; a contact within ``floor_band`` above its goal is the slot floor (it stops and
+  succeeds: the block is down), a contact higher up is a wall of the slot that the block sits
+  on. There it runs a spiral search (:class:`SpiralSearch`): lateral stiffness lowered to
+  ``search_stiffness``, pressing down with ``press_force`` (the reference follows the TCP at
+  that force's lead), the reference moving along an Archimedean spiral of ``search_pitch``
+  between turns at ``search_speed`` out to ``search_radius`` around where the contact was felt,
+  until the measured TCP drops by ``drop_height`` below the contact (the block went in), or the
+  TCP lags the spiral sideways by more than ``blocked_offset`` (the spiral's integral term makes
+  a block that slides on a wall top follow it closely: the block is held by the slot's walls,
+  it was on the floor already and the contact's height misled by a perception error in z); then
+  it presses the block down and succeeds once the TCP has come to rest. A spiral that ends
+  without either fails with the reason.
+- The **grasp** (a fine skill toward the block that leaves the gripper alone) descends likewise;
+  a contact more than ``floor_band`` above its goal is a finger or pad landing on the block. The
+  contact point's horizontal offset from the TCP is estimated from the observer's force and
+  moment (:func:`contact_offset`); the hand rises by ``recentre_lift``, moves ``recentre_step``
+  toward that side (the block lies farther that way than perceived) and descends again, at
+  most ``recentre_attempts`` times; then it fails with the reason.
+- The **retreat** (``retreat(up)``, :mod:`hybrid_env.options.retreat`) rises to
+  ``retreat_clearance`` above the perceived grasp point.
+
+Library file section (every field optional, defaults as below)::
+
+    contact:
+      contact_force: 3.0        # N, rise of the upward external force that counts as contact
+      contact_time: 0.01        # s, for this long without a break
+      floor_band: 0.008         # m above the goal: a contact lower than this is the floor
+      search_radius: 0.012      # m, covers the perception error
+      search_pitch: 0.0015      # m between the spiral's turns (the slot's clearance is 3 mm)
+      search_speed: 0.01        # m/s along the spiral
+      search_stiffness: 800.0   # N/m, lateral (world x, y) stiffness during the search
+      press_force: 2.0          # N, downward while searching and setting the block down
+      blocked_offset: 0.004     # m, lateral lag of the TCP behind the spiral: held by the slot
+      drop_height: 0.005        # m below the contact height: the block went in
+      settle_time: 0.2          # s at rest after the drop: the block is down
+      recentre_step: 0.01       # m, lateral move of a grasp re-centre
+      recentre_lift: 0.01       # m, rise before it
+      recentre_attempts: 2
+      retreat_clearance: 0.1    # m above the perceived grasp point
+
+Frames and units: world frame; metres, seconds, newtons, N/m.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Self
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from skills.schema import StrictModel
+
+Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+MAX_PRESS_FORCE = 30.0
+"""Largest ``press_force`` (N) a library may set: well under the safety controller's collision
+thresholds (12-15 N·m on the large joints, about 25 N at the TCP of a stretched arm)."""
+MAX_SEARCH_RADIUS = 0.05
+"""Largest ``search_radius`` (m): a search wider than the blocks' clearance to their neighbours
+would wander onto other slots."""
+CHECK_STEPS = 5
+"""Physics steps between two checks of the external-force estimate during a descent (5 ms)."""
+
+
+class ContactSettings(StrictModel, frozen=True):
+    """The ``contact`` section of an option library (see the module documentation).
+
+    Raises (through the library loader, as a ``FileFormatError`` naming the field):
+        ValueError: a value out of range, ``search_pitch`` not below ``search_radius``, or
+            ``drop_height`` not below ``floor_band``.
+    """
+
+    contact_force: Positive = 3.0
+    contact_time: Positive = 0.01
+    floor_band: Positive = 0.008
+    search_radius: Annotated[float, Field(gt=0.0, le=MAX_SEARCH_RADIUS)] = 0.012
+    search_pitch: Positive = 0.0015
+    search_speed: Annotated[float, Field(gt=0.0, le=0.1)] = 0.01
+    search_stiffness: Annotated[float, Field(ge=50.0, le=5000.0)] = 800.0
+    press_force: Annotated[float, Field(gt=0.0, le=MAX_PRESS_FORCE)] = 2.0
+    blocked_offset: Positive = 0.004
+    drop_height: Positive = 0.005
+    settle_time: Positive = 0.2
+    recentre_step: Annotated[float, Field(gt=0.0, le=MAX_SEARCH_RADIUS)] = 0.01
+    recentre_lift: Positive = 0.01
+    recentre_attempts: Annotated[int, Field(ge=0, le=10)] = 2
+    retreat_clearance: Annotated[float, Field(gt=0.0, le=0.5)] = 0.1
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Self:
+        if self.search_pitch >= self.search_radius:
+            raise ValueError(
+                f"search_pitch ({self.search_pitch} m) must be below search_radius "
+                f"({self.search_radius} m)"
+            )
+        if self.drop_height >= self.floor_band:
+            raise ValueError(
+                f"drop_height ({self.drop_height} m) must be below floor_band ({self.floor_band} m)"
+            )
+        return self
+
+
+def contact_offset(force: np.ndarray, moment: np.ndarray) -> np.ndarray:
+    """The horizontal offset (m, world x, y) from the TCP of a point contact's line of action.
+
+    A force ``F`` through the point ``r`` (relative to the TCP) makes the moment ``M = r × F``;
+    the component of ``r`` normal to ``F`` is ``F × M / |F|²``. For a vertical contact force
+    that is the contact point's horizontal offset.
+
+    Args:
+        force: (3,) the external force on the TCP (N, world).
+        moment: (3,) the external moment about the TCP (N·m, world).
+
+    Returns:
+        (2,) the offset's x and y (m); zeros for a zero force.
+    """
+    norm2 = float(force @ force)
+    if norm2 <= 0.0:
+        return np.zeros(2)
+    return (np.cross(force, moment) / norm2)[:2]
+
+
+class ContactSense:
+    """Feels a contact from the momentum observer's external wrench (module documentation).
+
+    Args:
+        observer: the safety controller's estimate (``None`` when the safety controller is
+            switched off: then nothing is ever felt).
+        settings: the library's contact settings.
+        dt: the physics timestep (s).
+    """
+
+    def __init__(self, observer: object | None, settings: ContactSettings, dt: float) -> None:
+        self._observer = observer
+        self._settings = settings
+        self._dt = dt
+        self._baseline = np.zeros(6)
+        self._felt_for = 0.0
+
+    @property
+    def available(self) -> bool:
+        """Whether there is an observer to feel with."""
+        return self._observer is not None
+
+    def reset(self) -> None:
+        """Take the present estimate as the baseline (no contact now)."""
+        self._felt_for = 0.0
+        if self._observer is not None:
+            self._baseline = np.array(self._observer.wrench)  # type: ignore[attr-defined]
+
+    def change(self) -> np.ndarray:
+        """The external wrench (6: N, N·m; world) minus the baseline."""
+        if self._observer is None:
+            return np.zeros(6)
+        return np.array(self._observer.wrench) - self._baseline  # type: ignore[attr-defined]
+
+    def update(self, elapsed: float) -> bool:
+        """Account ``elapsed`` seconds at the present estimate; whether a contact is felt (the
+        upward force has risen by ``contact_force`` for ``contact_time``)."""
+        if self._observer is None:
+            return False
+        if self.change()[2] > self._settings.contact_force:
+            self._felt_for += elapsed
+        else:
+            self._felt_for = 0.0
+        return self._felt_for >= self._settings.contact_time - 0.5 * self._dt
+
+    def offset(self) -> np.ndarray:
+        """The felt contact's horizontal offset (m, world x, y) from the TCP
+        (:func:`contact_offset` of the wrench's change)."""
+        change = self.change()
+        return contact_offset(change[:3], change[3:])

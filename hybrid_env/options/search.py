@@ -1,0 +1,158 @@
+"""The spiral search of a compliant place: feel the way into a slot seen only approximately.
+
+Started where a held block sits on a wall of its slot (a contact felt above the slot floor, see
+:mod:`hybrid_env.options.contact`). The lateral (world x, y) stiffness drops to
+``search_stiffness``; the reference presses down with ``press_force`` (it follows the measured
+TCP at the lead ``press_force / K_z``, never lower than ``floor_band`` below the place's goal);
+and its horizontal position runs along the Archimedean spiral :math:`r = p\\,θ / 2π` (pitch
+``p = search_pitch``) around the TCP's position at the contact, at ``search_speed`` along the
+path, out to ``search_radius``; an integral term (time constant :data:`TRACKING_TIME`, at most
+:data:`MAX_TRACKING_OFFSET`) moves the reference ahead so that the measured TCP follows the
+spiral against the friction of the block on the wall top. Once the measured TCP has dropped
+``drop_height`` below its height at the contact, the block went in; once the TCP lags the
+spiral sideways by more than ``blocked_offset``, the block is held by the slot's walls (it is
+in the slot, or on its way in). Either way the spiral stops, the reference holds the TCP's
+horizontal position and keeps pressing until the TCP has been at rest (vertical speed below
+:data:`REST_SPEED`) for ``settle_time``; then the block is down. The stiffness is restored when
+the search ends, whichever way.
+
+Frames and units: world frame; metres, seconds, newtons; quaternions (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from hybrid_env.fine import tcp_pose
+from hybrid_env.options.contact import ContactSettings
+from skills.options import OptionResult
+
+if TYPE_CHECKING:
+    from hybrid_env.options.robot import SimulatedRobot
+
+TRACKING_TIME = 0.1
+"""Time constant (s) of the integral term that makes the TCP follow the spiral against the
+friction of the block on the wall top."""
+MAX_TRACKING_OFFSET = 0.01
+"""Largest integral offset (m) of the reference from the spiral: it bounds the lateral force to
+``search_stiffness`` times this plus the lag."""
+REST_SPEED = 0.002
+"""Vertical TCP speed (m/s) below which the pressed block is at rest."""
+DOWN_TIMEOUT = 2.0
+"""Longest time (s) after the drop for the pressed block to come to rest."""
+
+
+class SpiralSearch:
+    """A spiral search from the present TCP pose (see the module documentation).
+
+    Args:
+        robot: the robot.
+        name: the option's name, for the reasons.
+        settings: the library's contact settings.
+        quaternion: the TCP orientation (w, x, y, z) to hold.
+        goal: the place's TCP goal height (m, world); the reference presses no lower than
+            ``floor_band`` below it.
+    """
+
+    def __init__(
+        self,
+        robot: SimulatedRobot,
+        name: str,
+        settings: ContactSettings,
+        quaternion: np.ndarray,
+        goal: float,
+    ) -> None:
+        self.robot = robot
+        self.name = name
+        self.settings = settings
+        self.quaternion = np.array(quaternion, dtype=float)
+        self.goal = float(goal)
+        self.floor = self.goal - settings.floor_band
+        position, _ = tcp_pose(robot)
+        self.centre = position[:2].copy()
+        self.contact_height = float(position[2])
+        self._stiffness = robot.controller.target("stiffness")
+        lowered = self._stiffness.copy()
+        lowered[:2] = np.minimum(lowered[:2], settings.search_stiffness)
+        robot.controller.set_stiffness(lowered)
+        self._k_z = float(self._stiffness[2])
+        self._theta = 0.0
+        self._held: np.ndarray | None = None
+        self._integral = np.zeros(2)
+        self._previous_z = self.contact_height
+        self._rest = 0.0
+        self._down = 0.0
+        self.radius = 0.0
+        """The spiral's radius (m) reached so far."""
+        self.how = ""
+        """How the search ended (the block dropped, or the walls hold it)."""
+        self.done = False
+
+    def restore(self) -> None:
+        """Give the controller its stiffness back and hold the TCP where it is."""
+        if not self.done:
+            self.done = True
+            self.robot.controller.set_stiffness(self._stiffness)
+            self.robot.hold_here()
+
+    def step(self, n_steps: int) -> OptionResult:
+        """Advance up to ``n_steps`` physics steps: RUNNING, SUCCESS once the block is down, or
+        FAILURE when the spiral has reached its radius without a drop."""
+        robot, s = self.robot, self.settings
+        dt = robot.dt
+        lead = s.press_force / self._k_z
+        for _ in range(n_steps):
+            position, _ = tcp_pose(robot)
+            if self._held is None:
+                self._theta += s.search_speed * dt / max(self.radius, s.search_pitch)
+                self.radius = s.search_pitch * self._theta / (2.0 * math.pi)
+                if self.radius > s.search_radius:
+                    self.restore()
+                    return OptionResult.failure(
+                        f"{self.name}: no drop within the {s.search_radius * 1e3:.0f} mm search "
+                        f"radius: the TCP is {(position[2] - self.goal) * 1e3:.1f} mm above "
+                        "its goal"
+                    )
+                turn = np.array([math.cos(self._theta), math.sin(self._theta)])
+                xy = self.centre + self.radius * turn
+                self._integral += (xy - position[:2]) * dt / TRACKING_TIME
+                norm = float(np.linalg.norm(self._integral))
+                if norm > MAX_TRACKING_OFFSET:
+                    self._integral *= MAX_TRACKING_OFFSET / norm
+                command = xy + self._integral
+            else:
+                xy = command = self._held
+            z = max(float(position[2]) - lead, self.floor)
+            robot.set_reference(np.array([command[0], command[1], z]), self.quaternion)
+            robot.physics_step()
+            height = float(robot.data.site_xpos[robot.scene.tcp_site][2])
+            if self._held is None and height < self.contact_height - s.drop_height:
+                self._held = robot.data.site_xpos[robot.scene.tcp_site][:2].copy()
+                self.how = f"dropped into the slot {(self.contact_height - height) * 1e3:.1f} mm"
+            elif self._held is None and self._lag(xy) > s.blocked_offset:
+                self._held = robot.data.site_xpos[robot.scene.tcp_site][:2].copy()
+                self.how = "held by the slot's walls"
+            elif self._held is not None:
+                self._down += dt
+                speed = abs(height - self._previous_z) / dt
+                self._rest = self._rest + dt if speed < REST_SPEED else 0.0
+                if self._rest >= s.settle_time:
+                    self.restore()
+                    return OptionResult.success(
+                        f"{self.name}: {self.how} after a {self.radius * 1e3:.1f} mm spiral search"
+                    )
+                if self._down > DOWN_TIMEOUT:
+                    self.restore()
+                    return OptionResult.failure(
+                        f"{self.name}: the block dropped but did not come to rest within "
+                        f"{DOWN_TIMEOUT:.0f} s"
+                    )
+            self._previous_z = height
+        return OptionResult.running()
+
+    def _lag(self, xy: np.ndarray) -> float:
+        """How far (m) the measured TCP is from the reference ``xy`` horizontally."""
+        return float(np.linalg.norm(self.robot.data.site_xpos[self.robot.scene.tcp_site][:2] - xy))
