@@ -9,20 +9,21 @@ value when the skill started to descend (which holds the weight of a block in th
 controller's model does not know) by more than ``contact_force``, for ``contact_time``.
 
 - The **place** (a fine skill toward the slot that leaves the gripper alone) descends as its DMP
-  demonstrates; a contact within ``floor_band`` above its goal is the slot floor (it stops and
-  succeeds: the block is down), a contact higher up is a wall of the slot that the block sits
-  on. There it runs a spiral search (:class:`SpiralSearch`): lateral stiffness lowered to
+  demonstrates. Where it feels a contact it cannot tell from the height alone whether the block
+  is on the slot floor or on a wall (a perception error in z moves the goal by as much as the
+  slot is deep), so it runs a spiral search (:class:`SpiralSearch`): lateral stiffness lowered to
   ``search_stiffness``, pressing down with ``press_force`` (the reference follows the TCP at
   that force's lead), the reference moving along an Archimedean spiral of ``search_pitch``
   between turns at ``search_speed`` out to ``search_radius`` around where the contact was felt,
   until the measured TCP drops by ``drop_height`` below the contact (the block went in), or the
   TCP lags the spiral sideways by more than ``blocked_offset`` (the spiral's integral term makes
   a block that slides on a wall top follow it closely: the block is held by the slot's walls,
-  it was on the floor already and the contact's height misled by a perception error in z); then
-  it presses the block down and succeeds once the TCP has come to rest. A spiral that ends
-  without either fails with the reason.
+  it is in the slot already); then
+  it presses the block down with ``seat_force`` and succeeds once the TCP has come to rest. A
+  spiral that ends without either fails with the reason.
 - The **grasp** (a fine skill toward the block that leaves the gripper alone) descends likewise;
-  a contact more than ``floor_band`` above its goal is a finger or pad landing on the block. The
+  a contact more than ``landing_height`` above its goal is a finger or pad landing on the block
+  (the pads reach 15 mm below the TCP, the block's top is 5 mm above the grasp). The
   contact point's horizontal offset from the TCP is estimated from the observer's force and
   moment (:func:`contact_offset`); the hand rises by ``recentre_lift``, moves ``recentre_step``
   toward that side (the block lies farther that way than perceived) and descends again, at
@@ -35,12 +36,14 @@ Library file section (every field optional, defaults as below)::
     contact:
       contact_force: 3.0        # N, rise of the upward external force that counts as contact
       contact_time: 0.01        # s, for this long without a break
-      floor_band: 0.008         # m above the goal: a contact lower than this is the floor
+      landing_height: 0.008     # m above the grasp goal: a higher contact is a finger landing
+      press_depth: 0.025        # m below the place's goal: the search presses no lower
       search_radius: 0.012      # m, covers the perception error
       search_pitch: 0.0015      # m between the spiral's turns (the slot's clearance is 3 mm)
       search_speed: 0.01        # m/s along the spiral
       search_stiffness: 800.0   # N/m, lateral (world x, y) stiffness during the search
-      press_force: 2.0          # N, downward while searching and setting the block down
+      press_force: 2.0          # N, downward while searching
+      seat_force: 8.0           # N, downward once the block went in, to seat it on the floor
       blocked_offset: 0.004     # m, lateral lag of the TCP behind the spiral: held by the slot
       drop_height: 0.005        # m below the contact height: the block went in
       settle_time: 0.2          # s at rest after the drop: the block is down
@@ -59,12 +62,14 @@ from typing import Annotated, Self
 import numpy as np
 from pydantic import Field, model_validator
 
+from hybrid_env.options.errors import OptionSpecError
 from skills.schema import StrictModel
 
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 MAX_PRESS_FORCE = 30.0
-"""Largest ``press_force`` (N) a library may set: well under the safety controller's collision
-thresholds (12-15 N·m on the large joints, about 25 N at the TCP of a stretched arm)."""
+"""Largest ``press_force`` and ``seat_force`` (N) a library may set: well under the safety
+controller's collision thresholds (12-15 N·m on the large joints, about 25 N at the TCP of a
+stretched arm)."""
 MAX_SEARCH_RADIUS = 0.05
 """Largest ``search_radius`` (m): a search wider than the blocks' clearance to their neighbours
 would wander onto other slots."""
@@ -75,19 +80,22 @@ CHECK_STEPS = 5
 class ContactSettings(StrictModel, frozen=True):
     """The ``contact`` section of an option library (see the module documentation).
 
-    Raises (through the library loader, as a ``FileFormatError`` naming the field):
-        ValueError: a value out of range, ``search_pitch`` not below ``search_radius``, or
-            ``drop_height`` not below ``floor_band``.
+    Raises:
+        OptionSpecError: ``search_pitch`` not below ``search_radius``, or ``drop_height`` not
+            below ``press_depth`` (the library loader reports it, and a value out of range, with
+            the file and the field).
     """
 
     contact_force: Positive = 3.0
     contact_time: Positive = 0.01
-    floor_band: Positive = 0.008
+    landing_height: Positive = 0.008
+    press_depth: Annotated[float, Field(gt=0.0, le=0.1)] = 0.025
     search_radius: Annotated[float, Field(gt=0.0, le=MAX_SEARCH_RADIUS)] = 0.012
     search_pitch: Positive = 0.0015
     search_speed: Annotated[float, Field(gt=0.0, le=0.1)] = 0.01
     search_stiffness: Annotated[float, Field(ge=50.0, le=5000.0)] = 800.0
     press_force: Annotated[float, Field(gt=0.0, le=MAX_PRESS_FORCE)] = 2.0
+    seat_force: Annotated[float, Field(gt=0.0, le=MAX_PRESS_FORCE)] = 8.0
     blocked_offset: Positive = 0.004
     drop_height: Positive = 0.005
     settle_time: Positive = 0.2
@@ -99,13 +107,14 @@ class ContactSettings(StrictModel, frozen=True):
     @model_validator(mode="after")
     def _consistent(self) -> Self:
         if self.search_pitch >= self.search_radius:
-            raise ValueError(
+            raise OptionSpecError(
                 f"search_pitch ({self.search_pitch} m) must be below search_radius "
                 f"({self.search_radius} m)"
             )
-        if self.drop_height >= self.floor_band:
-            raise ValueError(
-                f"drop_height ({self.drop_height} m) must be below floor_band ({self.floor_band} m)"
+        if self.drop_height >= self.press_depth:
+            raise OptionSpecError(
+                f"drop_height ({self.drop_height} m) must be below press_depth "
+                f"({self.press_depth} m)"
             )
         return self
 

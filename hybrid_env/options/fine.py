@@ -68,9 +68,9 @@ class FineOption(SimulatedOption):
     closing, it stops and fails.
 
     The skills that leave the gripper alone feel their contacts (with the safety controller's
-    momentum observer; :mod:`hybrid_env.options.contact`): the place sets the block down where
-    it feels the slot floor, or runs a spiral search (:mod:`hybrid_env.options.search`) where it
-    feels the block on a wall; the grasp re-centres when a finger or pad lands on the block.
+    momentum observer; :mod:`hybrid_env.options.contact`): where the place feels a contact it
+    runs a spiral search (:mod:`hybrid_env.options.search`) until the block drops in or the
+    slot's walls hold it; the grasp re-centres when a finger or pad lands on the block.
     Without an observer (the safety controller switched off) they run as plain DMPs.
 
     Args:
@@ -218,17 +218,11 @@ class FineOption(SimulatedOption):
         robot, settings = self.robot, self.robot.library.contact
         position, quaternion = tcp_pose(robot)
         above = float(position[2] - self._goal[2])
-        if above <= settings.floor_band:
-            if self._feels == "block":
-                return None
-            robot.hold_here()
-            return OptionResult.success(
-                f"{self.name}: set down on the slot floor (contact {above * 1e3:+.1f} mm from "
-                "the goal)"
-            )
         if self._feels == "slot":
             self._search = SpiralSearch(robot, self.name, settings, quaternion, self._goal[2])
             return OptionResult.running()
+        if above <= settings.landing_height:
+            return None
         return self._recentre(above)
 
     def _recentre(self, above: float) -> OptionResult:

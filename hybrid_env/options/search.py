@@ -3,18 +3,21 @@
 Started where a held block sits on a wall of its slot (a contact felt above the slot floor, see
 :mod:`hybrid_env.options.contact`). The lateral (world x, y) stiffness drops to
 ``search_stiffness``; the reference presses down with ``press_force`` (it follows the measured
-TCP at the lead ``press_force / K_z``, never lower than ``floor_band`` below the place's goal);
+TCP at the lead ``press_force / K_z``, never lower than ``press_depth`` below the place's goal);
 and its horizontal position runs along the Archimedean spiral :math:`r = p\\,θ / 2π` (pitch
 ``p = search_pitch``) around the TCP's position at the contact, at ``search_speed`` along the
 path, out to ``search_radius``; an integral term (time constant :data:`TRACKING_TIME`, at most
 :data:`MAX_TRACKING_OFFSET`) moves the reference ahead so that the measured TCP follows the
 spiral against the friction of the block on the wall top. Once the measured TCP has dropped
 ``drop_height`` below its height at the contact, the block went in; once the TCP lags the
-spiral sideways by more than ``blocked_offset``, the block is held by the slot's walls (it is
-in the slot, or on its way in). Either way the spiral stops, the reference holds the TCP's
-horizontal position and keeps pressing until the TCP has been at rest (vertical speed below
-:data:`REST_SPEED`) for ``settle_time``; then the block is down. The stiffness is restored when
-the search ends, whichever way.
+spiral sideways by more than ``blocked_offset`` with the integral term at its limit (a block
+sliding on a wall top needs far less), the slot's walls hold the block (it is in the
+slot, or caught on an edge on its way in): the spiral starts again around where the TCP is, at
+most :data:`BLOCKED_RESTARTS` times; blocked once more, the block counts as held by the walls.
+Either way the spiral stops, the reference holds the TCP's
+horizontal position and presses with ``seat_force`` until the TCP has been at rest (vertical
+speed below :data:`REST_SPEED`) for ``settle_time``; then the block is down. The stiffness is
+restored when the search ends, whichever way.
 
 Frames and units: world frame; metres, seconds, newtons; quaternions (w, x, y, z).
 """
@@ -39,6 +42,11 @@ friction of the block on the wall top."""
 MAX_TRACKING_OFFSET = 0.01
 """Largest integral offset (m) of the reference from the spiral: it bounds the lateral force to
 ``search_stiffness`` times this plus the lag."""
+SATURATED = 0.99
+"""Fraction of :data:`MAX_TRACKING_OFFSET` at which the integral term counts as at its limit."""
+BLOCKED_RESTARTS = 2
+"""How many times a spiral that the slot's walls block starts again around where the TCP is
+blocked (the block is partly in: the slot is near) before the block counts as held in it."""
 REST_SPEED = 0.002
 """Vertical TCP speed (m/s) below which the pressed block is at rest."""
 DOWN_TIMEOUT = 2.0
@@ -54,7 +62,7 @@ class SpiralSearch:
         settings: the library's contact settings.
         quaternion: the TCP orientation (w, x, y, z) to hold.
         goal: the place's TCP goal height (m, world); the reference presses no lower than
-            ``floor_band`` below it.
+            ``press_depth`` below it.
     """
 
     def __init__(
@@ -70,7 +78,7 @@ class SpiralSearch:
         self.settings = settings
         self.quaternion = np.array(quaternion, dtype=float)
         self.goal = float(goal)
-        self.floor = self.goal - settings.floor_band
+        self.floor = self.goal - settings.press_depth
         position, _ = tcp_pose(robot)
         self.centre = position[:2].copy()
         self.contact_height = float(position[2])
@@ -88,6 +96,8 @@ class SpiralSearch:
         self.radius = 0.0
         """The spiral's radius (m) reached so far."""
         self.how = ""
+        self.restarts = 0
+        """How many times the spiral started again where it was blocked."""
         """How the search ended (the block dropped, or the walls hold it)."""
         self.done = False
 
@@ -103,7 +113,7 @@ class SpiralSearch:
         FAILURE when the spiral has reached its radius without a drop."""
         robot, s = self.robot, self.settings
         dt = robot.dt
-        lead = s.press_force / self._k_z
+        press, seat = s.press_force / self._k_z, s.seat_force / self._k_z
         for _ in range(n_steps):
             position, _ = tcp_pose(robot)
             if self._held is None:
@@ -125,6 +135,7 @@ class SpiralSearch:
                 command = xy + self._integral
             else:
                 xy = command = self._held
+            lead = press if self._held is None else seat
             z = max(float(position[2]) - lead, self.floor)
             robot.set_reference(np.array([command[0], command[1], z]), self.quaternion)
             robot.physics_step()
@@ -132,9 +143,15 @@ class SpiralSearch:
             if self._held is None and height < self.contact_height - s.drop_height:
                 self._held = robot.data.site_xpos[robot.scene.tcp_site][:2].copy()
                 self.how = f"dropped into the slot {(self.contact_height - height) * 1e3:.1f} mm"
-            elif self._held is None and self._lag(xy) > s.blocked_offset:
-                self._held = robot.data.site_xpos[robot.scene.tcp_site][:2].copy()
-                self.how = "held by the slot's walls"
+            elif self._held is None and self._blocked(xy):
+                here = robot.data.site_xpos[robot.scene.tcp_site][:2].copy()
+                if self.restarts < BLOCKED_RESTARTS:
+                    self.restarts += 1
+                    self.centre, self._theta, self.radius = here, 0.0, 0.0
+                    self._integral[:] = 0.0
+                else:
+                    self._held = here
+                    self.how = "held by the slot's walls"
             elif self._held is not None:
                 self._down += dt
                 speed = abs(height - self._previous_z) / dt
@@ -153,6 +170,9 @@ class SpiralSearch:
             self._previous_z = height
         return OptionResult.running()
 
-    def _lag(self, xy: np.ndarray) -> float:
-        """How far (m) the measured TCP is from the reference ``xy`` horizontally."""
-        return float(np.linalg.norm(self.robot.data.site_xpos[self.robot.scene.tcp_site][:2] - xy))
+    def _blocked(self, xy: np.ndarray) -> bool:
+        """Whether the walls block the TCP: it lags the spiral's point ``xy`` by more than
+        ``blocked_offset`` with the integral term at its limit."""
+        tcp = self.robot.data.site_xpos[self.robot.scene.tcp_site][:2]
+        saturated = float(np.linalg.norm(self._integral)) >= SATURATED * MAX_TRACKING_OFFSET
+        return saturated and float(np.linalg.norm(tcp - xy)) > self.settings.blocked_offset

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from hybrid_env.errors import UnknownRobotError
-from hybrid_env.options import OptionLibrary, default_library_path
+from hybrid_env.options import OptionLibrary, OptionSpecError, default_library_path
 from hybrid_env.robot import ROBOT_NAMES
 from skills.errors import FileFormatError
 from skills.planning.result import SettingsError
@@ -98,3 +98,38 @@ def test_robot_and_planner_errors_keep_their_classes_and_name_the_file(tmp_path:
     assert message == "field 'planner' time_limit is -1.0, expected a finite value > 0"
     message = _error(tmp_path, _library(planner={"planner": "RRT"}), UnknownPlannerError)
     assert message.startswith("field 'planner' unknown planner 'RRT'; accepted values: RRTConnect")
+
+
+def test_contact_settings_default_and_read_from_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "library.yaml"
+    data = _library(contact={"search_radius": 0.02, "press_force": 3.0})
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    contact = OptionLibrary.load(path).contact
+    assert contact.search_radius == 0.02 and contact.press_force == 3.0
+    assert contact.search_pitch == 0.0015 and contact.recentre_attempts == 2
+    assert OptionLibrary.load(default_library_path("iiwa14")).contact.search_radius == 0.012
+
+
+@pytest.mark.parametrize(
+    ("contact", "error", "message"),
+    [
+        ({"search_radius": 0.2}, FileFormatError, "contact.search_radius"),
+        ({"press_force": 50.0}, FileFormatError, "contact.press_force"),
+        ({"serch_radius": 0.01}, FileFormatError, "unknown field 'contact.serch_radius'"),
+        ({"recentre_attempts": 1.5}, FileFormatError, "contact.recentre_attempts"),
+        (
+            {"search_pitch": 0.02},
+            OptionSpecError,
+            "field 'contact' search_pitch (0.02 m) must be below search_radius (0.012 m)",
+        ),
+        (
+            {"drop_height": 0.03},
+            OptionSpecError,
+            "field 'contact' drop_height (0.03 m) must be below press_depth (0.025 m)",
+        ),
+    ],
+)
+def test_bad_contact_settings_name_the_field(
+    tmp_path: Path, contact: dict[str, Any], error: type[Exception], message: str
+) -> None:
+    assert message in _error(tmp_path, _library(contact=contact), error)

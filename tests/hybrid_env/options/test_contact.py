@@ -1,0 +1,110 @@
+"""Contacts felt through the momentum observer: where a point contact acts, and the compliant
+fine skills and the retreat in the simulated work cell, with injected perception errors."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from hybrid_env.grasping import grasp_tcp_in_block
+from hybrid_env.options import OptionLibrary, SimulatedRobot, default_library_path
+from hybrid_env.options.contact import contact_offset
+from hybrid_env.perception import PerceivedPose
+from hybrid_env.strategies import TREE_DIR
+from skills import spatial
+from skills.options import OptionStatus
+from skills.planning import seed_ompl
+from skills.tree import load_tree, run_tree
+
+
+def test_a_point_contact_is_located_from_its_force_and_moment() -> None:
+    r = np.array([0.03, -0.04, -0.015])
+    force = np.array([0.0, 0.0, 5.0])
+    offset = contact_offset(force, np.cross(r, force))
+    assert np.allclose(offset, r[:2], atol=1e-12)
+    assert np.allclose(contact_offset(np.zeros(3), np.ones(3)), 0.0)
+
+
+def _episode(seed: int, shift_block: np.ndarray | None = None) -> tuple[gym.Env, SimulatedRobot]:
+    """A position-only hybrid episode of the iiwa 14; ``shift_block`` (m, world) is added to
+    every perceived position of the block (an injected perception error), the slot is exact."""
+    seed_ompl(seed + 1)
+    env = gym.make(
+        "hybrid_env/IiwaBlockAssembly-v0", robot="iiwa14", perception="position_only"
+    ).unwrapped
+    env.reset(seed=seed)
+    if shift_block is not None:
+        perceive = env.perceive
+
+        def shifted(target: str) -> PerceivedPose:
+            seen = perceive(target)
+            if target != "block":
+                return seen
+            return PerceivedPose(seen.position + shift_block, seen.quat, seen.has_orientation)
+
+        env.perceive = shifted
+    return env, SimulatedRobot(env, OptionLibrary.load(default_library_path("iiwa14")))
+
+
+def _pad_side(env: gym.Env) -> np.ndarray:
+    """The world direction (unit, horizontal) from the grasping TCP toward the static pads."""
+    _, grasp_quat = grasp_tcp_in_block(env.scene, 0)
+    block_quat = env.data.xquat[env.scene.block_bodies[0]]
+    side = spatial.rotate(spatial.multiply(block_quat, grasp_quat), np.array([0.0, -1.0, 0.0]))
+    side[2] = 0.0
+    return side / np.linalg.norm(side)
+
+
+@pytest.mark.slow
+def test_a_grasp_whose_pads_land_on_the_block_recentres_and_the_tree_assembles() -> None:
+    probe, _ = _episode(3)
+    side = _pad_side(probe)
+    probe.close()
+    # perceived 14 mm away from the pads: the pads come down 6 mm over the block's edge
+    env, robot = _episode(3, shift_block=-0.014 * side)
+    try:
+        run = run_tree(load_tree(TREE_DIR / "hybrid.yaml", robot), max_ticks=20_000)
+    finally:
+        robot.close()
+    grasps = [r for r in run.log if r.leaf == "fine(grasp)"]
+    assert grasps and "re-centre" in grasps[0].reason, grasps
+    body = env.scene.block_bodies[0]
+    error = np.linalg.norm(env.data.xpos[body] - env.scene.target_pose(0)[0])
+    assert run.success and error < 0.005, (run.reason, error)
+    assert env.peak_forces["peak_force_block"] < 150.0
+    env.close()
+
+
+@pytest.mark.slow
+def test_a_retreat_opens_first_and_rises_straight_up_without_moving_the_block() -> None:
+    env, robot = _episode(3)
+    try:
+        for name in ("gripper(open)", "reach(grasp)", "fine(grasp)"):
+            option = robot.option(name)
+            assert option.can_start().status is not OptionStatus.FAILURE
+            result = option.start()
+            while not result.done:
+                result = option.step()
+            assert result.status is OptionStatus.SUCCESS, result.reason
+        body = env.scene.block_bodies[0]
+        block_before = env.data.xpos[body].copy()
+        tcp_before = env.data.site_xpos[env.scene.tcp_site].copy()
+        robot.set_gripper(0.0)  # closing on the block: the retreat must open before it rises
+        for _ in range(300):
+            robot.physics_step()
+        retreat = robot.option("retreat(up)")
+        result = retreat.start()
+        path = []
+        while not result.done:
+            result = retreat.step()
+            path.append(env.data.site_xpos[env.scene.tcp_site].copy())
+        assert result.status is OptionStatus.SUCCESS, result.reason
+        path = np.array(path)
+        assert np.max(np.linalg.norm(path[:, :2] - tcp_before[:2], axis=1)) < 0.003
+        assert path[-1, 2] - tcp_before[2] > 0.08
+        assert env.data.ctrl[env.scene.gripper_actuator] > 0.5
+        assert np.linalg.norm(env.data.xpos[body] - block_before) < 0.002
+    finally:
+        robot.close()
+        env.close()
