@@ -9,9 +9,11 @@ value when the skill started to descend (which holds the weight of a block in th
 controller's model does not know) by more than ``contact_force``, for ``contact_time``.
 
 - The **place** (a fine skill toward the slot that leaves the gripper alone) descends as its DMP
-  demonstrates. Where it feels a contact it cannot tell from the height alone whether the block
-  is on the slot floor or on a wall (a perception error in z moves the goal by as much as the
-  slot is deep), so it runs a spiral search (:class:`SpiralSearch`): lateral stiffness lowered to
+  demonstrates. A contact no higher than ``floor_band`` above its goal (which holds the block
+  3 mm above the slot floor) is the floor: it stops there and succeeds. Higher up it cannot tell
+  from the height alone whether the block is on the slot floor or on a wall (a perception error
+  in z moves the goal by as much as the slot is deep), so it runs a spiral search
+  (:class:`SpiralSearch`): lateral stiffness lowered to
   ``search_stiffness``, pressing down with ``press_force`` (the reference follows the TCP at
   that force's lead), the reference moving along an Archimedean spiral of ``search_pitch``
   between turns at ``search_speed`` out to ``search_radius`` around where the contact was felt,
@@ -36,6 +38,7 @@ Library file section (every field optional, defaults as below)::
     contact:
       contact_force: 3.0        # N, rise of the upward external force that counts as contact
       contact_time: 0.01        # s, for this long without a break
+      floor_band: 0.004         # m above the place's goal: a lower contact is the slot floor
       landing_height: 0.008     # m above the grasp goal: a higher contact is a finger landing
       press_depth: 0.025        # m below the place's goal: the search presses no lower
       search_radius: 0.012      # m, covers the perception error
@@ -88,6 +91,7 @@ class ContactSettings(StrictModel, frozen=True):
 
     contact_force: Positive = 3.0
     contact_time: Positive = 0.01
+    floor_band: Annotated[float, Field(ge=0.0, le=0.05)] = 0.004
     landing_height: Positive = 0.008
     press_depth: Annotated[float, Field(gt=0.0, le=0.1)] = 0.025
     search_radius: Annotated[float, Field(gt=0.0, le=MAX_SEARCH_RADIUS)] = 0.012

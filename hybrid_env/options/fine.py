@@ -68,10 +68,13 @@ class FineOption(SimulatedOption):
     closing, it stops and fails.
 
     The skills that leave the gripper alone feel their contacts (with the safety controller's
-    momentum observer; :mod:`hybrid_env.options.contact`): where the place feels a contact it
-    runs a spiral search (:mod:`hybrid_env.options.search`) until the block drops in or the
-    slot's walls hold it; the grasp re-centres when a finger or pad lands on the block.
-    Without an observer (the safety controller switched off) they run as plain DMPs.
+    momentum observer; :mod:`hybrid_env.options.contact`): the place stops where it feels the
+    slot floor near its goal, and where it feels a contact higher up runs a spiral search
+    (:mod:`hybrid_env.options.search`) until the block drops in or the slot's walls hold it; the
+    grasp re-centres when a finger or pad lands on the block. Without an observer (the safety
+    controller switched off) they run as plain DMPs, and so does a place with blocks already
+    placed beside its slot: it lets go above the slot so that the fingertips clear them
+    (:func:`~hybrid_env.options.goals.release_lift`), and its fingers would feel them.
 
     Args:
         robot: the robot.
@@ -91,7 +94,12 @@ class FineOption(SimulatedOption):
         self._regoal = skill.target == "slot" and bool(skill.gripper_events)
         self._grasp_deadline = 0.0
         self._sense = ContactSense(robot.safety.estimate, robot.library.contact, robot.dt)
-        self._feels = skill.target if not skill.gripper_events and self._sense.available else None
+        lets_go_above = skill.target == "slot" and robot.block > 0
+        self._feels = (
+            skill.target
+            if not skill.gripper_events and self._sense.available and not lets_go_above
+            else None
+        )
         self._search: SpiralSearch | None = None
         self._moves: list[tuple[MoveOption, bool]] = []
         self._recentres = 0
@@ -218,6 +226,12 @@ class FineOption(SimulatedOption):
         robot, settings = self.robot, self.robot.library.contact
         position, quaternion = tcp_pose(robot)
         above = float(position[2] - self._goal[2])
+        if self._feels == "slot" and above <= settings.floor_band:
+            robot.hold_here()
+            return OptionResult.success(
+                f"{self.name}: set down on the slot floor (contact {above * 1e3:+.1f} mm from "
+                "the goal)"
+            )
         if self._feels == "slot":
             self._search = SpiralSearch(robot, self.name, settings, quaternion, self._goal[2])
             return OptionResult.running()
