@@ -112,6 +112,7 @@ def run_episode(
     robot_model: str = "ideal",
     pick_yaw: float | tuple[float, float] = 0.0,
     place_yaw: float | tuple[float, float] = 0.0,
+    perception_noise: float = 0.0,
 ) -> EpisodeResult:
     """Run one seeded episode of ``strategy``.
 
@@ -135,6 +136,8 @@ def run_episode(
         robot_model: ``"ideal"`` (the simulated robot is the controller's model) or
             ``"realistic"`` (friction, sensor noise, latency, payload it does not know).
         pick_yaw, place_yaw: feeder and assembly-site yaw ranges (rad; see the env).
+        perception_noise: standard deviation (m) of the Gaussian error of every perceived
+            position coordinate, one draw per object and episode; position-only perception only.
 
     Raises:
         StrategyError: an unknown strategy, or ``dmp_only`` with more than one block.
@@ -156,6 +159,7 @@ def run_episode(
         n_blocks=n_blocks,
         block_seed=block_seed,
         perception_bias=tuple(perception_bias),
+        perception_noise=perception_noise,
         robot_model=robot_model,
         pick_yaw=pick_yaw,
         place_yaw=place_yaw,
