@@ -144,6 +144,7 @@ def test_one_exception_hierarchy_per_package(package: str, base: str) -> None:
             if (
                 isinstance(value, type)
                 and issubclass(value, BaseException)
+                and not issubclass(value, Warning)  # a warning category is not an error
                 and value.__module__ == name
                 and not issubclass(value, root)
             ):

@@ -28,6 +28,8 @@ PE = "benchmarks.perception"
 SA = "benchmarks.safety"
 VE = "benchmarks.vec_env_throughput"
 RO = "benchmarks.ray_overhead"
+SY = "benchmarks.site_yaw"
+GR = "benchmarks.grasp_reach"
 LOW = "hybrid_env/IiwaBlockAssembly-v0"
 OPT = "hybrid_env/IiwaBlockAssemblyOptions-v0"
 JSON_BENCHMARKS = (
@@ -256,6 +258,17 @@ CASES: list[Case] = [
     Case(VE, (*OUT, "--config", "{tmp}/none.yaml"), 2, r"--config: training config .*none.yaml does not exist", "missing"),
     Case(VE, (*OUT, "--config", "{garbage_yaml}"), 2, r"garbage.yaml: cannot read the training config", "corrupt"),
     Case(VE, (*OUT, "--address", "head"), 2, r"--address: expected auto, local, HOST:PORT or ray://HOST:PORT, got 'head'", "malformed"),
+    # -------------------------------------------------------------------- benchmarks.site_yaw
+    Case(SY, (), 2, r"the following arguments are required: --json", "missing"),
+    Case(SY, (*OUT, "--seeds", "0"), 2, rf"--seeds: {INT1}'0'", "out of range"),
+    Case(SY, (*OUT, "--yaws", "abc"), 2, r"--yaws: expected a finite number in \[-180, 180\] \(deg\), got 'abc'", "malformed"),
+    Case(SY, (*OUT, "--offset", "-1"), 2, r"--offset: expected a finite number in \[0, 0.2\] \(m\), got '-1'", "out of range"),
+    Case(SY, ("--json", "{tmp}/out.txt"), 2, r"--json: output file .*out.txt is not a .json file", "malformed"),
+    # ----------------------------------------------------------------- benchmarks.grasp_reach
+    Case(GR, (), 2, r"the following arguments are required: --json", "missing"),
+    Case(GR, (*OUT, "--seeds", "0"), 2, rf"--seeds: {INT1}'0'", "out of range"),
+    Case(GR, (*OUT, "--robots", "ur5"), 2, r"--robots: invalid choice: 'ur5' \(choose from 'iiwa7', 'iiwa14'\)", "unknown"),
+    Case(GR, ("--json", "{tmp}/out.txt"), 2, r"--json: output file .*out.txt is not a .json file", "malformed"),
     # ---------------------------------------------------------------- benchmarks.ray_overhead
     Case(RO, (), 2, r"the following arguments are required: --json", "missing"),
     Case(RO, (*OUT, "--strategies", "magic"), 2, r"--strategies: unknown strategy 'magic'; accepted: planning_only", "unknown"),

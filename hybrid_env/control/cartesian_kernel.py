@@ -9,9 +9,9 @@ designs (:mod:`hybrid_env.control.damping`), both nullspace projectors, and the 
 limit and saturation of :class:`~hybrid_env.control.filters.TorqueLimiter`. The formulas are
 those of :mod:`hybrid_env.control.impedance`; the quaternion functions reproduce MuJoCo's
 ``mju_mat2Quat``, ``mju_mulQuat``, ``mju_quat2Vel``, ``mju_subQuat`` and ``mju_quatIntegrate``;
-the 6 × 6 symmetric eigendecomposition (cyclic Jacobi, :func:`symmetric_eigen`) and the
-Cholesky solve replace LAPACK's ``dsyev`` and ``dposv``, so the kernel calls no library and its
-machine code caches (:mod:`hybrid_env.control.kernel_cache`).
+the 6 × 6 symmetric eigendecomposition (cyclic Jacobi) and the Cholesky solve of
+:mod:`hybrid_env.control.kernel_math` replace LAPACK's ``dsyev`` and ``dposv``, so the
+kernel calls no library and its machine code caches (:mod:`hybrid_env.control.kernel_cache`).
 
 The kernel works in place on the controller's own arrays (filter values, derived gains, the
 limiter's last torque), so the controller's Python side sees every update. It returns a status
@@ -28,10 +28,16 @@ import math
 import numba
 import numpy as np
 
+from hybrid_env.control.errors import ControlError
 from hybrid_env.control.kernel_cache import compile_kernel
-
-MIN_VALUE = 1e-15
-"""MuJoCo's ``mjMINVAL``: norms below it count as zero in the quaternion functions."""
+from hybrid_env.control.kernel_math import (
+    cholesky_solve,
+    mat_to_quat,
+    mul_quat,
+    quat_to_vel,
+    slerp_step,
+    symmetric_eigen,
+)
 
 STATUS_GAINS_SETTLED = 1
 """The gains reached their targets this cycle (they are set to them and stop moving)."""
@@ -48,125 +54,6 @@ PROJECTOR_DYNAMIC = 0
 PROJECTOR_KINEMATIC = 1
 
 _jit = numba.njit(cache=False, fastmath=False, error_model="numpy")
-
-
-@_jit
-def _normalize3(vec: np.ndarray) -> float:
-    """Normalise ``vec`` (3,) in place like ``mju_normalize3`` and return its former norm."""
-    norm = math.sqrt(vec[0] * vec[0] + vec[1] * vec[1] + vec[2] * vec[2])
-    if norm < MIN_VALUE:
-        vec[0] = 1.0
-        vec[1] = 0.0
-        vec[2] = 0.0
-    else:
-        inverse = 1.0 / norm
-        vec[0] *= inverse
-        vec[1] *= inverse
-        vec[2] *= inverse
-    return norm
-
-
-@_jit
-def _normalize4(quat: np.ndarray) -> None:
-    """Normalise ``quat`` (4,) in place like ``mju_normalize4``."""
-    norm = math.sqrt(quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3])
-    if norm < MIN_VALUE:
-        quat[0] = 1.0
-        quat[1] = 0.0
-        quat[2] = 0.0
-        quat[3] = 0.0
-    elif abs(norm - 1.0) > MIN_VALUE:
-        inverse = 1.0 / norm
-        for i in range(4):
-            quat[i] *= inverse
-
-
-@_jit
-def mul_quat(res: np.ndarray, qa: np.ndarray, qb: np.ndarray) -> None:
-    """``res = qa ⊗ qb`` (``mju_mulQuat``, its order of additions; ``res`` may alias an
-    input)."""
-    w = (qa[0] * qb[0] - qa[1] * qb[1]) + (-qa[2] * qb[2] - qa[3] * qb[3])
-    x = (qa[0] * qb[1] + qa[1] * qb[0]) + (qa[2] * qb[3] - qa[3] * qb[2])
-    y = (qa[0] * qb[2] - qa[1] * qb[3]) + (qa[2] * qb[0] + qa[3] * qb[1])
-    z = (qa[0] * qb[3] + qa[1] * qb[2]) + (-qa[2] * qb[1] + qa[3] * qb[0])
-    res[0] = w
-    res[1] = x
-    res[2] = y
-    res[3] = z
-
-
-@_jit
-def mat_to_quat(quat: np.ndarray, mat: np.ndarray) -> None:
-    """The unit quaternion of the rotation matrix ``mat`` (3, 3) (``mju_mat2Quat``)."""
-    if mat[0, 0] + mat[1, 1] + mat[2, 2] > 0.0:
-        quat[0] = 0.5 * math.sqrt(1.0 + mat[0, 0] + mat[1, 1] + mat[2, 2])
-        quat[1] = 0.25 * (mat[2, 1] - mat[1, 2]) / quat[0]
-        quat[2] = 0.25 * (mat[0, 2] - mat[2, 0]) / quat[0]
-        quat[3] = 0.25 * (mat[1, 0] - mat[0, 1]) / quat[0]
-    elif mat[0, 0] > mat[1, 1] and mat[0, 0] > mat[2, 2]:
-        quat[1] = 0.5 * math.sqrt(1.0 + mat[0, 0] - mat[1, 1] - mat[2, 2])
-        quat[0] = 0.25 * (mat[2, 1] - mat[1, 2]) / quat[1]
-        quat[2] = 0.25 * (mat[0, 1] + mat[1, 0]) / quat[1]
-        quat[3] = 0.25 * (mat[0, 2] + mat[2, 0]) / quat[1]
-    elif mat[1, 1] > mat[2, 2]:
-        quat[2] = 0.5 * math.sqrt(1.0 - mat[0, 0] + mat[1, 1] - mat[2, 2])
-        quat[0] = 0.25 * (mat[0, 2] - mat[2, 0]) / quat[2]
-        quat[1] = 0.25 * (mat[0, 1] + mat[1, 0]) / quat[2]
-        quat[3] = 0.25 * (mat[1, 2] + mat[2, 1]) / quat[2]
-    else:
-        quat[3] = 0.5 * math.sqrt(1.0 - mat[0, 0] - mat[1, 1] + mat[2, 2])
-        quat[0] = 0.25 * (mat[1, 0] - mat[0, 1]) / quat[3]
-        quat[1] = 0.25 * (mat[0, 2] + mat[2, 0]) / quat[3]
-        quat[2] = 0.25 * (mat[1, 2] + mat[2, 1]) / quat[3]
-    _normalize4(quat)
-
-
-@_jit
-def quat_to_vel(res: np.ndarray, quat: np.ndarray, dt: float) -> None:
-    """The angular velocity (rad per ``dt``) that rotates by ``quat`` in ``dt``, as a rotation
-    vector with ``|res| dt ≤ π`` (``mju_quat2Vel``)."""
-    res[0] = quat[1]
-    res[1] = quat[2]
-    res[2] = quat[3]
-    sin_half = _normalize3(res)
-    speed = 2.0 * math.atan2(sin_half, quat[0])
-    if speed > math.pi:
-        speed -= 2.0 * math.pi
-    speed /= dt
-    res[0] *= speed
-    res[1] *= speed
-    res[2] *= speed
-
-
-@_jit
-def slerp_step(current: np.ndarray, target: np.ndarray, factor: float) -> None:
-    """``current ← current ⊗ exp(α log(current⁻¹ ⊗ target))`` in place, the shortest way
-    (``mju_subQuat`` then ``mju_quatIntegrate``, as :func:`hybrid_env.control.slerp_step`)."""
-    inverse = np.empty(4)
-    inverse[0] = current[0]
-    inverse[1] = -current[1]
-    inverse[2] = -current[2]
-    inverse[3] = -current[3]
-    difference = np.empty(4)
-    mul_quat(difference, inverse, target)
-    axis = np.empty(3)
-    quat_to_vel(axis, difference, 1.0)
-    angle = factor * _normalize3(axis)
-    rotation = np.empty(4)
-    if angle == 0.0:
-        rotation[0] = 1.0
-        rotation[1] = 0.0
-        rotation[2] = 0.0
-        rotation[3] = 0.0
-    else:
-        half = 0.5 * angle
-        s = math.sin(half)
-        rotation[0] = math.cos(half)
-        rotation[1] = axis[0] * s
-        rotation[2] = axis[1] * s
-        rotation[3] = axis[2] * s
-    _normalize4(current)
-    mul_quat(current, current, rotation)
 
 
 @_jit
@@ -206,92 +93,6 @@ def _derived_gains(
         unit_damping[i] = 2.0 * gains[6 + i] * root_i
     for i in range(n):
         ns_damping[i] = 2.0 * gains[12 + n + i] * math.sqrt(gains[12 + i])
-
-
-@_jit
-def symmetric_eigen(matrix: np.ndarray, eigenvalues: np.ndarray, vectors: np.ndarray) -> None:
-    """Eigenvalues and orthonormal eigenvectors (columns of ``vectors``) of the symmetric
-    ``matrix`` by cyclic Jacobi rotations; ``matrix`` is overwritten (its diagonal ends as the
-    eigenvalues). An off-diagonal entry is dropped once it no longer changes either diagonal
-    entry it couples in floating point, so small eigenvalues keep their relative accuracy."""
-    m = matrix.shape[0]
-    vectors[:] = 0.0
-    for i in range(m):
-        vectors[i, i] = 1.0
-    for _ in range(64):
-        rotated = False
-        for p in range(m - 1):
-            for r in range(p + 1, m):
-                apr = matrix[p, r]
-                if apr == 0.0:
-                    continue
-                app = matrix[p, p]
-                arr = matrix[r, r]
-                negligible = 100.0 * abs(apr)
-                if abs(app) + negligible == abs(app) and abs(arr) + negligible == abs(arr):
-                    matrix[p, r] = 0.0
-                    matrix[r, p] = 0.0
-                    continue
-                rotated = True
-                theta = (arr - app) / (2.0 * apr)
-                t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
-                if theta < 0.0:
-                    t = -t
-                c = 1.0 / math.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(m):
-                    akp = matrix[k, p]
-                    akr = matrix[k, r]
-                    matrix[k, p] = c * akp - s * akr
-                    matrix[k, r] = s * akp + c * akr
-                for k in range(m):
-                    apk = matrix[p, k]
-                    ark = matrix[r, k]
-                    matrix[p, k] = c * apk - s * ark
-                    matrix[r, k] = s * apk + c * ark
-                matrix[p, r] = 0.0
-                matrix[r, p] = 0.0
-                for k in range(m):
-                    vkp = vectors[k, p]
-                    vkr = vectors[k, r]
-                    vectors[k, p] = c * vkp - s * vkr
-                    vectors[k, r] = s * vkp + c * vkr
-        if not rotated:
-            break
-    for i in range(m):
-        eigenvalues[i] = matrix[i, i]
-
-
-@_jit
-def _cholesky_solve(matrix: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> bool:
-    """Solve ``matrix · out = rhs`` for a symmetric positive-definite ``matrix`` (its upper
-    triangle is read, as LAPACK's ``dposv`` with ``uplo='U'``); False if it is not positive
-    definite."""
-    m = matrix.shape[0]
-    upper = np.zeros((m, m))
-    for j in range(m):
-        total = matrix[j, j]
-        for k in range(j):
-            total -= upper[k, j] * upper[k, j]
-        if not total > 0.0:
-            return False
-        upper[j, j] = math.sqrt(total)
-        for i in range(j + 1, m):
-            total = matrix[j, i]
-            for k in range(j):
-                total -= upper[k, j] * upper[k, i]
-            upper[j, i] = total / upper[j, j]
-    for i in range(m):
-        total = rhs[i]
-        for k in range(i):
-            total -= upper[k, i] * out[k]
-        out[i] = total / upper[i, i]
-    for i in range(m - 1, -1, -1):
-        total = out[i]
-        for k in range(i + 1, m):
-            total -= upper[i, k] * out[k]
-        out[i] = total / upper[i, i]
-    return True
 
 
 def cartesian_cycle(
@@ -477,7 +278,7 @@ def cartesian_cycle(
                 total += jac[i, k] * ns[k]
             rhs[i] = total
     z = np.empty(6)
-    if not _cholesky_solve(system, rhs, z):
+    if not cholesky_solve(system, rhs, z):
         return status | STATUS_PROJECTION_FAILED
     for i in range(6):
         force[i] -= z[i]
@@ -492,6 +293,27 @@ def cartesian_cycle(
         last[j] = value
         tau[j] = value
     return status
+
+
+def check_status(status: int, q: np.ndarray, qd: np.ndarray) -> None:
+    """Raise the error a kernel's status word reports for the state ``q`` (rad), ``qd``
+    (rad/s).
+
+    Raises:
+        ControlError: :data:`STATUS_DAMPING_FAILED` (the task-space inertia is not finite) or
+            :data:`STATUS_PROJECTION_FAILED` (the nullspace projection's matrix is not positive
+            definite).
+    """
+    if status & STATUS_DAMPING_FAILED:
+        raise ControlError(
+            f"the damping design failed: the task-space inertia is not finite at "
+            f"q = {q.tolist()}, qd = {qd.tolist()}"
+        )
+    if status & STATUS_PROJECTION_FAILED:
+        raise ControlError(
+            "the nullspace projection failed (its matrix is not positive definite) at "
+            f"q = {q.tolist()}"
+        )
 
 
 _VECTOR = "float64[::1]"

@@ -78,11 +78,10 @@ from hybrid_env.control.cartesian_kernel import (
     DAMPING_UNIT,
     PROJECTOR_DYNAMIC,
     PROJECTOR_KINEMATIC,
-    STATUS_DAMPING_FAILED,
     STATUS_GAINS_SETTLED,
-    STATUS_PROJECTION_FAILED,
     STATUS_QUAT_SETTLED,
     cartesian_kernel,
+    check_status,
 )
 from hybrid_env.control.cartesian_targets import CartesianTargets
 from hybrid_env.control.damping import (
@@ -389,30 +388,10 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         placement = pin.updateFramePlacement(model, data, frame)
         jac = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
         tau = np.empty(self._n)
-        status = self._kernel(
-            q,
-            qd,
-            bias,
-            minv,
-            jac,
-            placement.translation,
-            placement.rotation,
-            *self._kernel_arrays,
-            tau,
-            (self._gains_moving, self._quat_moving, self._limit_wrench, *self._kernel_codes),
-        )
-        if status & STATUS_GAINS_SETTLED:
-            self._gains_moving = False
-        if status & STATUS_QUAT_SETTLED:
-            self._quat_moving = False
-        if status & STATUS_DAMPING_FAILED:
-            raise ControlError(
-                f"the damping design failed: the task-space inertia is not finite at "
-                f"q = {q.tolist()}, qd = {qd.tolist()}"
-            )
-        if status & STATUS_PROJECTION_FAILED:
-            raise ControlError(
-                "the nullspace projection failed (its matrix is not positive definite) at "
-                f"q = {q.tolist()}"
-            )
+        state = (q, qd, bias, minv, jac, placement.translation, placement.rotation)
+        flags = (self._gains_moving, self._quat_moving, self._limit_wrench, *self._kernel_codes)
+        status = self._kernel(*state, *self._kernel_arrays, tau, flags)
+        check_status(status, q, qd)
+        self._gains_moving &= not status & STATUS_GAINS_SETTLED
+        self._quat_moving &= not status & STATUS_QUAT_SETTLED
         return tau

@@ -15,14 +15,17 @@ Where the cache lives, first match wins:
 2. The user's cache, ``$XDG_CACHE_HOME/hybrid_env/kernels`` (default
    ``~/.cache/hybrid_env/kernels``, :func:`default_cache_dir`), if writable.
 3. numba's own choice: ``$NUMBA_CACHE_DIR`` if set, else the ``__pycache__`` folder next to the
-   kernel's source file if writable, else ``~/.cache/numba``.
+   kernel's source file if writable, else ``~/.cache/numba``. numba's own entries are stamped by
+   the kernel's file only, not by :data:`SHARED_SOURCES`: after editing
+   :mod:`hybrid_env.control.kernel_math` in such a setup, delete them.
 4. Nowhere writable: the kernel is compiled without a cache (a :class:`KernelCacheWarning`
    says so) and works as usual.
 
 A read-only install therefore caches in the user's home. In 1. and 2. a kernel's entry lives in
-a folder named by its source file's name and content hash, not its path: every checkout, fresh
-clone and installed wheel of the same source shares one compilation, and different versions of
-the source keep separate entries. numba keys each entry by the CPU as well, so a directory
+a folder named by its source file's name and the content hash of that file and of
+:data:`SHARED_SOURCES`, not its path: every checkout, fresh clone and installed wheel of the
+same source shares one compilation, and different versions of the source keep separate
+entries. numba keys each entry by the CPU as well, so a directory
 shared between machines holds one entry per CPU model.
 
 Kernels must reach no C library through ``ctypes`` function-pointer globals: numba then
@@ -35,6 +38,7 @@ must bind it by symbol name (``llvmlite.binding.add_symbol`` and
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import os
 import tempfile
 import warnings
@@ -48,6 +52,9 @@ from numba.core import caching
 
 CACHE_ENV = "HYBRID_ENV_KERNEL_CACHE"
 """Environment variable naming the kernel cache directory, or ``off`` for no cache."""
+
+SHARED_SOURCES: tuple[Path, ...] = (Path(__file__).with_name("kernel_math.py"),)
+"""Source files of numba functions that the kernels inline (part of every entry's stamp)."""
 
 LOCK_NAME = "hybrid_env_kernels.lock"
 """The lock file, in the cache directory, that serialises first compilations."""
@@ -109,6 +116,15 @@ class _ConfiguredLocator(caching.UserProvidedCacheLocator):
         assert isinstance(directory, Path)
         digest = self.get_source_stamp().hex()[:16]
         self._cache_path = str(directory / f"{Path(py_file).stem}-{digest}")
+
+    def get_source_stamp(self) -> bytes:
+        """SHA-256 of the kernel's source file and of :data:`SHARED_SOURCES`, whose functions
+        the kernels inline: numba's own stamp covers the kernel's file only, so a change in a
+        shared file would otherwise load stale machine code."""
+        digest = hashlib.sha256(Path(self._py_file).read_bytes())
+        for path in SHARED_SOURCES:
+            digest.update(path.read_bytes())
+        return digest.digest()
 
     @classmethod
     def from_function(cls, py_func: Callable[..., Any], py_file: str) -> _ConfiguredLocator | None:

@@ -17,6 +17,7 @@ from hybrid_env.errors import HybridEnvError
 from hybrid_env.robot_model import RobotModel, RobotModelError, robot_model
 from hybrid_env.safety import PROFILES, SafetyFile, load_safety, profile_path
 from hybrid_env.scene.cameras import DEPTH_HEIGHT, DEPTH_WIDTH
+from hybrid_env.scene.work_cell import Scene
 
 IMPEDANCE_MODES: tuple[str, ...] = ("fixed", "variable")
 RENDER_MODES: tuple[str, ...] = ("human", "rgb_array", "depth_array")
@@ -165,6 +166,33 @@ def draw_in(rng: np.random.Generator, bounds: np.ndarray) -> float:
     single value (so an env without a yaw variation draws exactly what it drew before)."""
     low, high = float(bounds[0]), float(bounds[1])
     return low if low == high else float(rng.uniform(low, high))
+
+
+def draw_layout(
+    scene: Scene,
+    rng: np.random.Generator,
+    home: tuple[np.ndarray, np.ndarray],
+    offsets: tuple[np.ndarray, np.ndarray],
+    yaws: tuple[np.ndarray, np.ndarray],
+) -> None:
+    """Move the feeder and the assembly site for a new episode (:meth:`Scene.move_layout`).
+
+    Args:
+        scene: the work cell.
+        rng: the episode's generator: the feeder's, then the site's offset, then their yaws.
+        home: the feeder's and the site's home positions (m, world x, y).
+        offsets: their offset ranges ((2, 2): x and y rows of [low, high], m).
+        yaws: their yaw ranges ([low, high], rad about world z, added to the configured yaw).
+            A range of one value is not drawn (:func:`draw_in`), so an env without yaw
+            variations draws the offsets, start configuration and perception errors it drew
+            before they existed.
+    """
+    feeder = home[0] + rng.uniform(offsets[0][:, 0], offsets[0][:, 1])
+    assembly = home[1] + rng.uniform(offsets[1][:, 0], offsets[1][:, 1])
+    config = scene.config
+    feeder_yaw = config.feeder_yaw + draw_in(rng, yaws[0])
+    assembly_yaw = config.assembly_yaw + draw_in(rng, yaws[1])
+    scene.move_layout(feeder, assembly, feeder_yaw, assembly_yaw)
 
 
 def safety_config(value: str | Path) -> SafetyFile | None:

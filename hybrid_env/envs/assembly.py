@@ -16,7 +16,7 @@ from hybrid_env.envs.arguments import (
     check_observation_mode,
     check_robot_model,
     control_substeps,
-    draw_in,
+    draw_layout,
     offset_range,
     yaw_range,
 )
@@ -102,9 +102,8 @@ class IiwaBlockAssemblyEnv(
     ## Starting state
     The arm at its home configuration plus uniform noise of ±0.02 rad per joint, at rest, the
     gripper closed, the reference at the TCP pose; the feeder and the assembly site moved by
-    offsets drawn from ``pick_offset`` and ``place_offset`` and turned (the blocks in the feeder,
-    the patch about its centre) by yaws drawn from ``pick_yaw`` and ``place_yaw``; the blocks in
-    the feeder queue.
+    offsets drawn from ``pick_offset`` and ``place_offset`` and turned by yaws drawn from
+    ``pick_yaw`` and ``place_yaw`` (:func:`draw_layout`); the blocks in the feeder queue.
 
     ## Episode end
     Terminated when every block is placed or the safety controller (:mod:`hybrid_env.safety`)
@@ -113,16 +112,9 @@ class IiwaBlockAssemblyEnv(
     the ``TimeLimit`` wrapper (``max_episode_steps`` = 800 at 20 Hz, 40 s). A step before the
     first reset or after the episode ended raises ``gymnasium.error.ResetNeeded``.
 
-    ## Rendering
-    ``rgb_array`` and ``depth_array`` return images at once. ``human`` shows the MuJoCo viewer
-    (a display is probed first: none usable raises ``NoDisplayEnvError``), synced every step
-    and paced to ``render_fps`` (= ``control_freq``, real time where the machine keeps up).
-    Closing the window makes the step return ``truncated=True`` with
-    ``info["window_closed"] = True``; the next reset opens a new window.
-
-    ## Copies
-    ``copy.deepcopy``, ``copy.copy`` and pickle give a new env that steps exactly as the
-    original from its current state (:mod:`hybrid_env.envs.copies`), with its own window.
+    ## Rendering and copies
+    ``rgb_array``, ``depth_array``, ``human`` (the viewer): :mod:`hybrid_env.envs.rendering`.
+    ``deepcopy``, ``copy``, pickle step exactly as the original: :mod:`hybrid_env.envs.copies`.
 
     ## Arguments
     ``robot`` ("iiwa14" | "iiwa7"), ``robot_model`` ("ideal" | "realistic" | a ``RobotModel``:
@@ -131,9 +123,9 @@ class IiwaBlockAssemblyEnv(
     "camera_pose", see :mod:`hybrid_env.perception`), ``perception_noise`` (m, std),
     ``perception_bias`` (3, m), ``camera_mount_error`` (6: m, rad), ``camera_calibration`` (a
     file of ``scripts.calibrate_camera``: the estimator's camera pose), ``pick_offset`` and
-    ``place_offset`` (a number r for ±r m in x and y, or [[x_lo, x_hi], [y_lo, y_hi]]),
-    ``pick_yaw`` and ``place_yaw`` (rad about world z, added to the feeder's and the patch's
-    yaw: a number r for ±r, or [low, high]; within ±π),
+    ``place_offset`` (r for ±r m in x and y, or [[x_lo, x_hi], [y_lo, y_hi]]), ``pick_yaw``
+    and ``place_yaw`` (rad about world z, added to the feeder's and the patch's: r for ±r, or
+    [low, high]; within ±π),
     ``n_blocks``, ``block_seed``, ``reward_type`` ("sparse" | "dense"), ``control_freq`` (Hz;
     1 / control_freq must be a whole number of 1 ms physics steps), ``impedance_mode``
     ("fixed" | "variable"), ``stiffness`` (6, fixed mode), ``render_mode`` ("human",
@@ -142,9 +134,7 @@ class IiwaBlockAssemblyEnv(
     ``reference_guard`` (a :class:`~hybrid_env.control.guard.GuardLimits` or its fields),
     ``obstacle`` (a :class:`~hybrid_env.scene.person.PersonObstacle` in the cell, or None),
     ``observation_mode`` ("state" | "rgbd"), ``image_size`` ((height, width) pixels),
-    ``controller_implementation`` ("compiled": the impedance law in one cached numba kernel
-    per physics step, the default; "numpy": the reference implementation, same torques to
-    1e-9 N·m, several times slower).
+    ``controller_implementation`` ("compiled", default | "numpy", :mod:`hybrid_env.control`).
 
     ## Version history
     * v0: initial version; ``robot_model``, ``observation_mode``, ``image_size``, ``pick_yaw``,
@@ -186,10 +176,8 @@ class IiwaBlockAssemblyEnv(
     ) -> None:
         check_choices(reward_type, impedance_mode, render_mode, camera, width, height)
         self.robot_model = check_robot_model(robot_model)
-        config = SceneConfig(
-            robot, n_blocks, block_seed, robot_model=self.robot_model, obstacle=obstacle
-        )
-        self.scene: Scene = build_scene(config)
+        options = {"robot_model": self.robot_model, "obstacle": obstacle}
+        self.scene: Scene = build_scene(SceneConfig(robot, n_blocks, block_seed, **options))
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.n_substeps = control_substeps(control_freq, self.model.opt.timestep)
@@ -203,14 +191,8 @@ class IiwaBlockAssemblyEnv(
         self.reward_type = reward_type
         self.impedance_mode = impedance_mode
         self.stiffness = np.asarray(stiffness, dtype=float)
-        stack = control_stack(
-            self.scene,
-            self.stiffness,
-            reference_guard,
-            self.robot_model,
-            safety,
-            controller_implementation,
-        )
+        choices = (reference_guard, self.robot_model, safety, controller_implementation)
+        stack = control_stack(self.scene, self.stiffness, *choices)
         self.guard, self.controller, self.loop = stack.guard, stack.controller, stack.loop
         self.safety = stack.safety
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
@@ -223,8 +205,7 @@ class IiwaBlockAssemblyEnv(
         self.renderer = EnvRenderer(self.model, self.data, self.metadata["render_fps"])
         self.action_space = action_space(impedance_mode)
         self.observation_space = observation_space(self._observer.images)
-        self._home_feeder = self.scene.feeder_xy.copy()
-        self._home_assembly = self.scene.assembly_xy.copy()
+        self._home = (self.scene.feeder_xy.copy(), self.scene.assembly_xy.copy())
         self._ref_pos, self._ref_quat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
         self._current = 0
         self._last_obs: dict[str, np.ndarray] | None = None
@@ -281,20 +262,10 @@ class IiwaBlockAssemblyEnv(
 
     # ------------------------------------------------------------------ lifecycle hooks
     def initialize_episode(self) -> None:
-        """Draw the layout offsets and yaws and the start configuration; put everything at rest.
-
-        A yaw range of one value is not drawn, so an env without yaw variations draws the
-        offsets, start configuration and perception errors it drew before they existed.
-        """
+        """Draw the layout (:func:`draw_layout`) and the start configuration; all at rest."""
         rng = self.np_random
-        feeder = self._home_feeder + rng.uniform(self.pick_offset[:, 0], self.pick_offset[:, 1])
-        assembly = self._home_assembly + rng.uniform(
-            self.place_offset[:, 0], self.place_offset[:, 1]
-        )
-        config = self.scene.config
-        feeder_yaw = config.feeder_yaw + draw_in(rng, self.pick_yaw)
-        assembly_yaw = config.assembly_yaw + draw_in(rng, self.place_yaw)
-        self.scene.move_layout(feeder, assembly, feeder_yaw, assembly_yaw)
+        offsets, yaws = (self.pick_offset, self.place_offset), (self.pick_yaw, self.place_yaw)
+        draw_layout(self.scene, rng, self._home, offsets, yaws)
         q0 = HOME_Q + rng.uniform(-START_Q_NOISE, START_Q_NOISE, 7)
         self.scene.reset(self.data, q0)
         self._observer.draw_errors(rng)

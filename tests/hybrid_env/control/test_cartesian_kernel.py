@@ -23,13 +23,13 @@ from hybrid_env.control import (
     ControlError,
     FilterFactors,
     JointImpedanceController,
-    cartesian_kernel,
+    kernel_math,
 )
 from hybrid_env.scene import HOME_Q, Scene, build_scene
 
-mat_to_quat = cartesian_kernel.mat_to_quat.py_func
-quat_to_vel = cartesian_kernel.quat_to_vel.py_func
-symmetric_eigen = cartesian_kernel.symmetric_eigen.py_func
+mat_to_quat = kernel_math.mat_to_quat.py_func
+quat_to_vel = kernel_math.quat_to_vel.py_func
+symmetric_eigen = kernel_math.symmetric_eigen.py_func
 
 TOLERANCE = 1e-9
 """N·m, absolute or relative to the torque's magnitude (whichever is larger)."""
@@ -188,7 +188,7 @@ def test_quaternion_functions_match_mujoco() -> None:
         expected, got, scratch = quat.copy(), quat.copy(), np.empty(3)
         mujoco.mju_subQuat(scratch, target, expected)
         mujoco.mju_quatIntegrate(expected, scratch, factor)
-        cartesian_kernel.slerp_step.py_func(got, target, factor)
+        kernel_math.slerp_step.py_func(got, target, factor)
         np.testing.assert_allclose(got, expected, atol=1e-14)
 
 

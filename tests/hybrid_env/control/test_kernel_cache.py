@@ -20,6 +20,7 @@ from numba.core import caching
 from hybrid_env.control import cartesian_kernel
 from hybrid_env.control.kernel_cache import (
     CACHE_ENV,
+    SHARED_SOURCES,
     KernelCacheWarning,
     compile_kernel,
     configured_cache_dir,
@@ -62,7 +63,10 @@ def test_configured_directory_holds_the_cache(
     monkeypatch.setenv(CACHE_ENV, str(tmp_path / "kernels"))
     assert configured_cache_dir() == (tmp_path / "kernels").resolve()
     cache = caching.FunctionCache(cartesian_kernel.cartesian_cycle)
-    digest = hashlib.sha256(Path(cartesian_kernel.__file__).read_bytes()).hexdigest()[:16]
+    stamp = hashlib.sha256(Path(cartesian_kernel.__file__).read_bytes())
+    for shared in SHARED_SOURCES:
+        stamp.update(shared.read_bytes())
+    digest = stamp.hexdigest()[:16]
     assert Path(cache.cache_path) == (tmp_path / "kernels").resolve() / f"cartesian_kernel-{digest}"
     assert Path(cache.cache_path).is_dir()
 

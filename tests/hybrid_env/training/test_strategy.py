@@ -69,15 +69,17 @@ def test_a_bad_bias_on_the_command_line_names_the_accepted_form(
 
 
 @pytest.mark.slow
-def test_the_learned_policy_corrects_the_calibration_bias_that_the_hybrid_misses(
+def test_the_learned_policy_corrects_a_calibration_bias_that_the_hybrid_meets_by_contact(
     tmp_path: Path,
 ) -> None:
     output = tmp_path / "bias.json"
     grid = {"strategies": ("hybrid", "learned_options"), "perception_bias": TRAINING_BIAS}
     document = run_grid(output, checkpoint=POLICY, workers=2, **grid, **ONE_CELL)
     cells = {cell["strategy"]: cell for cell in document["cells"]}
-    # the hybrid grasps where the biased perception puts the block (5.1 cm off) and misses it
-    assert cells["hybrid"]["successes"] == 0
+    # the hybrid grasps where the biased perception puts the block (5.1 cm off): its pads land
+    # on the block, the grasp feels it, re-centres and the tree retries (the first wave's
+    # hybrid, without contact sensing and recovery, missed it: 0/1)
+    assert cells["hybrid"]["successes"] == 1
     learned = cells["learned_options"]
     assert learned["successes"] == 1
     assert learned["position_error_mm_median"] < 5.0
