@@ -10,6 +10,7 @@ import shutil
 import signal
 import socket
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -207,6 +208,11 @@ def test_a_dead_actor_is_named_and_closing_kills_every_actor(envs):
     with pytest.raises(EnvActorDiedError, match=rf"env 1 of 2 \(node 127.0.0.1, pid {pid}\) died"):
         on_ray.step(actions)
     on_ray.close()
+    # ray.kill is asynchronous (it goes through the GCS, a call goes to the actor directly): a
+    # call right after close may still be answered, so every actor must be dead within 30 s
+    deadline = time.monotonic() + 30.0
     for actor in on_ray.actors:
         with pytest.raises(ray.exceptions.RayActorError):
-            ray.get(actor.describe.remote(), timeout=30)
+            while time.monotonic() < deadline:
+                ray.get(actor.describe.remote(), timeout=30)
+                time.sleep(0.1)
