@@ -180,22 +180,21 @@ def test_fine_goals_and_reaches_follow_the_yaw_the_strategy_is_told(turned) -> N
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("yaw_deg", [30.0, -10.0])  # 3 and 10 degrees: benchmarks.site_yaw
-def test_the_hybrid_assembles_at_a_turned_site_with_exact_perception(yaw_deg: float) -> None:
-    yaw = math.radians(yaw_deg)
-    result = run_episode("hybrid", robot="iiwa14", perception="exact", seed=0, place_yaw=(yaw, yaw))
-    assert result.success, result.run.reason
-    assert result.position_error < 0.005
-    assert result.orientation_error < math.radians(2.0)
-
-
-@pytest.mark.slow
-def test_the_hybrid_grasps_from_a_turned_feeder_with_exact_perception() -> None:
+def test_the_hybrid_assembles_from_a_turned_feeder_at_a_turned_site_with_exact_perception() -> None:
+    """One episode with both turns (the feeder by 10°, the site by 30°); `benchmarks.site_yaw`
+    measures 10 episodes at each of 3°, 10°, 30° and -10°."""
+    site = math.radians(30.0)
     result = run_episode(
-        "hybrid", robot="iiwa14", perception="exact", seed=0, pick_yaw=(TEN_DEGREES, TEN_DEGREES)
+        "hybrid",
+        robot="iiwa14",
+        perception="exact",
+        seed=0,
+        pick_yaw=(TEN_DEGREES, TEN_DEGREES),
+        place_yaw=(site, site),
     )
     assert result.success, result.run.reason
     assert result.position_error < 0.005
+    assert result.orientation_error < math.radians(2.0)
 
 
 @pytest.mark.slow

@@ -1,5 +1,6 @@
-"""The published findings, episode by episode: planning-only loses orientation with a
-position-only perception, exact perception rescues it, the hybrid gets both."""
+"""The published findings, episode by episode: exact perception lets planning-only assemble,
+the hybrid assembles with position-only perception, one and three blocks (planning-only's
+lost orientation: the quick strategy grid in tests/benchmarks/test_compare_strategies.py)."""
 
 import numpy as np
 import pytest
@@ -8,10 +9,12 @@ from hybrid_env.strategies import StrategyError, run_episode
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1])
-def test_hybrid_assembles_with_position_only_perception_and_16cm_offsets(seed):
+def test_hybrid_assembles_with_position_only_perception_and_16cm_offsets():
+    """One episode, looked into: its leaves, contacts and errors. The quick strategy grid
+    (tests/benchmarks/test_compare_strategies.py) runs 8 more hybrid episodes and shows that
+    planning-only told only the positions ends with the wrong orientation."""
     result = run_episode(
-        "hybrid", perception="position_only", pick_offset=0.16, place_offset=0.16, seed=seed
+        "hybrid", perception="position_only", pick_offset=0.16, place_offset=0.16, seed=0
     )
     assert result.success, result.run.reason
     assert result.position_error < 0.005 and np.degrees(result.orientation_error) < 5.0
@@ -19,16 +22,6 @@ def test_hybrid_assembles_with_position_only_perception_and_16cm_offsets(seed):
     assert {"plan", "dmp"} <= kinds
     # impedance control keeps the contacts of a clean assembly gentle; the arm never hits itself
     assert max(result.peak_forces.values()) < 100.0 and result.peak_forces["peak_force_self"] == 0
-
-
-@pytest.mark.slow
-def test_planning_only_fails_on_orientation_with_position_only_perception():
-    result = run_episode(
-        "planning_only", perception="position_only", pick_offset=0.16, place_offset=0.16, seed=0
-    )
-    assert not result.success
-    failed = [r for r in result.run.log if r.status == "failure"]
-    assert failed, result.run.reason
 
 
 @pytest.mark.slow

@@ -102,7 +102,10 @@ def test_the_hybrid_robot_takes_the_alternative_and_a_reset_restores_the_designe
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("block_seed", FIXED["iiwa14"])
-def test_the_hybrid_assembles_a_block_it_takes_with_an_alternative_grasp(block_seed: int) -> None:
-    result = run_episode("hybrid", robot="iiwa14", perception="exact", block_seed=block_seed)
+def test_the_hybrid_assembles_a_block_it_takes_with_an_alternative_grasp() -> None:
+    """One of the fixed seeds end to end; `benchmarks.grasp_reach` measures all 100 patch
+    seeds' reaches."""
+    result = run_episode(
+        "hybrid", robot="iiwa14", perception="exact", block_seed=FIXED["iiwa14"][0]
+    )
     assert result.success, result.run.reason
