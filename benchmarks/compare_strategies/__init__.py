@@ -17,7 +17,11 @@ deterministic actions on the same seeded episodes; its setup effort is the hybri
 it runs) plus its training (env steps, simulated and wall-clock time). ``--bias X,Y,Z`` (m,
 world) adds a systematic error, as a camera calibration error, to every position that
 position-only perception reports, for every strategy (exact perception has none); a policy
-trained under a bias has learnt to correct that bias.
+trained under a bias has learnt to correct that bias. ``--noise MM`` adds position-only
+perception's Gaussian error (standard deviation, one draw per object and episode),
+``--site-yaw DEG`` turns the assembly site in every episode (known to the strategies told the
+orientation) and ``--patch-seeds`` gives episode k Voronoi patch k instead of patch 0
+(:mod:`benchmarks.compare_strategies.variations`); ``benchmarks.robustness`` sweeps them.
 
 ``--blocks K`` builds K-block patches (one tree run per block; ``dmp_only`` places one block
 only and is left out, and so is ``learned_options``, trained on one), success meaning every block
@@ -67,7 +71,7 @@ Usage: ``python -m benchmarks.compare_strategies [--quick] --json OUT.json [--ep
 [--seeds START] [--workers N] [--backend pool|ray] [--address HOST:PORT] [--robots iiwa14,iiwa7]
 [--strategies hybrid,...] [--perceptions exact,position_only]
 [--conditions none,x16,x40,uniform16,uniform8] [--blocks K] [--checkpoint PATH.zip]
-[--bias X,Y,Z] [--no-progress]``
+[--bias X,Y,Z] [--noise MM] [--site-yaw DEG] [--patch-seeds] [--no-progress]``
 """
 
 from benchmarks.compare_strategies.cli import main

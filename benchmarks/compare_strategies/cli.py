@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -14,6 +15,7 @@ from benchmarks.compare_strategies.grid import (
     run_grid,
 )
 from benchmarks.compare_strategies.report import markdown_table
+from benchmarks.compare_strategies.variations import MAX_NOISE
 from hybrid_env.evaluation import NO_BIAS
 from hybrid_env.execution import add_backend_arguments, backend_spec
 from hybrid_env.perception import PERCEPTION_MODES as PERCEPTIONS
@@ -22,7 +24,7 @@ from hybrid_env.robot_model import ROBOT_MODELS
 from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
 from hybrid_env.training.checkpoints import policy_checkpoint
 from hybrid_env.training.config import OPTIONS_ENV
-from skills.arguments import float_list, integer, name_list, seed_integer
+from skills.arguments import finite_float, float_list, integer, name_list, seed_integer
 from skills.cli import make_parser
 from skills.file_arguments import output_file
 
@@ -96,6 +98,24 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         default=NO_BIAS,
         help="perception bias X,Y,Z (m, world) of position-only perception",
     )
+    parser.add_argument(
+        "--noise",
+        type=finite_float(0.0, MAX_NOISE * 1e3, unit="mm"),
+        default=0.0,
+        help="standard deviation (mm) of position-only perception's error, one draw per "
+        "object and episode",
+    )
+    parser.add_argument(
+        "--site-yaw",
+        type=finite_float(-180.0, 180.0, unit="deg"),
+        default=0.0,
+        help="the assembly site turned by this yaw (degrees) in every episode",
+    )
+    parser.add_argument(
+        "--patch-seeds",
+        action="store_true",
+        help="episode k builds Voronoi patch k (default: patch 0 in every episode)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
     backend = backend_spec(args)
@@ -129,6 +149,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         seeds=range(args.seeds, args.seeds + episodes),
         blocks=args.blocks,
         perception_bias=args.bias,
+        perception_noise=args.noise * 1e-3,
+        site_yaw=math.radians(args.site_yaw),
+        patch_seeds=args.patch_seeds,
         checkpoint=args.checkpoint,
         workers=args.workers,
         backend=backend,

@@ -24,6 +24,7 @@ import numpy as np
 import yaml
 from tqdm import tqdm
 
+from benchmarks.compare_strategies.errors import GridError
 from benchmarks.compare_strategies.journal import (
     append_record,
     journal_path,
@@ -35,6 +36,7 @@ from benchmarks.compare_strategies.report import (
     scheduling_summary,
     write_outputs,
 )
+from benchmarks.compare_strategies.variations import Variations
 from hybrid_env.evaluation import (
     KEY_FIELDS,
     NO_BIAS,
@@ -60,7 +62,6 @@ from hybrid_env.robot import ROBOT_NAMES
 from hybrid_env.robot_model import ROBOT_MODELS
 from hybrid_env.scene.contacts import PEAK_FORCE_KEYS
 from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
-from skills.cli import CommandError
 from skills.demonstrations import Demonstration
 from skills.fileio import atomic_write_text
 
@@ -87,17 +88,12 @@ SETUP: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 """What each strategy was taught: stored joint configurations and demonstrations (file stems)."""
 
 
-class GridError(CommandError):
-    """A grid that cannot run: an unknown name, a bad seed, block count, bias or checkpoint, or
-    a journal of other conditions. The message names what was wrong and what is accepted."""
-
-
 def run_one(task: dict[str, Any]) -> EpisodeRecord:
     """Run one episode in a worker process and return its record.
 
     Args:
         task: the episode key fields plus ``keep_trajectory`` (return the TCP path),
-            ``blocks``, ``perception_bias`` ((3,) m, position-only perception) and
+            ``blocks``, ``variations`` (:meth:`.variations.Variations.to_json`) and
             ``checkpoint`` (the policy of ``learned_options``, else None).
 
     Returns:
@@ -109,7 +105,7 @@ def run_one(task: dict[str, Any]) -> EpisodeRecord:
 
     seed_ompl(int(task["seed"]) + 1)  # OMPL turns a seed of 0 into 1
     offset = CONDITIONS[task["condition"]]
-    bias = tuple(task["perception_bias"]) if task["perception"] == "position_only" else NO_BIAS
+    variations = Variations.checked(**task["variations"])
     episode: dict[str, Any] = {
         "robot": task["robot"],
         "robot_model": task["robot_model"],
@@ -117,7 +113,7 @@ def run_one(task: dict[str, Any]) -> EpisodeRecord:
         "pick_offset": offset,
         "place_offset": offset,
         "seed": int(task["seed"]),
-        "perception_bias": bias,
+        **variations.episode_arguments(task["perception"], int(task["seed"])),
     }
     if task["strategy"] == LEARNED_OPTIONS:
         from hybrid_env.training.strategy import run_learned_episode
@@ -136,7 +132,7 @@ def run_one(task: dict[str, Any]) -> EpisodeRecord:
         **{name: task[name] for name in KEY_FIELDS},
         **episode_metrics(result),
         blocks=int(task["blocks"]),
-        perception_bias=tuple(task["perception_bias"]),
+        **variations.record_fields(),
         checkpoint=task["checkpoint"],
         trajectory=trajectory,
     )
@@ -161,7 +157,7 @@ def failed_record(task: dict[str, Any], error: BaseException) -> EpisodeRecord:
         ticks=0,
         blocks=int(task["blocks"]),
         blocks_placed=0,
-        perception_bias=tuple(task["perception_bias"]),
+        **Variations.checked(**task["variations"]).record_fields(),
         checkpoint=task["checkpoint"],
         error=f"{type(error).__name__}: {error}",
     )
@@ -216,7 +212,7 @@ def _tasks(
     conditions: Sequence[str],
     seeds: Sequence[int],
     blocks: int,
-    perception_bias: tuple[float, float, float],
+    variations: Variations,
     checkpoint: str | None,
 ) -> list[dict[str, Any]]:
     """Every episode of the grid as a task for :func:`run_one`, in key order."""
@@ -230,7 +226,7 @@ def _tasks(
             "seed": seed,
             "keep_trajectory": seed == seeds[0],
             "blocks": blocks,
-            "perception_bias": list(perception_bias),
+            "variations": variations.to_json(),
             "checkpoint": checkpoint if strategy == LEARNED_OPTIONS else None,
         }
         for strategy in strategies
@@ -294,15 +290,6 @@ def _finite(value: float) -> float | None:
     return None if math.isnan(value) else value
 
 
-def _check_bias(bias: Sequence[float]) -> tuple[float, float, float]:
-    """``bias`` as three finite floats (m), else :class:`GridError`."""
-    values = np.asarray(bias, dtype=float)
-    if values.shape != (3,) or not np.all(np.isfinite(values)):
-        raise GridError(f"perception bias must be three finite numbers x, y, z (m), got {bias}")
-    x, y, z = (float(v) for v in values)
-    return (x, y, z)
-
-
 def _check_checkpoint(
     checkpoint: str | os.PathLike[str] | None, strategies: Sequence[str]
 ) -> str | None:
@@ -337,6 +324,9 @@ def run_grid(
     seeds: Sequence[int] = tuple(range(10)),
     blocks: int = 1,
     perception_bias: Sequence[float] = NO_BIAS,
+    perception_noise: float = 0.0,
+    site_yaw: float = 0.0,
+    patch_seeds: bool = False,
     checkpoint: str | os.PathLike[str] | None = None,
     workers: int | None = 2,
     backend: BackendSpec = DEFAULT_BACKEND,
@@ -356,6 +346,10 @@ def run_grid(
         blocks: blocks per patch (``dmp_only`` and ``learned_options`` only with 1).
         perception_bias: (3,) m, world, added to every position-only perception (all
             strategies).
+        perception_noise: standard deviation (m) of position-only perception's error.
+        site_yaw: the assembly site's yaw (rad) in every episode.
+        patch_seeds: seed each episode's Voronoi patch by its seed (else patch 0). See
+            :mod:`.variations` for all four.
         checkpoint: the policy of ``learned_options`` (a ``scripts.train`` checkpoint of the
             options env); needed when it is among ``strategies``.
         workers: episodes at a time; None: this machine's CPUs (pool) or the cluster's (Ray).
@@ -388,20 +382,22 @@ def run_grid(
     for single in ("dmp_only", LEARNED_OPTIONS):
         if blocks > 1 and single in strategies:
             raise GridError(f"{single} places one block; leave it out of a run with blocks > 1")
-    bias = _check_bias(perception_bias)
+    variations = Variations.checked(perception_bias, perception_noise, site_yaw, patch_seeds)
     policy = _check_checkpoint(checkpoint, strategies)
     output = Path(output)
     journal = journal_path(output)
     tasks = _tasks(
-        strategies, robots, robot_models, perceptions, conditions, seeds, blocks, bias, policy
+        strategies, robots, robot_models, perceptions, conditions, seeds, blocks, variations, policy
     )
     done = read_journal(journal)
-    mismatch = other_conditions(done.values(), blocks, bias, policy)
+    mismatch = other_conditions(done.values(), blocks, variations, policy)
     if mismatch is not None:
         raise GridError(
             f"{journal} holds episodes of other conditions: {mismatch}; give another --json"
         )
     todo = [task for task in tasks if episode_key(task) not in done]
+    if variations.describe():
+        notes = [*notes, variations.describe()]
     start = time.perf_counter()
     with StopSignals() as stop:
         report, ran = _execute(todo, journal, done, workers, backend, progress, stop)
@@ -426,7 +422,7 @@ def run_grid(
                 "conditions": {name: CONDITIONS[name] for name in conditions},
                 "seeds": list(seeds),
                 "blocks": blocks,
-                "perception_bias": list(bias),
+                **variations.to_json(),
                 "checkpoint": policy,
             },
             "notes": [COLLISION_NOTE, *notes],

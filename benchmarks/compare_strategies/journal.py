@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from pathlib import Path
-from typing import IO, Any
+from typing import IO
 
+from benchmarks.compare_strategies.variations import Variations
 from hybrid_env.evaluation import EpisodeRecord, EpisodeRecordError, Key
 from hybrid_env.execution import append_json_line, read_json_lines
 from hybrid_env.strategies import LEARNED_OPTIONS
@@ -52,25 +53,27 @@ def append_record(handle: IO[str], record: EpisodeRecord) -> None:
 def other_conditions(
     records: Iterable[EpisodeRecord],
     blocks: int,
-    bias: tuple[float, float, float],
+    variations: Variations,
     checkpoint: str | None,
 ) -> str | None:
     """How the first of ``records`` run under other conditions than this run's differs from it.
 
     Args:
         records: the journaled episodes.
-        blocks, bias, checkpoint: this run's blocks per patch, perception bias (m, world) and
-            ``learned_options`` policy (compared for that strategy's episodes only).
+        blocks, variations, checkpoint: this run's blocks per patch, episode variations
+            (bias, noise, site yaw, patch seeds) and ``learned_options`` policy (compared for
+            that strategy's episodes only).
 
     Returns:
         ``"<name> <found> (this run: <wanted>), ..."``, or None when every record matches.
     """
     for record in records:
-        found: dict[str, Any] = {"blocks": record.blocks, "perception bias": record.perception_bias}
-        wanted: dict[str, Any] = {"blocks": blocks, "perception bias": bias}
-        if record.strategy == LEARNED_OPTIONS:
-            found["checkpoint"], wanted["checkpoint"] = record.checkpoint, checkpoint
-        differ = [name for name in wanted if found[name] != wanted[name]]
+        differ = []
+        if record.blocks != blocks:
+            differ.append(f"blocks {record.blocks} (this run: {blocks})")
+        differ += variations.differences(Variations.of_record(record))
+        if record.strategy == LEARNED_OPTIONS and record.checkpoint != checkpoint:
+            differ.append(f"checkpoint {record.checkpoint} (this run: {checkpoint})")
         if differ:
-            return ", ".join(f"{n} {found[n]} (this run: {wanted[n]})" for n in differ)
+            return ", ".join(differ)
     return None

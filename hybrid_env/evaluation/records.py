@@ -3,7 +3,8 @@
 :class:`EpisodeRecord` is the typed record; its JSON form (:meth:`EpisodeRecord.to_json`) is the
 line the journal of ``benchmarks.compare_strategies`` holds per episode and the entry of the
 ``episodes`` list of its JSON output. Records of earlier runs, written before the journal held
-``blocks``, ``perception_bias``, ``checkpoint`` and ``robot_model`` (or where an episode ran:
+``blocks``, ``perception_bias``, ``checkpoint``, ``robot_model``, ``perception_noise``,
+``site_yaw`` and ``patch_seeds`` (or where an episode ran:
 ``node``, ``wait_s``, ``overhead_s``), read with those fields' defaults; records with the one
 ``peak_contact_force`` of all robot contacts (before the contact categories) are refused with a
 message saying so: their figure cannot be split into the categories.
@@ -100,6 +101,10 @@ class EpisodeRecord:
         blocks: blocks in the patch.
         perception_bias: (3,) m, world, added to every position-only perception.
         checkpoint: the policy of ``learned_options``, else None.
+        perception_noise: standard deviation (m) of position-only perception's Gaussian
+            error, one draw per object and episode.
+        site_yaw: the assembly site's yaw about the vertical in this run's episodes (rad).
+        patch_seeds: whether the episode's Voronoi patch is seeded by its seed (else patch 0).
         error: ``"<class>: <message>"`` of the exception the episode raised, else None.
         trajectory: the TCP path (``positions``: [x, y, z] in m, world, every 10 ms;
             ``kinds``: the option kind per point; ``quaternions``: w-x-y-z), when kept.
@@ -135,6 +140,9 @@ class EpisodeRecord:
     perception_bias: tuple[float, float, float] = NO_BIAS
     checkpoint: str | None = None
     robot_model: str = IDEAL_ROBOT
+    perception_noise: float = 0.0
+    site_yaw: float = 0.0
+    patch_seeds: bool = False
     error: str | None = None
     trajectory: dict[str, Any] | None = None
     node: str | None = None

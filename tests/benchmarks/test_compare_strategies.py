@@ -15,6 +15,7 @@ from benchmarks.compare_strategies.cli import main
 from benchmarks.compare_strategies.grid import GridError, failed_record, run_grid
 from benchmarks.compare_strategies.journal import journal_path
 from benchmarks.compare_strategies.report import bar_chart
+from benchmarks.compare_strategies.variations import Variations
 from benchmarks.readme_results import BEGIN, END, ReadmeError, results_table, update_readme
 from hybrid_env.evaluation import EpisodeRecord, aggregate
 
@@ -111,6 +112,51 @@ def test_the_bar_chart_clips_error_bars_at_zero_length(tmp_path: Path) -> None:
     assert path == tmp_path / "out.bars_none.png" and path.stat().st_size > 0
 
 
+def test_a_journal_keeps_its_runs_variations_and_refuses_other_ones(tmp_path: Path) -> None:
+    """Episodes journaled under 5 mm noise, a 10° site and a patch per seed: a run with the same
+    variations reruns nothing and names them in its notes; a run with others is refused with
+    what differs; bad variations are refused with what is accepted."""
+    output = tmp_path / "out.json"
+    noisy = {"perception_noise": 0.005, "site_yaw": math.radians(10.0), "patch_seeds": True}
+    records = [replace(_journaled("hybrid", seed, True), **noisy) for seed in range(2)]
+    journal_path(output).write_text("".join(json.dumps(r.to_json()) + "\n" for r in records))
+    grid = GRID | {"strategies": ("hybrid",)}
+    document = run_grid(output, workers=1, **grid, **noisy)
+    assert document["executed"] == 0 and document["cells"][0]["successes"] == 2
+    assert document["grid"]["perception_noise"] == 0.005 and document["grid"]["patch_seeds"]
+    assert "episode variations: perception noise 5.0 mm, site yaw 10.0 deg, patch k in " in (
+        " ".join(document["notes"])
+    )
+    with pytest.raises(GridError, match=r"perception noise 0.005 \(this run: 0.0\), site yaw"):
+        run_grid(output, workers=1, **grid)
+    for bad, message in (
+        ({"perception_noise": -0.001}, "perception noise must be a standard deviation from 0"),
+        ({"perception_noise": math.nan}, "perception noise must be a standard deviation"),
+        ({"site_yaw": 4.0}, r"site yaw must be an angle from -pi to pi rad, got 4.0"),
+    ):
+        with pytest.raises(GridError, match=message):
+            run_grid(tmp_path / "other.json", workers=1, **grid, **bad)
+
+
+def test_the_variations_reach_the_episode_only_where_they_apply() -> None:
+    variations = Variations.checked((0.01, 0.0, 0.0), 0.005, 0.2, True)
+    assert variations.episode_arguments("position_only", 7) == {
+        "perception_bias": (0.01, 0.0, 0.0),
+        "perception_noise": 0.005,
+        "place_yaw": (0.2, 0.2),
+        "block_seed": 7,
+    }
+    # exact perception has no error; the site turns and the patch changes for every perception
+    exact = variations.episode_arguments("exact", 7)
+    assert exact["perception_bias"] == (0.0, 0.0, 0.0) and exact["perception_noise"] == 0.0
+    assert exact["place_yaw"] == (0.2, 0.2) and exact["block_seed"] == 7
+    # none set: the episode is drawn exactly as before the variations existed
+    assert set(Variations().episode_arguments("position_only", 7)) == {
+        "perception_bias",
+        "perception_noise",
+    }
+
+
 @pytest.fixture(scope="module")
 def uninterrupted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     """The tiny grid run in one go with two workers (its JSON path under ``"path"``)."""
@@ -181,7 +227,7 @@ _QUICK_CELLS = [(p, c) for p in ("exact", "position_only") for c in ("none", "un
 def test_a_crashed_episode_is_a_failure_with_its_error() -> None:
     task = {"strategy": "hybrid", "robot": "iiwa14", "robot_model": "ideal", "perception": "exact"}
     task |= {"condition": "none", "seed": 3, "blocks": 1}
-    task |= {"perception_bias": [0.0, 0.0, 0.0], "checkpoint": None}
+    task |= {"variations": Variations().to_json(), "checkpoint": None}
     record = failed_record(task, RuntimeError("simulator exploded"))
     assert record.success is False and "simulator exploded" in str(record.error)
     good = replace(record, success=True, position_error=0.001, orientation_error=0.01)

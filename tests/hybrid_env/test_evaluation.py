@@ -50,6 +50,9 @@ RECORD: dict[str, Any] = {
     "perception_bias": [0.04, -0.032, 0.0],
     "checkpoint": None,
     "robot_model": "realistic",
+    "perception_noise": 0.005,
+    "site_yaw": 0.1,
+    "patch_seeds": True,
     "trajectory": {"positions": [[0.0, 0.1, 0.2]], "kinds": ["reach"], "quaternions": []},
 }
 """A journal line of a successful episode that kept its trajectory, as the benchmark writes it."""
@@ -125,8 +128,10 @@ def test_a_record_round_trips_its_json_exactly() -> None:
     record = EpisodeRecord.from_json(RECORD)
     assert record.perception_bias == (0.04, -0.032, 0.0)
     assert record.key == ("hybrid", "iiwa14", "realistic", "position_only", "uniform16", 3)
-    earlier = {k: v for k, v in RECORD.items() if k != "robot_model"}
-    assert EpisodeRecord.from_json(earlier).key[2] == "ideal"
+    later = ("robot_model", "perception_noise", "site_yaw", "patch_seeds")
+    earlier = EpisodeRecord.from_json({k: v for k, v in RECORD.items() if k not in later})
+    assert earlier.key[2] == "ideal"
+    assert (earlier.perception_noise, earlier.site_yaw, earlier.patch_seeds) == (0.0, 0.0, False)
     data = record.to_json()
     assert data == RECORD and list(data) == list(RECORD)
     assert json.dumps(data) == json.dumps(RECORD)
