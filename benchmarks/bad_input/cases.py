@@ -30,6 +30,7 @@ VE = "benchmarks.vec_env_throughput"
 RO = "benchmarks.ray_overhead"
 SY = "benchmarks.site_yaw"
 GR = "benchmarks.grasp_reach"
+RB = "benchmarks.robustness"
 LOW = "hybrid_env/IiwaBlockAssembly-v0"
 OPT = "hybrid_env/IiwaBlockAssemblyOptions-v0"
 JSON_BENCHMARKS = (
@@ -81,6 +82,11 @@ CASES: list[Case] = [
     Case(CS, (*OUT, "--bias", "1,2"), 2, r"--bias: expected 3 comma-separated finite numbers X,Y,Z \(m\), got '1,2'", "malformed"),
     Case(CS, (*OUT, "--bias", "0,0,nan"), 2, r"--bias: expected 3 .* got '0,0,nan'", "out of range"),
     Case(CS, (*OUT, "--bias", "a,b,c"), 2, r"--bias: expected 3 .* got 'a,b,c'", "malformed"),
+    Case(CS, (*OUT, "--noise", "-1"), 2, r"--noise: expected a finite number in \[0, 50\] \(mm\), got '-1'", "out of range"),
+    Case(CS, (*OUT, "--noise", "nan"), 2, r"--noise: expected a finite number .* got 'nan'", "out of range"),
+    Case(CS, (*OUT, "--noise", "5mm"), 2, r"--noise: expected a finite number .* got '5mm'", "malformed"),
+    Case(CS, (*OUT, "--site-yaw", "200"), 2, r"--site-yaw: expected a finite number in \[-180, 180\] \(deg\), got '200'", "out of range"),
+    Case(CS, (*OUT, "--site-yaw", "north"), 2, r"--site-yaw: expected a finite number .* got 'north'", "malformed"),
     Case(CS, (*OUT, "--checkpoint", "{tmp}/none.zip"), 2, r"--checkpoint: checkpoint .*none.zip does not exist", "missing"),
     Case(CS, (*OUT, "--checkpoint", "{garbage_zip}"), 2, rf"--checkpoint: checkpoint .*garbage.zip {ZIP}", "corrupt"),
     Case(CS, (*OUT, "--checkpoint", "{truncated_zip}"), 2, rf"--checkpoint: checkpoint .*{TRUNCATED_ZIP}", "truncated"),
@@ -269,6 +275,13 @@ CASES: list[Case] = [
     Case(GR, (*OUT, "--seeds", "0"), 2, rf"--seeds: {INT1}'0'", "out of range"),
     Case(GR, (*OUT, "--robots", "ur5"), 2, r"--robots: invalid choice: 'ur5' \(choose from 'iiwa7', 'iiwa14'\)", "unknown"),
     Case(GR, ("--json", "{tmp}/out.txt"), 2, r"--json: output file .*out.txt is not a .json file", "malformed"),
+    # ------------------------------------------------------------------ benchmarks.robustness
+    Case(RB, (), 2, r"the following arguments are required: --json", "missing"),
+    Case(RB, (*OUT, "--points", "noise_3"), 2, r"--points: unknown robustness point 'noise_3'; accepted: noise, bias, patches, yaw, noise_0", "unknown"),
+    Case(RB, (*OUT, "--points", ","), 2, r"--points: expected one or more comma-separated robustness point names", "missing"),
+    Case(RB, (*OUT, "--strategies", "learned_options"), 2, r"--strategies: unknown strategy 'learned_options'; accepted: planning_only, dmp_only, hybrid", "unknown"),
+    Case(RB, (*OUT, "--episodes", "0"), 2, rf"--episodes: {INT1}'0'", "out of range"),
+    Case(RB, ("--json", "{tmp}/out.txt"), 2, r"--json: output file .*out.txt is not a .json file", "malformed"),
     # ---------------------------------------------------------------- benchmarks.ray_overhead
     Case(RO, (), 2, r"the following arguments are required: --json", "missing"),
     Case(RO, (*OUT, "--strategies", "magic"), 2, r"--strategies: unknown strategy 'magic'; accepted: planning_only", "unknown"),
