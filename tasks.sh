@@ -34,7 +34,7 @@ case "$task" in
         ;;
     test)
         setup
-        exec "$VENV/bin/python" -m pytest -q -n 2 --durations=25 "$@"
+        exec "$VENV/bin/python" -m pytest -q -n 2 --dist worksteal --durations=40 "$@"
         ;;
     setup)
         setup
