@@ -26,8 +26,9 @@ GRASP_LIFT = 0.02
 """Height (m) of a block's centre above its rest on the table from which it counts as lifted."""
 SITE_RADIUS = 0.35
 """A reach goal whose TCP lies within this horizontal distance (m) of the feeder or of the
-assembly site goes there (the stored ``grasp`` and ``assembly`` configurations stay within
-0.23 m of them under ±16 cm layout offsets; the home configuration is 0.85 m from both)."""
+assembly site, where it is now or at its home (where the configurations were stored), goes
+there (the stored ``grasp`` and ``assembly`` configurations lie within 1 cm of their homes;
+the home configuration is 0.85 m from both sites)."""
 HAND_REACH = 0.08
 """The perceived block or slot is within the hand's reach when its grasp point lies within this
 distance (m) of the TCP (the open hand spans 13 cm; perception errors of a few cm are
@@ -50,10 +51,16 @@ def perceived_grasp_distance(robot: SimulatedRobot, target: str) -> float:
 
 def reach_site(robot: SimulatedRobot, goal: np.ndarray) -> str | None:
     """``"feeder"`` or ``"assembly"`` when the TCP at the joint goal ``goal`` (rad) lies within
-    :data:`SITE_RADIUS` of that site horizontally, else None."""
+    :data:`SITE_RADIUS` of that site horizontally, where the site is now or at its home (the
+    scene's configured layout, where the stored configurations were taught: a feeder moved by
+    40 cm leaves its stored configuration 0.4 m away, still the feeder's), else None."""
     position, _ = robot.scene.robot.tcp_pose(goal)
-    scene = robot.scene
-    for site, xy in (("feeder", scene.feeder_xy), ("assembly", scene.assembly_xy)):
-        if np.linalg.norm(position[:2] - xy) < SITE_RADIUS:
+    scene, config = robot.scene, robot.scene.config
+    sites = (
+        ("feeder", (scene.feeder_xy, config.feeder_position)),
+        ("assembly", (scene.assembly_xy, config.assembly_position)),
+    )
+    for site, places in sites:
+        if any(np.linalg.norm(position[:2] - np.asarray(xy)) < SITE_RADIUS for xy in places):
             return site
     return None
