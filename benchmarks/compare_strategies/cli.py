@@ -55,12 +55,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "--episodes", type=integer(1), help="episodes per cell (default 10, quick 2)"
     )
     parser.add_argument("--seeds", type=seed_integer(), default=0, help="first seed")
-    parser.add_argument(
-        "--workers",
-        type=integer(1),
-        help="episodes at a time (default: this machine's CPUs; Ray: the cluster's)",
-    )
-    add_backend_arguments(parser)
+    add_backend_arguments(parser, workers=True)
     parser.add_argument(
         "--robots", type=name_list(ROBOTS, "robot"), help="comma-separated (default all)"
     )

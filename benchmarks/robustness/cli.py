@@ -46,12 +46,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     parser.add_argument("--episodes", type=integer(1), default=10, help="seeded episodes per point")
     parser.add_argument("--seeds", type=seed_integer(), default=0, help="first seed")
-    parser.add_argument(
-        "--workers",
-        type=integer(1),
-        help="episodes at a time (default: this machine's CPUs; Ray: the cluster's)",
-    )
-    add_backend_arguments(parser)
+    add_backend_arguments(parser, workers=True)
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
     backend = backend_spec(args)

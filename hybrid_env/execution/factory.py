@@ -20,7 +20,7 @@ from typing import Any
 from hybrid_env.execution.backend import Backend
 from hybrid_env.execution.errors import BackendSpecError
 from hybrid_env.execution.pool import ProcessPoolBackend
-from skills.arguments import host_port
+from skills.arguments import host_port, integer
 from skills.cli import CommandError
 
 BACKENDS: tuple[str, ...] = ("pool", "ray")
@@ -72,8 +72,16 @@ def _address(text: str) -> str:
     return f"{host}:{port}"
 
 
-def add_backend_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--backend`` and ``--address`` to a command's parser (see the module)."""
+def add_backend_arguments(parser: argparse.ArgumentParser, *, workers: bool = False) -> None:
+    """Add ``--backend`` and ``--address`` to a command's parser (see the module), and with
+    ``workers`` also ``--workers N`` (episodes at a time; None when not given: the machine's
+    CPUs on the pool, the cluster's on Ray)."""
+    if workers:
+        parser.add_argument(
+            "--workers",
+            type=integer(1),
+            help="episodes at a time (default: this machine's CPUs; Ray: the cluster's)",
+        )
     parser.add_argument(
         "--backend", choices=BACKENDS, default="pool", help="where the episodes run"
     )
