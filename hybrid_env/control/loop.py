@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from hybrid_env.control.errors import ControllerModelError
-from hybrid_env.control.sensors import JointSensors, SensedState
+from hybrid_env.control.sensors import JointSensors, SensedState, address_index
 
 
 class TorqueController(Protocol):
@@ -59,14 +59,6 @@ class ArmBinding(Protocol):
     arm_actuators: np.ndarray
 
 
-def _index(addresses: np.ndarray) -> slice | np.ndarray:
-    """A slice for consecutive addresses (a view, no copy), else the index array itself."""
-    arr = np.asarray(addresses, dtype=int)
-    if arr.size and np.all(np.diff(arr) == 1):
-        return slice(int(arr[0]), int(arr[-1]) + 1)
-    return arr
-
-
 class ControlLoop:
     """A controller bound to the arm of a simulated scene.
 
@@ -101,9 +93,9 @@ class ControlLoop:
         if latency_cycles not in (0, 1):
             raise ControllerModelError(f"latency_cycles must be 0 or 1, got {latency_cycles!r}")
         self._model = scene.model
-        self._qpos = _index(scene.arm_qpos)
-        self._dof = _index(scene.arm_dof)
-        self._ctrl = _index(scene.arm_actuators)
+        self._qpos = address_index(scene.arm_qpos)
+        self._dof = address_index(scene.arm_dof)
+        self._ctrl = address_index(scene.arm_actuators)
         self.controller = controller
         self.sensors = sensors or JointSensors(scene.model, scene.arm_qpos, scene.arm_dof)
         self.latency_cycles = int(latency_cycles)
@@ -127,6 +119,14 @@ class ControlLoop:
         if self.sensors.exact:
             return data.qpos[self._qpos].copy(), data.qvel[self._dof].copy()
         return self.sensors.sensed.q.copy(), self.sensors.sensed.qd.copy()
+
+    def current(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`state` without the copies, for a reader at every physics step: views of
+        ``data`` with exact sensors and consecutive addresses, else the sensors' arrays. Read
+        them before the next physics step or reading and never write to them."""
+        if self.sensors.exact:
+            return data.qpos[self._qpos], data.qvel[self._dof]
+        return self.sensors.sensed.q, self.sensors.sensed.qd
 
     def reset(self, data: mujoco.MjData) -> None:
         """Reset the controller at the arm's current state (it then holds the arm there)."""

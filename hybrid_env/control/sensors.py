@@ -99,11 +99,15 @@ class JointSensors:
         torque_noise: float = 0.0,
     ) -> None:
         self._model = model
-        self._qpos = np.asarray(arm_qpos, dtype=int)
-        self._dof = np.asarray(arm_dof, dtype=int)
-        n = len(self._dof)
+        self._qpos = address_index(arm_qpos)
+        self._dof = address_index(arm_dof)
+        n = len(np.asarray(arm_dof))
+        self._n = n
+        self._friction = bool(np.any(model.dof_frictionloss[self._dof] > 0.0))
+        self._noisy = False
         self._encoder_noise = check_scalar("encoder_noise", encoder_noise, unit="rad")
         self._torque_noise = check_scalar("torque_noise", torque_noise, unit="N·m")
+        self._noisy = bool(self._encoder_noise or self._torque_noise)
         self._differentiate = velocity_filter is not None
         self._factor = filter_factor(velocity_filter) if velocity_filter is not None else 1.0
         self._dt = float(model.opt.timestep)
@@ -131,31 +135,44 @@ class JointSensors:
 
     def read(self, data: mujoco.MjData) -> SensedState:
         """One control cycle's readings of the arm in ``data``."""
+        sensed, dof = self.sensed, self._dof
         self._read_position(data)
         if self._differentiate:
-            raw = (self.sensed.q - self._previous_q) / self._dt
-            self.sensed.qd += self._factor * (raw - self.sensed.qd)
-            self._previous_q[:] = self.sensed.q
+            raw = (sensed.q - self._previous_q) / self._dt
+            sensed.qd += self._factor * (raw - sensed.qd)
+            self._previous_q[:] = sensed.q
         else:
-            self.sensed.qd[:] = data.qvel[self._dof]
-        self._read_torque(data)
-        return self.sensed
+            sensed.qd[:] = data.qvel[dof]
+        np.add(data.qfrc_actuator[dof], data.qfrc_damper[dof], out=sensed.torque)
+        if self._friction or self._torque_noise:
+            self._add_friction_and_noise(data)
+        return sensed
 
     def _read_position(self, data: mujoco.MjData) -> None:
         self.sensed.q[:] = data.qpos[self._qpos]
-        if self._encoder_noise or self._torque_noise:
-            self._row = self._noise.next(2 * len(self._dof))
+        if self._noisy:
+            self._row = self._noise.next(2 * self._n)
         if self._encoder_noise:
-            self.sensed.q += self._encoder_noise * self._row[: len(self._dof)]
+            self.sensed.q += self._encoder_noise * self._row[: self._n]
 
     def _read_torque(self, data: mujoco.MjData) -> None:
+        np.add(data.qfrc_actuator[self._dof], data.qfrc_damper[self._dof], out=self.sensed.torque)
+        self._add_friction_and_noise(data)
+
+    def _add_friction_and_noise(self, data: mujoco.MjData) -> None:
         torque = self.sensed.torque
-        torque[:] = data.qfrc_actuator[self._dof]
-        torque += data.qfrc_damper[self._dof]
-        if np.any(self._model.dof_frictionloss[self._dof] > 0.0):
+        if self._friction:
             torque += friction_forces(self._model, data)[self._dof]
         if self._torque_noise:
-            torque += self._torque_noise * self._row[len(self._dof) :]
+            torque += self._torque_noise * self._row[self._n :]
+
+
+def address_index(addresses: np.ndarray) -> slice | np.ndarray:
+    """A slice for consecutive addresses (a view, no copy), else the index array itself."""
+    arr = np.asarray(addresses, dtype=int)
+    if arr.size and np.all(np.diff(arr) == 1):
+        return slice(int(arr[0]), int(arr[-1]) + 1)
+    return arr
 
 
 def friction_forces(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:

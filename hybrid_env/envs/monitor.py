@@ -17,6 +17,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from hybrid_env.envs.monitor_kernel import monitor_kernels
 from hybrid_env.envs.rewards import is_success
 from hybrid_env.scene import Scene
 from hybrid_env.scene.contacts import CONTACT_CATEGORIES, ContactCategories, named_forces
@@ -28,10 +29,12 @@ REST_SPIN = 0.05
 SATURATION_TOLERANCE = 1e-9
 """Relative margin below the torque limit at which a commanded torque counts as saturated."""
 
-_BAD_QACC, _BAD_QPOS, _BAD_QVEL = (
-    int(mujoco.mjtWarning.mjWARN_BADQACC),
-    int(mujoco.mjtWarning.mjWARN_BADQPOS),
-    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+_BAD_STATE = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    ]
 )
 
 
@@ -57,10 +60,12 @@ class SimulationMonitor:
         self._scene = scene
         self._data = data
         self._warnings = data.warning.number
-        self._torque_limit = torque_limit * (1.0 - SATURATION_TOLERANCE)
+        self._torque_limit = np.ascontiguousarray(torque_limit * (1.0 - SATURATION_TOLERANCE))
         self._robot_geom = np.zeros(model.ngeom, dtype=bool)
         self._robot_geom[scene.robot_geoms] = True
-        self._categories = ContactCategories(scene)
+        categories = ContactCategories(scene)
+        self._robot, self._category = categories.robot, categories.category
+        self._substep_facts, self._torque_reached = monitor_kernels()
         self._block_dof = np.array(
             [model.jnt_dofadr[model.body_jntadr[b]] for b in scene.block_bodies]
         )
@@ -82,18 +87,26 @@ class SimulationMonitor:
 
     def check_torque(self, tau: np.ndarray) -> None:
         """Note whether the commanded joint torques ``tau`` (N·m) reach the torque limit."""
-        if not self.saturated and np.any(np.abs(tau) >= self._torque_limit):
+        if not self.saturated and self._torque_reached(tau, self._torque_limit):
             self.saturated = True
 
     def after_substep(self) -> None:
-        """Track the peak robot contact forces per category and detect simulator instability."""
-        warnings = self._warnings
-        if warnings[_BAD_QACC] or warnings[_BAD_QPOS] or warnings[_BAD_QVEL]:
+        """Track the peak robot contact forces per category and detect simulator instability
+        (one call of :func:`~hybrid_env.envs.monitor_kernel.substep_facts`)."""
+        data = self._data
+        contact = data.contact
+        if self._substep_facts(
+            self._warnings,
+            _BAD_STATE,
+            contact.geom,
+            contact.efc_address,
+            data.efc_force,
+            self._robot,
+            self._category,
+            self.step_peaks,
+            self.episode_peaks,
+        ):
             self.unstable = True
-        if self._data.ncon:
-            peaks = self._categories.peak_forces(self._data)
-            np.maximum(self.step_peaks, peaks, out=self.step_peaks)
-            np.maximum(self.episode_peaks, peaks, out=self.episode_peaks)
 
     def step_forces(self) -> dict[str, float]:
         """:attr:`step_peaks` keyed ``peak_force_<category>`` (N)."""

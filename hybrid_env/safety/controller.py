@@ -142,8 +142,8 @@ class SafetyController:
         watch = self._watch
         if watch is None:
             return
-        q, qd = self._loop.state(data)
         if self._implementation == "compiled":
+            q, qd = self._loop.current(data)
             code, joint, value, limit = self._kernel(
                 q,
                 qd,
@@ -160,6 +160,7 @@ class SafetyController:
                 code, joint, value, limit, watch.observer, float(data.time)
             )
         else:
+            q, qd = self._loop.state(data)
             watch.observer.update(q, qd, self._applied)
             if self._stop:
                 return

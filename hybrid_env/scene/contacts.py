@@ -69,6 +69,17 @@ class ContactCategories:
         self._category[person] = _PERSON
         self._category[scene.robot_geoms] = _SELF
 
+    @property
+    def robot(self) -> np.ndarray:
+        """Whether each geom of the model is an arm or gripper geom, (ngeom,) bool (read only)."""
+        return self._robot
+
+    @property
+    def category(self) -> np.ndarray:
+        """Each geom's category as the robot's contact partner, (ngeom,) int64 indices into
+        :data:`CONTACT_CATEGORIES` (read only)."""
+        return self._category
+
     def peak_forces(self, data: mujoco.MjData) -> np.ndarray:
         """The largest normal force (N) of the robot's current contacts per category.
 
