@@ -222,7 +222,8 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
                 self._limiter.kernel_arrays,
                 self._error,
             )
-            self._kernel_codes = (
+            self._kernel_flags = (
+                self._limit_wrench,
                 DAMPING_INERTIA if self._damping == "inertia" else DAMPING_UNIT,
                 PROJECTOR_DYNAMIC if self._projector == "dynamic" else PROJECTOR_KINEMATIC,
                 float(factors.reference),
@@ -388,10 +389,20 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         placement = pin.updateFramePlacement(model, data, frame)
         jac = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
         tau = np.empty(self._n)
-        state = (q, qd, bias, minv, jac, placement.translation, placement.rotation)
-        flags = (self._gains_moving, self._quat_moving, self._limit_wrench, *self._kernel_codes)
-        status = self._kernel(*state, *self._kernel_arrays, tau, flags)
-        check_status(status, q, qd)
-        self._gains_moving &= not status & STATUS_GAINS_SETTLED
-        self._quat_moving &= not status & STATUS_QUAT_SETTLED
+        status = self._kernel(
+            q,
+            qd,
+            bias,
+            minv,
+            jac,
+            placement.translation,
+            placement.rotation,
+            *self._kernel_arrays,
+            tau,
+            (self._gains_moving, self._quat_moving, *self._kernel_flags),
+        )
+        if status:
+            check_status(status, q, qd)
+            self._gains_moving &= not status & STATUS_GAINS_SETTLED
+            self._quat_moving &= not status & STATUS_QUAT_SETTLED
         return tau
