@@ -11,7 +11,9 @@ For both robots, in one run so the figures compare side by side:
 - physics steps per second inside ``IiwaBlockAssembly-v0``'s ``step`` (the impedance controller
   at every 1 ms step, random actions) and raw ``mj_step`` on that env's own ``MjModel`` and
   ``MjData`` right after, with their ratio (goal: at least 0.5), with either controller
-  implementation (``controller_implementation``), alternating;
+  implementation (``controller_implementation``), alternating, for each of
+  :data:`ENV_CASES` (1 and 3 blocks, fixed and variable impedance), with the compiled
+  implementation's speed-up in env steps per second (goal: 2.5);
 - env steps per second at 20 Hz (robosuite publishes 20-100 env steps per second for its
   MuJoCo envs at 20 Hz control);
 - for the iiwa 14, env steps per second with ``observation_mode="rgbd"`` (an 84 × 84 colour
@@ -40,6 +42,14 @@ from skills.file_arguments import output_file
 
 RGBD_ROBOT = "iiwa14"
 """The robot whose env is also measured with the ``rgbd`` observation."""
+
+ENV_CASES: dict[str, dict[str, object]] = {
+    "1_block_fixed": {"n_blocks": 1, "impedance_mode": "fixed"},
+    "3_blocks_fixed": {"n_blocks": 3, "impedance_mode": "fixed"},
+    "1_block_variable": {"n_blocks": 1, "impedance_mode": "variable"},
+    "3_blocks_variable": {"n_blocks": 3, "impedance_mode": "variable"},
+}
+"""The env arguments whose env rates are measured (the first is the env's default)."""
 
 
 def raw_step_rate(robot: str, steps: int, repeats: int) -> dict[str, float]:
@@ -112,17 +122,24 @@ def controller_cost(robot: str, calls: int, repeats: int) -> dict[str, float]:
     }
 
 
-def env_rates(robot: str, env_steps: int, repeats: int) -> dict[str, dict[str, float]]:
+def env_rates(
+    robot: str, env_steps: int, repeats: int, case: dict[str, object] | None = None
+) -> dict[str, dict[str, float]]:
     """Per controller implementation: env steps per second, physics steps per second inside
-    ``step``, and raw ``mj_step`` on that env's own model in the same process; the envs and
-    implementations alternate, medians over ``repeats``."""
+    ``step``, and raw ``mj_step`` on that env's own model in the same process, for the env
+    arguments ``case`` (default: the env's defaults); the envs and implementations alternate,
+    medians over ``repeats``. The row ``compiled_over_numpy`` holds the compiled
+    implementation's speed-up in env steps per second and both physics ratios."""
     import gymnasium as gym
 
     import hybrid_env  # noqa: F401  (registers the env ids)
 
     envs = {
         name: gym.make(
-            "hybrid_env/IiwaBlockAssembly-v0", robot=robot, controller_implementation=name
+            "hybrid_env/IiwaBlockAssembly-v0",
+            robot=robot,
+            controller_implementation=name,
+            **(case or {}),
         ).unwrapped
         for name in IMPLEMENTATIONS
     }
@@ -157,6 +174,12 @@ def env_rates(robot: str, env_steps: int, repeats: int) -> dict[str, dict[str, f
             "ratio_env_physics_to_raw": physics / raw,
             "control_freq_hz": env.control_freq,
         }
+    compiled, numpy_row = rows["compiled"], rows["numpy"]
+    rows["compiled_over_numpy"] = {
+        "env_steps_speedup": compiled["env_steps_per_second"] / numpy_row["env_steps_per_second"],
+        "ratio_env_physics_to_raw_numpy": numpy_row["ratio_env_physics_to_raw"],
+        "ratio_env_physics_to_raw_compiled": compiled["ratio_env_physics_to_raw"],
+    }
     return rows
 
 
@@ -199,7 +222,10 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     calls = 1000 if args.quick else 5000
     controllers = {name: controller_cost(name, calls, repeats) for name in ROBOT_NAMES}
     env_steps = 40 if args.quick else 200
-    envs = {name: env_rates(name, env_steps, repeats) for name in ROBOT_NAMES}
+    envs = {
+        name: {case: env_rates(name, env_steps, repeats, args) for case, args in ENV_CASES.items()}
+        for name in ROBOT_NAMES
+    }
     rgbd = observation_mode_rates(RGBD_ROBOT, env_steps, repeats)
     report = {
         "benchmark": "env_throughput",
@@ -231,19 +257,24 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
             f"{row['speedup']:9.2f}"
         )
     print()
-    header = ("robot", "controller", "env steps/s", "physics/s in env", "raw mj_step/s", "ratio")
+    header = ("robot", "env", "controller", "env steps/s", "physics/s in env", "raw mj_step/s")
     print(
-        f"{header[0]:8s} {header[1]:>10s} {header[2]:>12s} {header[3]:>17s} {header[4]:>14s} "
-        f"{header[5]:>6s}"
+        f"{header[0]:8s} {header[1]:17s} {header[2]:>10s} {header[3]:>12s} {header[4]:>17s} "
+        f"{header[5]:>14s} {'ratio':>6s} {'speed-up':>9s}"
     )
-    for name, rows in envs.items():
-        for implementation, row in rows.items():
-            print(
-                f"{name:8s} {implementation:>10s} {row['env_steps_per_second']:12.0f} "
-                f"{row['physics_steps_per_second_in_env']:17.0f} "
-                f"{row['raw_mj_step_per_second_same_model']:14.0f} "
-                f"{row['ratio_env_physics_to_raw']:6.2f}"
-            )
+    for name, cases in envs.items():
+        for case, rows in cases.items():
+            for implementation in IMPLEMENTATIONS:
+                row = rows[implementation]
+                speedup = rows["compiled_over_numpy"]["env_steps_speedup"]
+                print(
+                    f"{name:8s} {case:17s} {implementation:>10s} "
+                    f"{row['env_steps_per_second']:12.1f} "
+                    f"{row['physics_steps_per_second_in_env']:17.0f} "
+                    f"{row['raw_mj_step_per_second_same_model']:14.0f} "
+                    f"{row['ratio_env_physics_to_raw']:6.3f} "
+                    f"{speedup if implementation == 'compiled' else 1.0:9.2f}"
+                )
     print(
         f"\n{RGBD_ROBOT} env steps/s: state {rgbd['state_steps_per_second']:.1f}, rgbd "
         f"{rgbd['rgbd_steps_per_second']:.1f} (ratio {rgbd['ratio']:.2f})"
