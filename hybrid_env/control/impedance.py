@@ -389,18 +389,9 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         placement = pin.updateFramePlacement(model, data, frame)
         jac = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
         tau = np.empty(self._n)
-        status = self._kernel(
-            q,
-            qd,
-            bias,
-            minv,
-            jac,
-            placement.translation,
-            placement.rotation,
-            *self._kernel_arrays,
-            tau,
-            (self._gains_moving, self._quat_moving, *self._kernel_flags),
-        )
+        state = (q, qd, bias, minv, jac, placement.translation, placement.rotation)
+        flags = (self._gains_moving, self._quat_moving, *self._kernel_flags)
+        status = self._kernel(*state, *self._kernel_arrays, tau, flags)
         if status:
             check_status(status, q, qd)
             self._gains_moving &= not status & STATUS_GAINS_SETTLED

@@ -10,8 +10,9 @@ and gives what a robot of given sensors would measure (:class:`SensedState`):
 - joint torques: the torque the drive transmits to the link, as the strain-gauge sensors
   behind the iiwa's gears measure it: the motor torque less the joint's damping and Coulomb
   friction (``qfrc_actuator + qfrc_damper`` plus the joint's ``frictionloss`` constraint force,
-  where the model has one for an arm joint when the sensors are built), plus white noise of ``torque_noise`` (N·m, std). The torques are those of the last physics
-  step (MuJoCo computes them before it integrates).
+  where the model has one for an arm joint when the sensors are built), plus white noise of
+  ``torque_noise`` (N·m, std). The torques are those of the last physics step (MuJoCo computes
+  them before it integrates).
 
 Noise is drawn in blocks of :data:`NOISE_BLOCK` cycles from ``numpy.random.default_rng([seed,
 block])``, so the sensors' whole state is numbers (an env copy takes it over) and a seed gives

@@ -126,13 +126,14 @@ class SafetyController:
     def command(self, data: mujoco.MjData, tau: np.ndarray) -> np.ndarray:
         """The torques (N·m) for this physics step: the motion controller's ``tau`` (already in
         ``data.ctrl``) while running; once stopped, the braking torques, written to
-        ``data.ctrl`` in their place."""
-        self._commanded[:] = tau
+        ``data.ctrl`` in their place. :meth:`observe` reads ``tau`` (a float64 vector), which
+        must stay unchanged until then."""
+        self._commanded = tau
         if self._watch is None or not self._stop:
-            self._applied[:] = tau
+            self._applied = tau
             return tau
         q, qd = self._loop.state(data)
-        self._applied[:] = self._watch.braking.torque(q, qd)
+        self._applied = self._watch.braking.torque(q, qd)
         data.ctrl[self._ctrl] = self._applied
         return self._applied
 
