@@ -385,7 +385,8 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         model, data, frame = self._model, self._data, self._frame
         bias = pin.nonLinearEffects(model, data, q, qd)
         minv = pin.computeMinverse(model, data, q) if self._dynamic else self._no_minv
-        pin.computeJointJacobians(model, data, q)
+        if not self._dynamic:  # computeMinverse leaves the joint placements and Jacobians at q
+            pin.computeJointJacobians(model, data, q)
         placement = pin.updateFramePlacement(model, data, frame)
         jac = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
         tau = np.empty(self._n)

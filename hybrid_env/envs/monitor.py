@@ -7,7 +7,8 @@ unstable (MuJoCo's bad-qacc/qpos/qvel warnings, non-finite state). Per placed bl
 touches a robot or gripper geom, whether it is at rest (slower than :data:`REST_SPEED` and
 :data:`REST_SPIN`) and whether it is placed (:func:`hybrid_env.envs.rewards.is_success` with
 those two facts). None of it is known to the robot: it serves rewards, success measurement
-and the ``info`` dict.
+and the ``info`` dict. The per-physics-step work runs in two small numba kernels
+(:mod:`hybrid_env.envs.monitor_kernel`).
 
 Units: N, N·m, m/s, rad/s.
 """

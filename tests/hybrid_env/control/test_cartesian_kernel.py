@@ -16,6 +16,7 @@ import math
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from hybrid_env.control import (
@@ -240,3 +241,25 @@ def test_compiled_joint_law_matches_numpy_law(scene: Scene, damping: str) -> Non
             assert_same_torque(pair[0].compute(q, qd), pair[1].compute(q, qd))
         for name in ("stiffness", "damping_ratio", "position", "velocity"):
             np.testing.assert_array_equal(pair[1].current(name), pair[0].current(name))
+
+
+def test_minverse_leaves_the_placements_and_jacobians_of_computejointjacobians(
+    scene: Scene,
+) -> None:
+    """The compiled controller reads the TCP placement and Jacobian after
+    ``pin.computeMinverse`` without ``pin.computeJointJacobians`` (dynamic designs): at random
+    states they are those of ``computeJointJacobians``, bit for bit."""
+    model, frame = scene.robot.model, scene.robot.tcp_frame
+    minverse, jacobians = model.createData(), model.createData()
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        q = rng.uniform(-2.9, 2.9, 7)
+        pin.computeMinverse(model, minverse, q)
+        pin.computeJointJacobians(model, jacobians, q)
+        placements = [pin.updateFramePlacement(model, d, frame) for d in (minverse, jacobians)]
+        assert np.array_equal(placements[0].translation, placements[1].translation)
+        assert np.array_equal(placements[0].rotation, placements[1].rotation)
+        assert np.array_equal(
+            pin.getFrameJacobian(model, minverse, frame, pin.LOCAL_WORLD_ALIGNED),
+            pin.getFrameJacobian(model, jacobians, frame, pin.LOCAL_WORLD_ALIGNED),
+        )
