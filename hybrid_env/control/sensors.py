@@ -105,7 +105,6 @@ class JointSensors:
         n = len(np.asarray(arm_dof))
         self._n = n
         self._friction = bool(np.any(model.dof_frictionloss[self._dof] > 0.0))
-        self._noisy = False
         self._encoder_noise = check_scalar("encoder_noise", encoder_noise, unit="rad")
         self._torque_noise = check_scalar("torque_noise", torque_noise, unit="N·m")
         self._noisy = bool(self._encoder_noise or self._torque_noise)

@@ -62,8 +62,6 @@ class SimulationMonitor:
         self._data = data
         self._warnings = data.warning.number
         self._torque_limit = np.ascontiguousarray(torque_limit * (1.0 - SATURATION_TOLERANCE))
-        self._robot_geom = np.zeros(model.ngeom, dtype=bool)
-        self._robot_geom[scene.robot_geoms] = True
         categories = ContactCategories(scene)
         self._robot, self._category = categories.robot, categories.category
         self._substep_facts, self._torque_reached = monitor_kernels()
@@ -132,7 +130,7 @@ class SimulationMonitor:
         block = self._scene.block_geoms[k]
         with_block = (geoms[:, 0] == block) | (geoms[:, 1] == block)
         other = np.where(geoms[:, 0] == block, geoms[:, 1], geoms[:, 0])
-        return bool(np.any(with_block & self._robot_geom[other]))
+        return bool(np.any(with_block & self._robot[other]))
 
     def at_rest(self, k: int) -> bool:
         """Whether block ``k`` moves slower than ``REST_SPEED`` (m/s) and ``REST_SPIN`` (rad/s)."""
