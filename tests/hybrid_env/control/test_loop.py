@@ -143,3 +143,24 @@ def test_sensed_state_is_what_the_controller_read(scene: Scene) -> None:
     q, qd = loop.state(data)
     assert np.array_equal(q, loop.sensed.q) and np.array_equal(qd, loop.sensed.qd)
     assert 1e-5 < np.abs(q - data.qpos[scene.arm_qpos]).max() < 5e-3
+
+
+def test_current_state_is_the_state_without_copies(scene: Scene) -> None:
+    """``current`` gives ``state``'s numbers: views of the simulator's state with exact sensors
+    (they follow the next physics step), the sensors' own arrays with noisy ones."""
+    data, controller = started(scene)
+    exact = ControlLoop(scene, controller)
+    data.qvel[scene.arm_dof] = np.linspace(-0.3, 0.3, 7)
+    q, qd = exact.current(data)
+    for got, want in zip((q, qd), exact.state(data), strict=True):
+        assert np.array_equal(got, want)
+    assert np.shares_memory(q, data.qpos) and np.shares_memory(qd, data.qvel)
+    mujoco.mj_step(scene.model, data)
+    assert np.array_equal(q, data.qpos[scene.arm_qpos])
+    sensors = JointSensors(scene.model, scene.arm_qpos, scene.arm_dof, encoder_noise=1e-3)
+    noisy = ControlLoop(scene, controller, sensors)
+    noisy.start(data, seed=2)
+    noisy.apply(data)
+    q, qd = noisy.current(data)
+    assert q is noisy.sensed.q and qd is noisy.sensed.qd
+    assert 1e-5 < np.abs(q - data.qpos[scene.arm_qpos]).max() < 5e-3
