@@ -222,7 +222,8 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
                 self._limiter.kernel_arrays,
                 self._error,
             )
-            self._kernel_codes = (
+            self._kernel_flags = (
+                self._limit_wrench,
                 DAMPING_INERTIA if self._damping == "inertia" else DAMPING_UNIT,
                 PROJECTOR_DYNAMIC if self._projector == "dynamic" else PROJECTOR_KINEMATIC,
                 float(factors.reference),
@@ -384,14 +385,16 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         model, data, frame = self._model, self._data, self._frame
         bias = pin.nonLinearEffects(model, data, q, qd)
         minv = pin.computeMinverse(model, data, q) if self._dynamic else self._no_minv
-        pin.computeJointJacobians(model, data, q)
+        if not self._dynamic:  # computeMinverse leaves the joint placements and Jacobians at q
+            pin.computeJointJacobians(model, data, q)
         placement = pin.updateFramePlacement(model, data, frame)
         jac = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
         tau = np.empty(self._n)
         state = (q, qd, bias, minv, jac, placement.translation, placement.rotation)
-        flags = (self._gains_moving, self._quat_moving, self._limit_wrench, *self._kernel_codes)
+        flags = (self._gains_moving, self._quat_moving, *self._kernel_flags)
         status = self._kernel(*state, *self._kernel_arrays, tau, flags)
-        check_status(status, q, qd)
-        self._gains_moving &= not status & STATUS_GAINS_SETTLED
-        self._quat_moving &= not status & STATUS_QUAT_SETTLED
+        if status:
+            check_status(status, q, qd)
+            self._gains_moving &= not status & STATUS_GAINS_SETTLED
+            self._quat_moving &= not status & STATUS_QUAT_SETTLED
         return tau

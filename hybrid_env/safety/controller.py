@@ -126,13 +126,14 @@ class SafetyController:
     def command(self, data: mujoco.MjData, tau: np.ndarray) -> np.ndarray:
         """The torques (N·m) for this physics step: the motion controller's ``tau`` (already in
         ``data.ctrl``) while running; once stopped, the braking torques, written to
-        ``data.ctrl`` in their place."""
-        self._commanded[:] = tau
+        ``data.ctrl`` in their place. :meth:`observe` reads ``tau`` (a float64 vector), which
+        must stay unchanged until then."""
+        self._commanded = tau
         if self._watch is None or not self._stop:
-            self._applied[:] = tau
+            self._applied = tau
             return tau
         q, qd = self._loop.state(data)
-        self._applied[:] = self._watch.braking.torque(q, qd)
+        self._applied = self._watch.braking.torque(q, qd)
         data.ctrl[self._ctrl] = self._applied
         return self._applied
 
@@ -142,8 +143,8 @@ class SafetyController:
         watch = self._watch
         if watch is None:
             return
-        q, qd = self._loop.state(data)
         if self._implementation == "compiled":
+            q, qd = self._loop.current(data)
             code, joint, value, limit = self._kernel(
                 q,
                 qd,
@@ -160,6 +161,7 @@ class SafetyController:
                 code, joint, value, limit, watch.observer, float(data.time)
             )
         else:
+            q, qd = self._loop.state(data)
             watch.observer.update(q, qd, self._applied)
             if self._stop:
                 return
