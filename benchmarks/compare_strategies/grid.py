@@ -383,6 +383,11 @@ def run_grid(
         if blocks > 1 and single in strategies:
             raise GridError(f"{single} places one block; leave it out of a run with blocks > 1")
     variations = Variations.checked(perception_bias, perception_noise, site_yaw, patch_seeds)
+    if LEARNED_OPTIONS in strategies and variations.beyond_bias:
+        raise GridError(
+            f"{LEARNED_OPTIONS} runs with its training's perception (a bias at most); leave it "
+            "out of a run with a perception noise, a site yaw or patch seeds"
+        )
     policy = _check_checkpoint(checkpoint, strategies)
     output = Path(output)
     journal = journal_path(output)

@@ -87,6 +87,11 @@ class Variations:
             f"{name} {theirs} (this run: {mine})" for name, theirs, mine in pairs if theirs != mine
         ]
 
+    @property
+    def beyond_bias(self) -> bool:
+        """Whether a variation other than the bias is set (noise, site yaw, patch seeds)."""
+        return bool(self.perception_noise or self.site_yaw or self.patch_seeds)
+
     def describe(self) -> str:
         """The variations other than none in one line for a report, e.g. ``"episode
         variations: perception noise 5.0 mm, site yaw 10.0 deg"``; empty without any."""
@@ -104,13 +109,13 @@ class Variations:
 
     def episode_arguments(self, perception: str, seed: int) -> dict[str, Any]:
         """The :func:`hybrid_env.strategies.run_episode` arguments of an episode with
-        ``perception`` and ``seed`` (a site yaw and a patch only where set, so an episode
-        without them is drawn exactly as before they existed)."""
+        ``perception`` and ``seed``: the bias, and the noise, site yaw and patch only where set
+        (an episode without them is drawn exactly as before they existed, and the learned
+        strategy, which takes the bias only, runs as before)."""
         oracle = perception == ORACLE_NOISE_PERCEPTION
-        arguments: dict[str, Any] = {
-            "perception_bias": self.perception_bias if oracle else NO_BIAS,
-            "perception_noise": self.perception_noise if oracle else 0.0,
-        }
+        arguments: dict[str, Any] = {"perception_bias": self.perception_bias if oracle else NO_BIAS}
+        if oracle and self.perception_noise:
+            arguments["perception_noise"] = self.perception_noise
         if self.site_yaw:
             arguments["place_yaw"] = (self.site_yaw, self.site_yaw)
         if self.patch_seeds:

@@ -140,6 +140,8 @@ def test_a_journal_keeps_its_runs_variations_and_refuses_other_ones(tmp_path: Pa
 
 def test_the_variations_reach_the_episode_only_where_they_apply() -> None:
     variations = Variations.checked((0.01, 0.0, 0.0), 0.005, 0.2, True)
+    with pytest.raises(GridError, match="learned_options runs with its training's perception"):
+        run_grid("unused.json", strategies=("learned_options",), perception_noise=0.005)
     assert variations.episode_arguments("position_only", 7) == {
         "perception_bias": (0.01, 0.0, 0.0),
         "perception_noise": 0.005,
@@ -148,13 +150,11 @@ def test_the_variations_reach_the_episode_only_where_they_apply() -> None:
     }
     # exact perception has no error; the site turns and the patch changes for every perception
     exact = variations.episode_arguments("exact", 7)
-    assert exact["perception_bias"] == (0.0, 0.0, 0.0) and exact["perception_noise"] == 0.0
+    assert exact["perception_bias"] == (0.0, 0.0, 0.0) and "perception_noise" not in exact
     assert exact["place_yaw"] == (0.2, 0.2) and exact["block_seed"] == 7
-    # none set: the episode is drawn exactly as before the variations existed
-    assert set(Variations().episode_arguments("position_only", 7)) == {
-        "perception_bias",
-        "perception_noise",
-    }
+    # none set: the episode is drawn exactly as before the variations existed, and the learned
+    # strategy (which takes the bias only) gets what it accepts
+    assert set(Variations().episode_arguments("position_only", 7)) == {"perception_bias"}
 
 
 @pytest.fixture(scope="module")
