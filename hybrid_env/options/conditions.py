@@ -45,7 +45,7 @@ def perceived_grasp_distance(robot: SimulatedRobot, target: str) -> float:
     its perceived position raised by the grasp's height in the block (positions only, as
     position-only perception reports)."""
     grasp, _ = grasp_tcp_in_block(robot.scene, robot.block)
-    aim = robot.env.perceive(target).position + np.array([0.0, 0.0, grasp[2]])
+    aim = robot.perceive(target).position + np.array([0.0, 0.0, grasp[2]])
     return float(np.linalg.norm(robot.data.site_xpos[robot.scene.tcp_site] - aim))
 
 

@@ -41,14 +41,16 @@ Library file section (every field optional, defaults as below)::
       floor_band: 0.004         # m above the place's goal: a lower contact is the slot floor
       landing_height: 0.008     # m above the grasp goal: a higher contact is a finger landing
       press_depth: 0.025        # m below the place's goal: the search presses no lower
-      search_radius: 0.012      # m, covers the perception error
-      search_pitch: 0.0015      # m between the spiral's turns (the slot's clearance is 3 mm)
+      search_radius: 0.03       # m, covers the perception error (10 mm std on block and slot)
+      search_pitch: 0.003       # m between the spiral's turns (the slot's clearance is 3 mm
+                                # a side: a block within 3 mm of its slot drops in)
       search_speed: 0.01        # m/s along the spiral
       search_stiffness: 800.0   # N/m, lateral (world x, y) stiffness during the search
       press_force: 2.0          # N, downward while searching
       seat_force: 8.0           # N, downward once the block went in, to seat it on the floor
       blocked_offset: 0.004     # m, lateral lag of the TCP behind the spiral: held by the slot
       drop_height: 0.005        # m below the contact height: the block went in
+      seated_height: 0.008      # m above the place's goal: a block lower is in its slot
       settle_time: 0.2          # s at rest after the drop: the block is down
       recentre_step: 0.01       # m, lateral move of a grasp re-centre
       recentre_lift: 0.01       # m, rise before it
@@ -94,14 +96,15 @@ class ContactSettings(StrictModel, frozen=True):
     floor_band: Annotated[float, Field(ge=0.0, le=0.05)] = 0.004
     landing_height: Positive = 0.008
     press_depth: Annotated[float, Field(gt=0.0, le=0.1)] = 0.025
-    search_radius: Annotated[float, Field(gt=0.0, le=MAX_SEARCH_RADIUS)] = 0.012
-    search_pitch: Positive = 0.0015
+    search_radius: Annotated[float, Field(gt=0.0, le=MAX_SEARCH_RADIUS)] = 0.03
+    search_pitch: Positive = 0.003
     search_speed: Annotated[float, Field(gt=0.0, le=0.1)] = 0.01
     search_stiffness: Annotated[float, Field(ge=50.0, le=5000.0)] = 800.0
     press_force: Annotated[float, Field(gt=0.0, le=MAX_PRESS_FORCE)] = 2.0
     seat_force: Annotated[float, Field(gt=0.0, le=MAX_PRESS_FORCE)] = 8.0
     blocked_offset: Positive = 0.004
     drop_height: Positive = 0.005
+    seated_height: Annotated[float, Field(gt=0.0, le=0.05)] = 0.008
     settle_time: Positive = 0.2
     recentre_step: Annotated[float, Field(gt=0.0, le=MAX_SEARCH_RADIUS)] = 0.01
     recentre_lift: Positive = 0.01

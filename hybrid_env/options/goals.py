@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -78,6 +79,24 @@ def demonstrated_offsets(
         in_target = pose_multiply(pose_inverse(targets[skill.target]), goal)
         offsets[name] = pose_multiply(grasp_inverse, in_target)
     return offsets
+
+
+def resting_on_table(seen: PerceivedPose, height: float) -> PerceivedPose:
+    """``seen`` at the height of an object of ``height`` (m) that stands on the table top.
+
+    A block on the feeder and a slot of the patch rest on the table, whose height is a fact of
+    the work cell (measured once, as an integrator touches the table with the robot), so the
+    strategies take their height from it and the perception's horizontal position only: a
+    vertical perception error (a camera's depth bias, noise) then moves no grasp and no place.
+    The held block is off the table; its perception stays as it is.
+
+    Args:
+        seen: the perceived pose (position m, world).
+        height: the block's height (m); its frame is at half height.
+    """
+    position = np.array(seen.position, dtype=float)
+    position[2] = TABLE_TOP + height / 2.0
+    return replace(seen, position=position)
 
 
 def yaw_of(quaternion: np.ndarray) -> float:

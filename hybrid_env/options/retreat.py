@@ -66,7 +66,7 @@ class RetreatOption(SimulatedOption):
         tcp = tcp_pose(robot)[0]
         grasp_height = grasp_tcp_in_block(robot.scene, robot.block)[0][2]
         targets = ("slot",) if holds_block(robot) else ("block", "slot")
-        seen = [robot.env.perceive(target).position for target in targets]
+        seen = [robot.perceive(target).position for target in targets]
         nearest = min(seen, key=lambda p: float(np.linalg.norm(p[:2] - tcp[:2])))
         return float(nearest[2] + grasp_height + robot.library.contact.retreat_clearance)
 

@@ -42,6 +42,7 @@ from hybrid_env.options.goals import (
     nominal_yaw,
     place_target_pose,
     release_lift,
+    resting_on_table,
     target_yaw,
 )
 from hybrid_env.options.gripper import GripperOption, Operator
@@ -50,7 +51,7 @@ from hybrid_env.options.log import LOG_INTERVAL, TrajectoryLog
 from hybrid_env.options.move import MoveOption
 from hybrid_env.options.reach import ReachOption
 from hybrid_env.options.retreat import RetreatOption
-from hybrid_env.perception import ObjectNotSeenError
+from hybrid_env.perception import ObjectNotSeenError, PerceivedPose
 from hybrid_env.robot import GRIPPER_CLOSED, GRIPPER_OPEN
 from hybrid_env.scene import HOME_Q, TABLE_TOP
 from skills import spatial as quat
@@ -252,6 +253,20 @@ class SimulatedRobot:
         lifted = self.data.xpos[body][2] > TABLE_TOP + height / 2.0 + GRASP_LIFT
         return bool(lifted and self.env.touching_gripper(self.block))
 
+    def perceive(self, target: str) -> PerceivedPose:
+        """The perceived ``target`` (``"block"`` or ``"slot"``) as the options take it: at the
+        table's height where it stands on the table (the slot; the block unless it is held;
+        :func:`~hybrid_env.options.goals.resting_on_table`).
+
+        Raises:
+            ObjectNotSeenError: the perception does not see it.
+        """
+        seen = self.env.perceive(target)
+        if target == "block" and self.block_grasped():
+            return seen
+        height = self.scene.patch.blocks[self.scene.patch.targets[self.block]].height
+        return resting_on_table(seen, height)
+
     def block_in_slot(self) -> bool:
         """The block is within 5 mm and 5° of its target and released."""
         body = self.scene.block_bodies[self.block]
@@ -296,7 +311,7 @@ class SimulatedRobot:
         the layout's nominal yaw, also before a camera has seen it) minus the demonstrated."""
         nominal = nominal_yaw(self.scene.config, target)
         try:
-            yaw = target_yaw(self.env.perceive(target), nominal)
+            yaw = target_yaw(self.perceive(target), nominal)
         except ObjectNotSeenError:
             yaw = nominal
         return yaw - demonstrated_yaw(target)
@@ -305,7 +320,7 @@ class SimulatedRobot:
         """The TCP goal pose of ``skill`` for the current block at its perceived target, with
         the perceived yaw where the perception measures one (else the layout's nominal yaw),
         before the goal correction and the in-hand correction."""
-        seen = self.env.perceive(skill.target)
+        seen = self.perceive(skill.target)
         yaw = target_yaw(seen, nominal_yaw(self.scene.config, skill.target))
         grasp = grasp_tcp_in_block(self.scene, self.block)
         offset = self._skill_offsets[skill.name]
@@ -319,7 +334,10 @@ class SimulatedRobot:
         For a skill toward the slot with the block in the hand, the goal also corrects for where
         the block sits in the hand now versus where it sits in a nominal grasp
         (:func:`~hybrid_env.options.goals.in_hand_shift`), and is raised so that the fingertips
-        clear the blocks already placed (:func:`~hybrid_env.options.goals.release_lift`).
+        clear the blocks already placed (:func:`~hybrid_env.options.goals.release_lift`). A
+        place (a skill that leaves the gripper alone) corrects horizontally only: the block's
+        height in the hand is the grasp's, made at the table's height, and a perceived held
+        block's height carries the whole perception error; the place feels the slot floor.
         """
         goal, goal_quat = self._fine_pose(skill)
         goal = goal + self.goal_correction[:3]
@@ -327,7 +345,10 @@ class SimulatedRobot:
             tcp = tcp_pose(self)
             held = self.env.perceive("block").position
             nominal, _ = nominal_block_pose_in_tcp(self.scene, self.block)
-            goal = goal + in_hand_shift(goal_quat, tcp, held, nominal)
+            shift = in_hand_shift(goal_quat, tcp, held, nominal)
+            if not skill.gripper_events:
+                shift[2] = 0.0
+            goal = goal + shift
             goal[2] += release_lift(self.scene, self.data, self.block, goal[2])
         return goal
 
@@ -344,7 +365,7 @@ class SimulatedRobot:
     def _target_pose(self, target: str) -> tuple[np.ndarray, np.ndarray | None]:
         """The TCP pose that grasps the perceived block or puts the held block on its perceived
         slot, for the planning-only strategy (see :mod:`hybrid_env.options.goals`)."""
-        seen = self.env.perceive(target)
+        seen = self.perceive(target)
         if target == "block":
             return grasp_target_pose(seen, grasp_tcp_in_block(self.scene, self.block))
         return place_target_pose(seen, tcp_pose(self), self.env.perceive("block"))

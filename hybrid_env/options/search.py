@@ -9,12 +9,18 @@ and its horizontal position runs along the Archimedean spiral :math:`r = p\\,θ 
 path, out to ``search_radius``; an integral term (time constant :data:`TRACKING_TIME`, at most
 :data:`MAX_TRACKING_OFFSET`) moves the reference ahead so that the measured TCP follows the
 spiral against the friction of the block on the wall top. Once the measured TCP has dropped
-``drop_height`` below its height at the contact, the block went in; once the TCP lags the
-spiral sideways by more than ``blocked_offset`` with the integral term at its limit (a block
-sliding on a wall top needs far less), the slot's walls hold the block (it is in the
-slot, or caught on an edge on its way in): the spiral starts again around where the TCP is, at
-most :data:`BLOCKED_RESTARTS` times; blocked once more, the block counts as held by the walls.
-Either way the spiral stops, the reference holds the TCP's
+``drop_height`` below its height at the contact and is no higher than ``seated_height`` above
+the place's goal (the table's height is known, so the goal's is), the block went in; once the
+TCP lags the spiral sideways by more than ``blocked_offset`` with the integral term at its limit
+(a block sliding on a wall top needs far less), an edge holds the block. Below ``seated_height``
+the block is in the slot, held by its walls: the spiral starts again around where the TCP is, at
+most :data:`BLOCKED_RESTARTS` times, then the block is in. Higher up but more than
+:data:`ENTERING_DEPTH` below the first contact, the block is entering the slot: the spiral
+starts again around where the TCP is, at most :data:`BLOCKED_RESTARTS` times; otherwise (or
+then) a corner caught on an edge above the slot (a gap between the fixed cells, the slot's rim):
+the reference stops pushing sideways and lifts the block to :data:`HOP_HEIGHT` over the first
+contact for :data:`HOP_TIME` while the spiral's point goes on. Once the block is in, the spiral
+stops, the reference holds the TCP's
 horizontal position and presses with ``seat_force`` until the TCP has been at rest (vertical
 speed below :data:`REST_SPEED`) for ``settle_time``; then the block is down. The stiffness is
 restored when the search ends, whichever way.
@@ -39,7 +45,7 @@ if TYPE_CHECKING:
 TRACKING_TIME = 0.1
 """Time constant (s) of the integral term that makes the TCP follow the spiral against the
 friction of the block on the wall top."""
-MAX_TRACKING_OFFSET = 0.01
+MAX_TRACKING_OFFSET = 0.006
 """Largest integral offset (m) of the reference from the spiral: it bounds the lateral force to
 ``search_stiffness`` times this plus the lag."""
 SATURATED = 0.99
@@ -47,6 +53,16 @@ SATURATED = 0.99
 BLOCKED_RESTARTS = 2
 """How many times a spiral that the slot's walls block starts again around where the TCP is
 blocked (the block is partly in: the slot is near) before the block counts as held in it."""
+ENTERING_DEPTH = 0.001
+"""Depth (m) below the first contact from which a blocked block counts as entering the slot (the
+spiral starts again around it, as in the slot) rather than caught on an edge."""
+HOP_HEIGHT = 0.003
+"""Height (m) over the first contact to which the search lifts a block that an edge caught above
+its slot (a corner
+dipped into a gap between the fixed cells, or into the slot past its rim); the spiral's point
+goes on meanwhile."""
+HOP_TIME = 0.15
+"""How long (s) such a lift lasts before the search presses down again."""
 REST_SPEED = 0.002
 """Vertical TCP speed (m/s) below which the pressed block is at rest."""
 DOWN_TIMEOUT = 2.0
@@ -96,9 +112,13 @@ class SpiralSearch:
         self.radius = 0.0
         """The spiral's radius (m) reached so far."""
         self.how = ""
-        self.restarts = 0
-        """How many times the spiral started again where it was blocked."""
         """How the search ended (the block dropped, or the walls hold it)."""
+        self.restarts = 0
+        """How many times the spiral started again where the walls blocked it in the slot."""
+        self.hops = 0
+        """How many times it lifted the block off an edge that caught it above the slot."""
+        self._hop = 0.0
+        self._lift = np.zeros(3)
         self.done = False
 
     def restore(self) -> None:
@@ -128,24 +148,37 @@ class SpiralSearch:
                     )
                 turn = np.array([math.cos(self._theta), math.sin(self._theta)])
                 xy = self.centre + self.radius * turn
-                self._integral += (xy - position[:2]) * dt / TRACKING_TIME
+                if self._hop <= 0.0:
+                    self._integral += (xy - position[:2]) * dt / TRACKING_TIME
                 norm = float(np.linalg.norm(self._integral))
                 if norm > MAX_TRACKING_OFFSET:
                     self._integral *= MAX_TRACKING_OFFSET / norm
-                command = xy + self._integral
+                command = xy + self._integral if self._hop <= 0.0 else self._lift[:2]
             else:
                 xy = command = self._held
             lead = press if self._held is None else seat
             z = max(float(position[2]) - lead, self.floor)
+            if self._hop > 0.0:
+                self._hop -= dt
+                z = float(self._lift[2])
             robot.set_reference(np.array([command[0], command[1], z]), self.quaternion)
             robot.physics_step()
             height = float(robot.data.site_xpos[robot.scene.tcp_site][2])
-            if self._held is None and height < self.contact_height - s.drop_height:
+            inside = height <= self.goal + s.seated_height
+            if self._held is None and inside and height < self.contact_height - s.drop_height:
                 self._held = robot.data.site_xpos[robot.scene.tcp_site][:2].copy()
                 self.how = f"dropped into the slot {(self.contact_height - height) * 1e3:.1f} mm"
-            elif self._held is None and self._blocked(xy):
+            elif self._held is None and self._hop <= 0.0 and self._blocked(xy):
                 here = robot.data.site_xpos[robot.scene.tcp_site][:2].copy()
-                if self.restarts < BLOCKED_RESTARTS:
+                entering = height < self.contact_height - ENTERING_DEPTH
+                if not inside and (not entering or self.restarts >= BLOCKED_RESTARTS):
+                    self.restarts = 0
+                    self.hops += 1
+                    self._hop = HOP_TIME
+                    self._integral[:] = 0.0
+                    self._lift = robot.data.site_xpos[robot.scene.tcp_site].copy()
+                    self._lift[2] = self.contact_height + HOP_HEIGHT
+                elif self.restarts < BLOCKED_RESTARTS:
                     self.restarts += 1
                     self.centre, self._theta, self.radius = here, 0.0, 0.0
                     self._integral[:] = 0.0
@@ -160,6 +193,7 @@ class SpiralSearch:
                     self.restore()
                     return OptionResult.success(
                         f"{self.name}: {self.how} after a {self.radius * 1e3:.1f} mm spiral search"
+                        f" ({self.hops} lift(s) off an edge)"
                     )
                 if self._down > DOWN_TIMEOUT:
                     self.restore()

@@ -26,22 +26,27 @@ def test_a_point_contact_is_located_from_its_force_and_moment() -> None:
     assert np.allclose(contact_offset(np.zeros(3), np.ones(3)), 0.0)
 
 
-def _episode(seed: int, shift_block: np.ndarray | None = None) -> tuple[gym.Env, SimulatedRobot]:
-    """A position-only hybrid episode of the iiwa 14; ``shift_block`` (m, world) is added to
-    every perceived position of the block (an injected perception error), the slot is exact."""
+def _episode(
+    seed: int, shift_block: np.ndarray | None = None, shift_slot: np.ndarray | None = None
+) -> tuple[gym.Env, SimulatedRobot]:
+    """A position-only hybrid episode of the iiwa 14; ``shift_block`` and ``shift_slot`` (m,
+    world) are added to every perceived position of the block and of the slot (injected
+    perception errors); without them that perception is exact."""
     seed_ompl(seed + 1)
     env = gym.make(
         "hybrid_env/IiwaBlockAssembly-v0", robot="iiwa14", perception="position_only"
     ).unwrapped
     env.reset(seed=seed)
-    if shift_block is not None:
+    shifts = {"block": shift_block, "slot": shift_slot}
+    if shift_block is not None or shift_slot is not None:
         perceive = env.perceive
 
         def shifted(target: str) -> PerceivedPose:
             seen = perceive(target)
-            if target != "block":
+            shift = shifts[target]
+            if shift is None:
                 return seen
-            return PerceivedPose(seen.position + shift_block, seen.quat, seen.has_orientation)
+            return PerceivedPose(seen.position + shift, seen.quat, seen.has_orientation)
 
         env.perceive = shifted
     return env, SimulatedRobot(env, OptionLibrary.load(default_library_path("iiwa14")))
@@ -110,3 +115,40 @@ def test_a_retreat_from_an_open_hand_at_the_block_rises_straight_up_without_movi
     finally:
         robot.close()
         env.close()
+
+
+def test_a_vertical_perception_error_moves_no_fine_goal_and_a_horizontal_one_does() -> None:
+    library = OptionLibrary.load(default_library_path("iiwa14"))
+    goals = {}
+    for name, shift in (("exact", None), ("down", (0, 0, -0.01)), ("up", (0, 0, 0.02))):
+        vector = None if shift is None else np.array(shift, dtype=float)
+        env, robot = _episode(4, shift_block=vector, shift_slot=vector)
+        goals[name] = {skill: robot.fine_goal(library.fine[skill]) for skill in ("grasp", "place")}
+        robot.close()
+        env.close()
+    for skill in ("grasp", "place"):
+        assert np.allclose(goals["down"][skill], goals["exact"][skill], atol=1e-12)
+        assert np.allclose(goals["up"][skill], goals["exact"][skill], atol=1e-12)
+    env, robot = _episode(4, shift_block=np.array([0.004, -0.003, 0.0]))
+    moved = robot.fine_goal(library.fine["grasp"]) - goals["exact"]["grasp"]
+    robot.close()
+    env.close()
+    assert np.allclose(moved, [0.004, -0.003, 0.0], atol=1e-9)
+
+
+@pytest.mark.slow
+def test_a_place_that_sees_its_slot_22_mm_off_feels_its_way_in_and_the_tree_assembles() -> None:
+    # 22 mm along -x and +y: farther than a held block's 3 mm clearance in its slot by 7 times
+    env, robot = _episode(3, shift_slot=np.array([-0.017, 0.014, 0.0]))
+    try:
+        run = run_tree(load_tree(TREE_DIR / "hybrid.yaml", robot), max_ticks=20_000)
+    finally:
+        robot.close()
+    places = [r for r in run.log if r.leaf == "fine(place)"]
+    assert places and "spiral search" in places[-1].reason, places
+    body = env.scene.block_bodies[0]
+    error = np.linalg.norm(env.data.xpos[body] - env.scene.target_pose(0)[0])
+    assert run.success and error < 0.005, (run.reason, error)
+    assert env.peak_forces["peak_force_environment"] < 60.0
+    assert env.peak_forces["peak_force_block"] < 60.0
+    env.close()
