@@ -345,8 +345,12 @@ def run_tree(tree: AssemblyTree, max_ticks: int = 100_000) -> TreeRun:
     if status == py_trees.common.Status.RUNNING:
         root.stop(py_trees.common.Status.INVALID)
         return TreeRun("failure", ticks, f"no result within {max_ticks} ticks", tuple(tree.log))
+    last = tree.log[-1] if tree.log else None
     failures = [r for r in tree.log if r.status == "failure" and r.reason]
-    reason = failures[-1].reason if failures else "a condition failed"
+    if last is not None and last.status == "failure" and not last.reason:
+        reason = f"the condition {last.leaf} does not hold"
+    else:
+        reason = failures[-1].reason if failures else "no leaf ran"
     return TreeRun("failure", ticks, reason, tuple(tree.log))
 
 

@@ -50,6 +50,7 @@ class FakeWorld:
     in_slot: bool = False
     gripper_closed: bool = False
     slips_during_transport: int = 0
+    misses_slot: bool = False
     fail_next: dict[str, int] = field(default_factory=dict)
     unreachable: set[str] = field(default_factory=set)
     started: list[str] = field(default_factory=list)
@@ -73,7 +74,7 @@ class FakeWorld:
         elif name == "gripper(open)":
             self.gripper_closed = False
             if self.grasped and self.at == "slot":
-                self.in_slot = True
+                self.in_slot = not self.misses_slot
             self.grasped = False
         elif name == "fine(grasp)":
             self.at = "block"
@@ -105,6 +106,13 @@ def test_the_hybrid_tree_assembles_in_the_published_order():
         "gripper(open)",
         "retreat(up)",
     ]
+
+
+def test_a_block_let_go_beside_its_slot_fails_the_tree_naming_the_condition():
+    world = FakeWorld(misses_slot=True)
+    run = run_tree(load_tree(TREES / "hybrid.yaml", world))
+    assert not run.success and run.reason == "the condition block_in_slot does not hold"
+    assert world.started[-1] == "retreat(up)"
 
 
 def test_a_failed_reach_is_replanned_by_its_fallback():
