@@ -54,11 +54,12 @@ re-centres toward (the pads and the finger are 5 cm or more from it)."""
 class FineOption(SimulatedOption):
     """Run a fine skill's DMP toward its perceived target.
 
-    With ``skill.align`` the TCP first moves horizontally by the goal's offset from the
-    demonstrated goal, so the DMP then reproduces the demonstrated (vertical) approach into the
-    target: a DMP spreads a goal offset over its whole phase, which would bring a held block
-    sideways into a slot whose walls it then catches on. Orientation is the demonstrated one
-    either way.
+    With ``skill.align`` the TCP first moves horizontally, at its height, over the demonstrated
+    start shifted by the goal's offset from the demonstrated goal (from the end of the reach that
+    comes before, or from wherever a retreat left it before a second place), so the DMP then
+    reproduces the demonstrated (vertical) approach into the target: a DMP spreads a goal offset
+    over its whole phase, which would bring a held block sideways into a slot whose walls it then
+    catches on. Orientation is the demonstrated one either way.
 
     A skill toward the slot that grasps the block itself (one with gripper events, the whole
     assembly of the DMP-only strategy) moves its goal once, when the block is first seen held:
@@ -143,11 +144,11 @@ class FineOption(SimulatedOption):
         """Fix the goal; align over the target first if the skill says so."""
         self._goal = self.robot.fine_goal(self.skill)
         if self.skill.align:
-            shift = self._goal - self.skill.dmp.goal_position
-            shift[2] = 0.0
-            start, _ = tcp_pose(self.robot)
+            dmp = self.skill.dmp
+            above = tcp_pose(self.robot)[0]
+            above[:2] = dmp.start_position[:2] + (self._goal - dmp.goal_position)[:2]
             self._align = MoveOption(
-                self.robot, self.name, lambda: (start + shift, None), tolerance=ALIGN_TOLERANCE
+                self.robot, self.name, lambda: (above, None), tolerance=ALIGN_TOLERANCE
             )
             return self._align.start()
         return self._begin_dmp()
