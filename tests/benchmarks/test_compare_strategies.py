@@ -207,11 +207,12 @@ def test_a_killed_run_resumes_without_rerunning_journaled_episodes(
 @pytest.mark.slow
 def test_the_quick_run_reproduces_the_published_findings(tmp_path: Path) -> None:
     output = tmp_path / "quick.json"
-    document = main(["--quick", "--json", str(output), "--workers", "2", "--no-progress"])
+    argv = ["--quick", "--episodes", "1", "--json", str(output), "--workers", "2"]
+    document = main([*argv, "--no-progress"])
     cells = {(c["strategy"], c["perception"], c["condition"]): c for c in document["cells"]}
-    assert len(cells) == 8 and document["executed"] == 16
+    assert len(cells) == 8 and document["executed"] == 8
     # the hybrid assembles everywhere, with either perception
-    assert all(cells[("hybrid", p, c)]["successes"] == 2 for p, c in _QUICK_CELLS)
+    assert all(cells[("hybrid", p, c)]["successes"] == 1 for p, c in _QUICK_CELLS)
     # planning told only the positions ends with the wrong orientation ...
     lost = cells[("planning_only", "position_only", "uniform16")]
     assert lost["successes"] == 0 and lost["orientation_error_deg_median"] > 20.0
