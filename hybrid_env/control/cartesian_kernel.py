@@ -1,8 +1,10 @@
 """The Cartesian impedance control law as one compiled (numba) kernel per control cycle.
 
 :func:`cartesian_cycle` does everything :class:`~hybrid_env.control.CartesianImpedanceController`
-computes in a cycle after its model's calls (Pinocchio's bias forces, inverse mass matrix, frame
-placement and Jacobian): the gain and target filters and the reference slerp
+computes in a cycle: the model's terms (bias forces, inverse mass matrix, TCP pose and Jacobian,
+by the rigid-body functions of :mod:`hybrid_env.control.rigid_body` on the arrays of
+:func:`hybrid_env.control.arm_dynamics.chain_arrays`, in place of Pinocchio's calls), the gain
+and target filters and the reference slerp
 (:mod:`hybrid_env.control.filters`), the gain-derived damping quantities
 (:mod:`hybrid_env.control.cartesian_targets`), the pose error, the wrench limit, both damping
 designs (:mod:`hybrid_env.control.damping`), both nullspace projectors, and the torque-rate
@@ -38,6 +40,13 @@ from hybrid_env.control.kernel_math import (
     slerp_step,
     symmetric_eigen,
 )
+from hybrid_env.control.rigid_body import (
+    bias_forces,
+    cholesky_inverse,
+    frame_jacobian,
+    kinematics,
+    mass_matrix,
+)
 
 STATUS_GAINS_SETTLED = 1
 """The gains reached their targets this cycle (they are set to them and stop moving)."""
@@ -47,6 +56,8 @@ STATUS_PROJECTION_FAILED = 4
 """The nullspace projection's matrix was not positive definite (no torque was written)."""
 STATUS_DAMPING_FAILED = 8
 """The inverse task inertia was not finite (no torque was written)."""
+STATUS_MASS_FAILED = 16
+"""The model's mass matrix was not positive definite (no torque was written)."""
 
 DAMPING_INERTIA = 0
 DAMPING_UNIT = 1
@@ -98,11 +109,8 @@ def _derived_gains(
 def cartesian_cycle(
     q: np.ndarray,
     qd: np.ndarray,
-    bias: np.ndarray,
-    minv: np.ndarray,
-    jac: np.ndarray,
-    translation: np.ndarray,
-    rotation: np.ndarray,
+    links: np.ndarray,
+    frame: np.ndarray,
     gains: np.ndarray,
     gains_target: np.ndarray,
     gains_factor: np.ndarray,
@@ -123,11 +131,8 @@ def cartesian_cycle(
     Args:
         q: joint positions (rad), (n,).
         qd: joint velocities (rad/s), (n,).
-        bias: ``C(q, q̇) q̇ + g(q)`` of the controller's model (N·m), (n,).
-        minv: ``M(q)⁻¹`` (n, n), read only for the inertia design or the dynamic projector.
-        jac: the frame Jacobian (6, n), linear rows then angular, world axes.
-        translation: the frame's world position (m), (3,).
-        rotation: the frame's world rotation matrix (3, 3).
+        links: the controller's model, its serial chain (:mod:`hybrid_env.control.rigid_body`).
+        frame: its controlled frame and gravity (:mod:`hybrid_env.control.rigid_body`).
         gains: the filtered gains K (6), ζ (6), K_ns (n), ζ_ns (n), updated while moving.
         gains_target: their targets.
         gains_factor: their per-cycle filter factors.
@@ -158,6 +163,23 @@ def cartesian_cycle(
     last, torque_limit, rate_limit = limiter
     n = q.shape[0]
     status = 0
+
+    subspace = np.empty((n, 6))
+    bodies = np.empty((n, 13))
+    translation = np.empty(3)
+    rotation = np.empty((3, 3))
+    jac = np.empty((6, n))
+    bias = np.empty(n)
+    kinematics(q, links, frame, subspace, bodies, translation, rotation)
+    frame_jacobian(links, subspace, translation, jac)
+    bias_forces(qd, subspace, bodies, frame[13:16], bias, np.empty(n))
+    dynamic = damping == DAMPING_INERTIA or projector == PROJECTOR_DYNAMIC
+    minv = np.empty((n, n))
+    if dynamic:
+        mass = np.empty((n, n))
+        mass_matrix(links, subspace, bodies, mass)
+        if not cholesky_inverse(mass, minv):
+            return STATUS_MASS_FAILED
 
     if gains_moving:
         _filter_step(gains, gains_target, gains_factor)
@@ -205,7 +227,6 @@ def cartesian_cycle(
             velocity += jac[i, j] * qd[j]
         velocity_error[i] = twist[i] - velocity
 
-    dynamic = damping == DAMPING_INERTIA or projector == PROJECTOR_DYNAMIC
     jm = np.zeros((6, n))
     inverse_inertia = np.zeros((6, 6))
     if dynamic:
@@ -300,10 +321,13 @@ def check_status(status: int, q: np.ndarray, qd: np.ndarray) -> None:
     (rad/s).
 
     Raises:
-        ControlError: :data:`STATUS_DAMPING_FAILED` (the task-space inertia is not finite) or
+        ControlError: :data:`STATUS_MASS_FAILED` (the model's mass matrix is not positive
+            definite), :data:`STATUS_DAMPING_FAILED` (the task-space inertia is not finite) or
             :data:`STATUS_PROJECTION_FAILED` (the nullspace projection's matrix is not positive
             definite).
     """
+    if status & STATUS_MASS_FAILED:
+        raise ControlError(f"the model's mass matrix is not positive definite at q = {q.tolist()}")
     if status & STATUS_DAMPING_FAILED:
         raise ControlError(
             f"the damping design failed: the task-space inertia is not finite at "
@@ -319,13 +343,13 @@ def check_status(status: int, q: np.ndarray, qd: np.ndarray) -> None:
 _VECTOR = "float64[::1]"
 _MATRIX = "float64[:, :]"
 SIGNATURE = (
-    f"int64({_VECTOR}, {_VECTOR}, {_VECTOR}, {_MATRIX}, {_MATRIX}, {_VECTOR}, {_MATRIX}, "
+    f"int64({_VECTOR}, {_VECTOR}, float64[:, ::1], {_VECTOR}, "
     + ", ".join([_VECTOR] * 8)
     + f", Tuple(({_MATRIX}, {_VECTOR}, {_VECTOR}, {_VECTOR})), {_VECTOR}, "
     f"UniTuple({_VECTOR}, 3), {_VECTOR}, {_VECTOR}, "
     "Tuple((boolean, boolean, boolean, int64, int64, float64, float64)))"
 )
-"""The kernel's one signature: C-contiguous vectors, matrices of any layout."""
+"""The kernel's one signature: C-contiguous vectors and chain, other matrices of any layout."""
 
 
 @functools.cache

@@ -45,10 +45,12 @@ freely):
 projector), to :math:`JJ^T` (kinematic projector) and to the eigenvalues of ``B`` before they are
 inverted, so the law stays bounded at singular configurations.
 
-Implementation (option ``implementation``): ``"compiled"`` (default) evaluates everything after
-the model's calls in one numba kernel per cycle (:mod:`hybrid_env.control.cartesian_kernel`,
-compiled once per machine and cached, :mod:`hybrid_env.control.kernel_cache`); ``"numpy"`` is
-the numpy and LAPACK reference implementation it is tested against (same torques to 1e-9 N·m).
+Implementation (option ``implementation``): ``"compiled"`` (default) evaluates the model's terms
+(:mod:`hybrid_env.control.rigid_body`, no Pinocchio call) and the law in one numba kernel per
+cycle (:mod:`hybrid_env.control.cartesian_kernel`, compiled once per machine and cached,
+:mod:`hybrid_env.control.kernel_cache`); it needs a serial chain of revolute joints.
+``"numpy"`` is the Pinocchio, numpy and LAPACK reference implementation it is tested against
+(same torques to 1e-9 N·m).
 
 Runtime targets (stiffness, damping ratios, nullspace stiffness, damping ratio and configuration,
 reference pose and twist, commanded wrench) are approached by the first-order filters of
@@ -67,6 +69,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from hybrid_env.control.arm_dynamics import chain_arrays
 from hybrid_env.control.base import (
     LimitedTorqueController,
     check_controlled_model,
@@ -145,7 +148,8 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
     Raises:
         GainError: a gain or limit out of range or of the wrong shape.
         OptionError: an unknown ``damping``, ``nullspace_projector`` or ``implementation``.
-        ControllerModelError: an unsupported model or an unknown frame.
+        ControllerModelError: an unsupported model (for ``"compiled"``, any but a serial chain
+            of revolute joints) or an unknown frame.
     """
 
     def __init__(
@@ -211,8 +215,8 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         self._implementation = check_choice("implementation", implementation, IMPLEMENTATIONS)
         if self._implementation == "compiled":
             self._kernel = cartesian_kernel()
-            self._no_minv = np.zeros((n, n))
             self._kernel_arrays = (
+                *chain_arrays(model, frame_id),
                 *self._gains.kernel_arrays,
                 *self._targets.kernel_arrays,
                 self._quat,
@@ -381,18 +385,10 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         return self._limiter(tau)
 
     def _compute_compiled(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """:meth:`compute` with the law in the compiled kernel, after the model's calls."""
-        model, data, frame = self._model, self._data, self._frame
-        bias = pin.nonLinearEffects(model, data, q, qd)
-        minv = pin.computeMinverse(model, data, q) if self._dynamic else self._no_minv
-        if not self._dynamic:  # computeMinverse leaves the joint placements and Jacobians at q
-            pin.computeJointJacobians(model, data, q)
-        placement = pin.updateFramePlacement(model, data, frame)
-        jac = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        """:meth:`compute` in one call of the compiled kernel, model terms included."""
         tau = np.empty(self._n)
-        state = (q, qd, bias, minv, jac, placement.translation, placement.rotation)
         flags = (self._gains_moving, self._quat_moving, *self._kernel_flags)
-        status = self._kernel(*state, *self._kernel_arrays, tau, flags)
+        status = self._kernel(q, qd, *self._kernel_arrays, tau, flags)
         if status:
             check_status(status, q, qd)
             self._gains_moving &= not status & STATUS_GAINS_SETTLED

@@ -17,7 +17,8 @@ Where the cache lives, first match wins:
 3. numba's own choice: ``$NUMBA_CACHE_DIR`` if set, else the ``__pycache__`` folder next to the
    kernel's source file if writable, else ``~/.cache/numba``. numba's own entries are stamped by
    the kernel's file only, not by :data:`SHARED_SOURCES`: after editing
-   :mod:`hybrid_env.control.kernel_math` in such a setup, delete them.
+   :mod:`hybrid_env.control.kernel_math` or :mod:`hybrid_env.control.rigid_body` in such a
+   setup, delete them.
 4. Nowhere writable: the kernel is compiled without a cache (a :class:`KernelCacheWarning`
    says so) and works as usual.
 
@@ -53,8 +54,12 @@ from numba.core import caching
 CACHE_ENV = "HYBRID_ENV_KERNEL_CACHE"
 """Environment variable naming the kernel cache directory, or ``off`` for no cache."""
 
-SHARED_SOURCES: tuple[Path, ...] = (Path(__file__).with_name("kernel_math.py"),)
-"""Source files of numba functions that the kernels inline (part of every entry's stamp)."""
+SHARED_SOURCES: tuple[Path, ...] = (
+    Path(__file__).with_name("kernel_math.py"),
+    Path(__file__).with_name("rigid_body.py"),
+)
+"""Source files of numba functions that the kernels inline (part of every entry's stamp): the
+kernels' shared math and the arm's rigid-body dynamics."""
 
 LOCK_NAME = "hybrid_env_kernels.lock"
 """The lock file, in the cache directory, that serialises first compilations."""

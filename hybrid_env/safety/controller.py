@@ -10,8 +10,9 @@ torques replace them, and the robot stays stopped until the episode resets
 
 The env calls :meth:`SafetyController.command` with the motion controller's torques before every
 physics step and :meth:`SafetyController.observe` after it. With ``implementation="compiled"``
-(the default) the observer's update and the monitors run in one numba kernel per step after the
-model's calls (:mod:`hybrid_env.safety.kernel`); ``"numpy"`` is the reference implementation.
+(the default) the observer's model terms, its update and the monitors run in one numba kernel per
+step (:mod:`hybrid_env.safety.kernel`, no Pinocchio call); ``"numpy"`` is the Pinocchio
+reference implementation.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import mujoco
 import numpy as np
 
 from hybrid_env.control import ControlLoop
+from hybrid_env.control.arm_dynamics import chain_arrays
 from hybrid_env.control.errors import check_choice
 from hybrid_env.control.impedance import IMPLEMENTATIONS
 from hybrid_env.safety.config import SafetyFile
@@ -54,6 +56,8 @@ class SafetyController:
 
     Raises:
         OptionError: another ``implementation``.
+        ControllerModelError: ``"compiled"`` with a robot model that is not a serial chain of
+            revolute joints.
 
     Attributes:
         profile: the configuration's profile name (``"off"`` without one).
@@ -87,7 +91,14 @@ class SafetyController:
             observer_arrays, jacobian, mass = observer.kernel_arrays
             monitor_arrays, at_torque = monitors.kernel_arrays
             self._kernel = safety_kernel()
-            self._kernel_arrays = (observer_arrays, jacobian, mass, monitor_arrays, at_torque)
+            self._kernel_arrays = (
+                *chain_arrays(robot.model, robot.tcp_frame),
+                observer_arrays,
+                jacobian,
+                mass,
+                monitor_arrays,
+                at_torque,
+            )
             self._kernel_scalars = (observer.gain, dt, *monitors.kernel_scalars)
 
     @property
@@ -150,7 +161,6 @@ class SafetyController:
                 qd,
                 self._applied,
                 self._commanded,
-                *watch.observer.model_terms(q, qd),
                 *self._kernel_arrays,
                 self._kernel_scalars,
                 not self._stop,

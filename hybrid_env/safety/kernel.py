@@ -1,6 +1,9 @@
-"""The safety controller's per-cycle work after its model's calls, as one compiled (numba) kernel.
+"""The safety controller's per-cycle work, model terms included, as one compiled (numba) kernel.
 
-:func:`safety_cycle` is :meth:`hybrid_env.safety.observer.MomentumObserver.update` followed,
+:func:`safety_cycle` computes the observer's model terms (``M``, ``C(q, q̇)ᵀ q̇``, ``g`` and the
+TCP Jacobian, by :mod:`hybrid_env.control.rigid_body` on the arrays of
+:func:`hybrid_env.control.arm_dynamics.chain_arrays`, in place of Pinocchio's calls), then does
+:meth:`hybrid_env.safety.observer.MomentumObserver.update` followed,
 while the robot runs, by :meth:`hybrid_env.safety.monitors.Monitors.check` without its TCP-force
 collision check (a least-squares solve the caller does where a TCP force limit is configured):
 the same formulas in the same order, on the two objects' own arrays, in place. It returns which
@@ -19,6 +22,7 @@ import numba
 import numpy as np
 
 from hybrid_env.control.kernel_cache import compile_kernel
+from hybrid_env.control.rigid_body import bias_forces, frame_jacobian, kinematics, mass_matrix
 
 MONITOR_NONE = 0
 MONITOR_AXIS_RANGE = 1
@@ -41,10 +45,8 @@ def safety_cycle(
     qd: np.ndarray,
     applied: np.ndarray,
     commanded: np.ndarray,
-    mass_upper: np.ndarray,
-    coriolis: np.ndarray,
-    gravity: np.ndarray,
-    jac: np.ndarray,
+    links: np.ndarray,
+    frame: np.ndarray,
     observer: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     jacobian: np.ndarray,
     mass: np.ndarray,
@@ -60,14 +62,12 @@ def safety_cycle(
         qd: joint velocities (rad/s), (n,).
         applied: the torque applied over the cycle that led to this state (N·m), (n,).
         commanded: the motion controller's torque of this cycle (N·m), (n,).
-        mass_upper: ``M(q)`` with (at least) its upper triangle filled (Pinocchio's ``crba``).
-        coriolis: ``C(q, q̇)`` (n, n).
-        gravity: ``g(q)`` (N·m), (n,).
-        jac: the TCP Jacobian (6, n).
+        links: the observer's model, its serial chain (:mod:`hybrid_env.control.rigid_body`).
+        frame: its TCP frame and gravity (:mod:`hybrid_env.control.rigid_body`).
         observer: the observer's joint damping (N·m·s/rad), integral, estimate ``τ_ext``,
             momentum at the start, momentum rate, each (n,); the last four updated.
-        jacobian: the observer's stored Jacobian (6, n), overwritten with ``jac``.
-        mass: the observer's stored mass matrix (n, n), overwritten with the symmetric ``M``.
+        jacobian: the observer's stored TCP Jacobian (6, n), overwritten at ``q``.
+        mass: the observer's stored mass matrix (n, n), overwritten with the symmetric ``M(q)``.
         monitors: the lower and upper axis-range limits (rad), speed limits (rad/s), torque
             limits (N·m), external-torque thresholds (N·m) and the last cycle's velocities
             (rad/s, updated), each (n,).
@@ -87,17 +87,19 @@ def safety_cycle(
 
     for i in range(n):
         integral[i] += (applied[i] + rate[i] + tau_ext[i]) * dt
-    for i in range(n):
-        for j in range(n):
-            mass[i, j] = mass_upper[i, j] if i <= j else mass_upper[j, i]
+    subspace = np.empty((n, 6))
+    bodies = np.empty((n, 13))
+    scratch = np.empty(n)
+    coriolis_t_qd = np.empty(n)
+    gravity = np.empty(n)
+    tcp = np.empty(3)
+    kinematics(q, links, frame, subspace, bodies, tcp, np.empty((3, 3)))
+    frame_jacobian(links, subspace, tcp, jacobian)
+    mass_matrix(links, subspace, bodies, mass)
+    bias_forces(qd, subspace, bodies, frame[13:16], scratch, coriolis_t_qd)
+    bias_forces(np.zeros(n), subspace, bodies, frame[13:16], gravity, scratch)
     for j in range(n):
-        total = 0.0
-        for i in range(n):
-            total += coriolis[i, j] * qd[i]
-        rate[j] = total - gravity[j] - damping[j] * qd[j]
-    for i in range(6):
-        for j in range(n):
-            jacobian[i, j] = jac[i, j]
+        rate[j] = coriolis_t_qd[j] - gravity[j] - damping[j] * qd[j]
     for i in range(n):
         total = 0.0
         for j in range(n):
@@ -167,7 +169,7 @@ _VECTOR = "float64[::1]"
 _MATRIX = "float64[:, :]"
 SIGNATURE = (
     f"Tuple((int64, int64, float64, float64))({_VECTOR}, {_VECTOR}, {_VECTOR}, {_VECTOR}, "
-    f"{_MATRIX}, {_MATRIX}, {_VECTOR}, {_MATRIX}, UniTuple({_VECTOR}, 5), {_MATRIX}, "
+    f"float64[:, ::1], {_VECTOR}, UniTuple({_VECTOR}, 5), {_MATRIX}, "
     f"{_MATRIX}, UniTuple({_VECTOR}, 6), {_VECTOR}, UniTuple(float64, 6), boolean)"
 )
 """The kernel's one signature: C-contiguous vectors, matrices of any layout."""

@@ -82,21 +82,6 @@ class MomentumObserver:
         """:math:`K_O` (1/s)."""
         return self._gain
 
-    def model_terms(
-        self, q: np.ndarray, qd: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The model's terms at ``q`` (rad), ``qd`` (rad/s) that :meth:`update` needs, in the
-        order it computes them: ``M`` (upper triangle), ``C``, ``g`` (N·m) and the TCP Jacobian
-        (world axes); Pinocchio's arrays, not stored here."""
-        model, data = self._model, self._data
-        mass = pin.crba(model, data, q)
-        coriolis = pin.computeCoriolisMatrix(model, data, q, qd)
-        gravity = pin.computeGeneralizedGravity(model, data, q)
-        jacobian = pin.computeFrameJacobian(
-            model, data, q, self._frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        )
-        return mass, coriolis, gravity, jacobian
-
     def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Start at the state ``q`` (rad), ``qd`` (rad/s) with a zero estimate."""
         self.tau_ext[:] = 0.0
