@@ -3,7 +3,8 @@
 Over random states of both robots' models and of a model with a payload at the TCP, the TCP
 pose and Jacobian, ``nonLinearEffects``, the gravity torques, the mass matrix, its inverse and
 ``C(q, q̇)ᵀ q̇`` must match Pinocchio's to 1e-9, relative to the size of the term (or absolute
-below 1).
+below 1). The compiled Cartesian controller, which computes these terms in its kernel, must
+command the numpy (Pinocchio) controller's torques on the payload model too.
 """
 
 from __future__ import annotations
@@ -12,9 +13,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from hybrid_env.control import ControllerModelError, with_payload
+from hybrid_env.control import CartesianImpedanceController, ControllerModelError, with_payload
 from hybrid_env.control.arm_dynamics import ArmDynamics, chain_arrays
-from hybrid_env.scene import build_scene
+from hybrid_env.scene import HOME_Q, build_scene
 
 TOLERANCE = 1e-9
 """Relative to the largest entry of the term, or absolute where that is below 1."""
@@ -117,3 +118,25 @@ def test_unsupported_models_are_refused() -> None:
     free.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "free")
     with pytest.raises(ControllerModelError, match="one-degree-of-freedom"):
         chain_arrays(free, 0)
+
+
+@pytest.mark.parametrize(("damping", "projector"), [("inertia", "dynamic"), ("unit", "kinematic")])
+def test_compiled_controller_on_a_payload_model_matches_numpy(damping: str, projector: str) -> None:
+    model, frame = MODELS["iiwa14-payload"]
+    pair = [
+        CartesianImpedanceController(
+            model, frame, damping=damping, nullspace_projector=projector, implementation=name
+        )
+        for name in ("numpy", "compiled")
+    ]
+    rng = np.random.default_rng(7)
+    for controller in pair:
+        controller.reset(HOME_Q)
+        position = controller.current("position") + np.array([0.05, -0.03, 0.02])
+        controller.set_reference(position, controller.current("quaternion"))
+    for _ in range(60):
+        q = HOME_Q + rng.uniform(-0.3, 0.3, model.nv)
+        qd = rng.uniform(-1.0, 1.0, model.nv)
+        reference, compiled = pair[0].compute(q, qd), pair[1].compute(q, qd)
+        gap = np.abs(reference - compiled) / np.maximum(1.0, np.abs(reference))
+        assert gap.max() <= TOLERANCE
