@@ -125,7 +125,8 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
 
     Args:
         model: the controller's Pinocchio model (world frame); it may differ from the simulated
-            robot (e.g. an unknown payload). Only ``nq == nv`` models.
+            robot (e.g. an unknown payload). Only ``nq == nv`` models; ``"compiled"`` reads its
+            chain once, here (:func:`~hybrid_env.control.arm_dynamics.chain_arrays`).
         frame_id: the controlled frame (e.g. :attr:`hybrid_env.robot.Robot.tcp_frame`).
         stiffness: ``K``, 6 values: N/m along world x, y, z in [0, 5000], then N·m/rad about
             world x, y, z in [0, 300].
