@@ -17,7 +17,7 @@ controller's model does not know) by more than ``contact_force``, for ``contact_
   ``search_stiffness``, pressing down with ``press_force`` (the reference follows the TCP at
   that force's lead), the reference moving along an Archimedean spiral of ``search_pitch``
   between turns at ``search_speed`` out to ``search_radius`` around where the contact was felt,
-  until the measured TCP drops by ``drop_height`` below the contact (the block went in), or the
+  until the measured TCP falls by ``drop_height`` (the block went in), or the
   TCP lags the spiral sideways by more than ``blocked_offset`` (the spiral's integral term makes
   a block that slides on a wall top follow it closely: the block is held by the slot's walls,
   it is in the slot already); then
@@ -49,7 +49,7 @@ Library file section (every field optional, defaults as below)::
       press_force: 2.0          # N, downward while searching
       seat_force: 8.0           # N, downward once the block went in, to seat it on the floor
       blocked_offset: 0.004     # m, lateral lag of the TCP behind the spiral: held by the slot
-      drop_height: 0.005        # m below the contact height: the block went in
+      drop_height: 0.005        # m of a fast fall of the TCP: the block went in
       seated_height: 0.008      # m above the place's goal: a block lower is in its slot
       settle_time: 0.2          # s at rest after the drop: the block is down
       recentre_step: 0.01       # m, lateral move of a grasp re-centre

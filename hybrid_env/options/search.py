@@ -8,22 +8,23 @@ and its horizontal position runs along the Archimedean spiral :math:`r = p\\,θ 
 ``p = search_pitch``) around the TCP's position at the contact, at ``search_speed`` along the
 path, out to ``search_radius``; an integral term (time constant :data:`TRACKING_TIME`, at most
 :data:`MAX_TRACKING_OFFSET`) moves the reference ahead so that the measured TCP follows the
-spiral against the friction of the block on the wall top. Once the measured TCP has dropped
-``drop_height`` below its height at the contact and is no higher than ``seated_height`` above
-the place's goal (the table's height is known, so the goal's is), the block went in; once the
-TCP lags the spiral sideways by more than ``blocked_offset`` with the integral term at its limit
-(a block sliding on a wall top needs far less), an edge holds the block. Below ``seated_height``
-the block is in the slot, held by its walls: the spiral starts again around where the TCP is, at
-most :data:`BLOCKED_RESTARTS` times, then the block is in. Higher up but more than
-:data:`ENTERING_DEPTH` below the first contact, the block is entering the slot: the spiral
-starts again around where the TCP is, at most :data:`BLOCKED_RESTARTS` times; otherwise (or
-then) a corner caught on an edge above the slot (a gap between the fixed cells, the slot's rim):
-the reference stops pushing sideways and lifts the block to :data:`HOP_HEIGHT` over the first
-contact for :data:`HOP_TIME` while the spiral's point goes on. Once the block is in, the spiral
-stops, the reference holds the TCP's
-horizontal position and presses with ``seat_force`` until the TCP has been at rest (vertical
-speed below :data:`REST_SPEED`) for ``settle_time``; then the block is down. The stiffness is
-restored when the search ends, whichever way.
+spiral against the friction of the block on the wall top. Once the measured TCP has fallen
+``drop_height`` below its slow height (a low-pass of time constant :data:`SLOW_TIME`, which a
+block creeping up between the pads under the press follows; a block that drops falls fast) and
+is no higher than ``seated_height`` above the place's goal (the table's height is known, so the
+goal's is), the block went in. Once the TCP lags the spiral sideways by more than
+``blocked_offset`` with the integral term at its limit (a block sliding on a wall top needs far
+less), an edge holds the block: where the block is entering the slot (fallen
+:data:`ENTERING_DEPTH`) or low enough to be in it, the spiral starts again around where the TCP
+is, at most :data:`BLOCKED_RESTARTS` times, after which a block that fell on its way in and is
+``drop_height`` below the first contact is held by the slot's walls; otherwise a corner caught
+on an edge above the slot
+(a gap between the fixed cells, the slot's rim): the reference stops pushing sideways and lifts
+the block to :data:`HOP_HEIGHT` over the first contact for :data:`HOP_TIME` while the spiral's
+point goes on. Once the block is in, the spiral stops, the reference holds the TCP's horizontal
+position and presses with ``seat_force`` until the TCP has been at rest (vertical speed below
+:data:`REST_SPEED`) for ``settle_time``; then the block is down. The stiffness is restored when
+the search ends, whichever way.
 
 Frames and units: world frame; metres, seconds, newtons; quaternions (w, x, y, z).
 """
@@ -53,6 +54,10 @@ SATURATED = 0.99
 BLOCKED_RESTARTS = 2
 """How many times a spiral that the slot's walls block starts again around where the TCP is
 blocked (the block is partly in: the slot is near) before the block counts as held in it."""
+SLOW_TIME = 1.0
+"""Time constant (s) of the slow height that a fall of the TCP is measured from: a block that
+drops into its slot falls 10 mm or more within a fraction of a second, one that the press makes
+creep up between the pads moves a fraction of a millimetre a second."""
 ENTERING_DEPTH = 0.001
 """Depth (m) below the first contact from which a blocked block counts as entering the slot (the
 spiral starts again around it, as in the slot) rather than caught on an edge."""
@@ -118,7 +123,10 @@ class SpiralSearch:
         self.hops = 0
         """How many times it lifted the block off an edge that caught it above the slot."""
         self._hop = 0.0
+        self._lifted = 0.0
         self._lift = np.zeros(3)
+        self._slow = self.contact_height
+        self._entered = False
         self.done = False
 
     def restore(self) -> None:
@@ -164,27 +172,13 @@ class SpiralSearch:
             robot.set_reference(np.array([command[0], command[1], z]), self.quaternion)
             robot.physics_step()
             height = float(robot.data.site_xpos[robot.scene.tcp_site][2])
+            fell = self._track(height, dt)
             inside = height <= self.goal + s.seated_height
-            if self._held is None and inside and height < self.contact_height - s.drop_height:
+            if self._held is None and inside and fell > s.drop_height:
                 self._held = robot.data.site_xpos[robot.scene.tcp_site][:2].copy()
-                self.how = f"dropped into the slot {(self.contact_height - height) * 1e3:.1f} mm"
+                self.how = f"dropped into the slot {fell * 1e3:.1f} mm"
             elif self._held is None and self._hop <= 0.0 and self._blocked(xy):
-                here = robot.data.site_xpos[robot.scene.tcp_site][:2].copy()
-                entering = height < self.contact_height - ENTERING_DEPTH
-                if not inside and (not entering or self.restarts >= BLOCKED_RESTARTS):
-                    self.restarts = 0
-                    self.hops += 1
-                    self._hop = HOP_TIME
-                    self._integral[:] = 0.0
-                    self._lift = robot.data.site_xpos[robot.scene.tcp_site].copy()
-                    self._lift[2] = self.contact_height + HOP_HEIGHT
-                elif self.restarts < BLOCKED_RESTARTS:
-                    self.restarts += 1
-                    self.centre, self._theta, self.radius = here, 0.0, 0.0
-                    self._integral[:] = 0.0
-                else:
-                    self._held = here
-                    self.how = "held by the slot's walls"
+                self._on_blocked(height, inside, entering=fell > ENTERING_DEPTH)
             elif self._held is not None:
                 self._down += dt
                 speed = abs(height - self._previous_z) / dt
@@ -203,6 +197,43 @@ class SpiralSearch:
                     )
             self._previous_z = height
         return OptionResult.running()
+
+    def _track(self, height: float, dt: float) -> float:
+        """Follow the TCP's ``height`` (m) with the slow height (time constant
+        :data:`SLOW_TIME`; equal to it during a lift and the same time after); how far (m) the
+        TCP is below it: a fall, where the block creeping up in the hand is slow."""
+        if self._lifted > 0.0:
+            self._lifted -= dt
+            self._slow = height
+        else:
+            self._slow += (height - self._slow) * dt / SLOW_TIME
+        return self._slow - height
+
+    def _on_blocked(self, height: float, inside: bool, entering: bool) -> None:
+        """The walls block the TCP at ``height`` (m; see the module documentation): start the
+        spiral again around the TCP where the block is entering the slot (``entering``) or low
+        enough to be in it (``inside``), at most :data:`BLOCKED_RESTARTS` times; then take it as
+        held by the slot's walls if it also fell on its way in since the last lift and is
+        ``drop_height`` below the first contact; else lift it off the edge that caught it."""
+        robot = self.robot
+        here = robot.data.site_xpos[robot.scene.tcp_site][:2].copy()
+        self._entered |= entering
+        if (entering or inside) and self.restarts < BLOCKED_RESTARTS:
+            self.restarts += 1
+            self.centre, self._theta, self.radius = here, 0.0, 0.0
+            self._integral[:] = 0.0
+        elif inside and self._entered and height < self.contact_height - self.settings.drop_height:
+            self._held = here
+            self.how = "held by the slot's walls"
+        else:
+            self.restarts = 0
+            self._entered = False
+            self.hops += 1
+            self._hop = HOP_TIME
+            self._lifted = 2.0 * HOP_TIME
+            self._integral[:] = 0.0
+            self._lift = robot.data.site_xpos[robot.scene.tcp_site].copy()
+            self._lift[2] = self.contact_height + HOP_HEIGHT
 
     def _blocked(self, xy: np.ndarray) -> bool:
         """Whether the walls block the TCP: it lags the spiral's point ``xy`` by more than
