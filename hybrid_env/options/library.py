@@ -16,7 +16,7 @@ planner settings, the tick length and the reference block::
       place: {dmp: ../dmps/iiwa14/place.npz, target: slot}
       assembly: {dmp: ../dmps/iiwa14/assembly.npz, target: slot,
                  demonstration: ../demonstrations/iiwa14/assembly.npz}  # gripper events
-    contact: {search_radius: 0.012}   # optional: contact sensing, search and retreat settings
+    contact: {search_radius: 0.03}    # optional: contact sensing, search and retreat settings
 
 The ``contact`` section is :class:`~hybrid_env.options.contact.ContactSettings` (documented in
 :mod:`hybrid_env.options.contact`).

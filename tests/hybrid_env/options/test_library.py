@@ -106,8 +106,9 @@ def test_contact_settings_default_and_read_from_the_file(tmp_path: Path) -> None
     path.write_text(yaml.safe_dump(data), encoding="utf-8")
     contact = OptionLibrary.load(path).contact
     assert contact.search_radius == 0.02 and contact.press_force == 3.0
-    assert contact.search_pitch == 0.0015 and contact.recentre_attempts == 2
-    assert OptionLibrary.load(default_library_path("iiwa14")).contact.search_radius == 0.012
+    assert contact.search_pitch == 0.003 and contact.recentre_attempts == 2
+    assert contact.seated_height == 0.008
+    assert OptionLibrary.load(default_library_path("iiwa14")).contact.search_radius == 0.03
 
 
 @pytest.mark.parametrize(
@@ -118,9 +119,9 @@ def test_contact_settings_default_and_read_from_the_file(tmp_path: Path) -> None
         ({"serch_radius": 0.01}, FileFormatError, "unknown field 'contact.serch_radius'"),
         ({"recentre_attempts": 1.5}, FileFormatError, "contact.recentre_attempts"),
         (
-            {"search_pitch": 0.02},
+            {"search_pitch": 0.04},
             OptionSpecError,
-            "field 'contact' search_pitch (0.02 m) must be below search_radius (0.012 m)",
+            "field 'contact' search_pitch (0.04 m) must be below search_radius (0.03 m)",
         ),
         (
             {"drop_height": 0.03},
