@@ -202,6 +202,7 @@ def test_a_run_on_ray_checkpoints_and_resumes(local_ray, tmp_path):
 
 def test_a_dead_actor_is_named_and_closing_kills_every_actor(envs):
     on_ray, _ = envs
+    on_ray.reset()  # the live env must be steppable: xdist may run this test first in the module
     pid = int(on_ray.places[1].rsplit("pid ", 1)[1])
     os.kill(pid, signal.SIGKILL)
     actions = np.zeros((N_ENVS, *on_ray.action_space.shape), dtype=np.float32)
