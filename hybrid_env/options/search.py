@@ -18,13 +18,12 @@ less), an edge holds the block: where the block is entering the slot (fallen
 :data:`ENTERING_DEPTH`) or low enough to be in it, the spiral starts again around where the TCP
 is, at most :data:`BLOCKED_RESTARTS` times, after which a block that fell on its way in and is
 ``drop_height`` below the first contact is held by the slot's walls; otherwise a corner caught
-on an edge above the slot
-(a gap between the fixed cells, the slot's rim): the reference stops pushing sideways and lifts
-the block to :data:`HOP_HEIGHT` over the first contact for :data:`HOP_TIME` while the spiral's
-point goes on. Once the block is in, the spiral stops, the reference holds the TCP's horizontal
-position and presses with ``seat_force`` until the TCP has been at rest (vertical speed below
-:data:`REST_SPEED`) for ``settle_time``; then the block is down. The stiffness is restored when
-the search ends, whichever way.
+on an edge above the slot (a gap between the fixed cells, the slot's rim): the reference stops
+pushing sideways and lifts the block to :data:`HOP_HEIGHT` over the first contact for
+:data:`HOP_TIME` while the spiral's point goes on. Once the block is in, the spiral stops, the
+reference holds the TCP's horizontal position and presses with ``seat_force`` until the TCP has
+been at rest (vertical speed below :data:`REST_SPEED`) for ``settle_time``; then the block is
+down. The stiffness is restored when the search ends, whichever way.
 
 Frames and units: world frame; metres, seconds, newtons; quaternions (w, x, y, z).
 """
@@ -53,7 +52,8 @@ SATURATED = 0.99
 """Fraction of :data:`MAX_TRACKING_OFFSET` at which the integral term counts as at its limit."""
 BLOCKED_RESTARTS = 2
 """How many times a spiral that the slot's walls block starts again around where the TCP is
-blocked (the block is partly in: the slot is near) before the block counts as held in it."""
+blocked (the block is entering the slot or low enough to be in it) before a block that fell on
+its way in counts as held in it."""
 SLOW_TIME = 1.0
 """Time constant (s) of the slow height that a fall of the TCP is measured from: a block that
 drops into its slot falls 10 mm or more within a fraction of a second, one that the press makes
@@ -63,9 +63,8 @@ ENTERING_DEPTH = 0.001
 spiral starts again around it, as in the slot) rather than caught on an edge."""
 HOP_HEIGHT = 0.003
 """Height (m) over the first contact to which the search lifts a block that an edge caught above
-its slot (a corner
-dipped into a gap between the fixed cells, or into the slot past its rim); the spiral's point
-goes on meanwhile."""
+its slot (a corner dipped into a gap between the fixed cells, or into the slot past its rim);
+the spiral's point goes on meanwhile."""
 HOP_TIME = 0.15
 """How long (s) such a lift lasts before the search presses down again."""
 REST_SPEED = 0.002
