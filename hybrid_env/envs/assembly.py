@@ -375,9 +375,16 @@ class IiwaBlockAssemblyEnv(
     def compute_terminated(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
     ) -> np.ndarray | bool:
-        """Whether the transition ends the episode: the last block is placed."""
+        """Whether the transition ends the episode: the last block is placed, or a safety stop.
+
+        ``info`` is one step's info dict (scalar answer) or a sequence of them (one per row).
+        """
         success = is_success(achieved_goal, desired_goal, info)
-        return success & (self._current == self.scene.n_blocks - 1)
+        if isinstance(info, dict):
+            stopped: bool | np.ndarray = bool(info.get("safety_stop", False))
+        else:
+            stopped = np.array([bool(item.get("safety_stop", False)) for item in info])
+        return (success & (self._current == self.scene.n_blocks - 1)) | stopped
 
     def compute_truncated(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any

@@ -50,6 +50,7 @@ def test_same_seed_same_episode_and_different_seeds_differ():
 def test_reward_functions_agree_with_step():
     env = gym.make(ENV_ID, reward_type="dense").unwrapped
     obs, _ = env.reset(seed=0)
+    env.action_space.seed(0)
     for _ in range(5):
         obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
         assert reward == pytest.approx(

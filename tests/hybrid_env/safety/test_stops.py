@@ -50,10 +50,15 @@ def test_extreme_actions_never_exceed_a_speed_limit(env: IiwaBlockAssemblyEnv) -
     rng = np.random.default_rng(3)
     terminated = False
     for _ in range(EXTREME_STEPS):
-        _, _, terminated, truncated, info = env.step(rng.choice([-1.0, 1.0], 7))
+        obs, _, terminated, truncated, info = env.step(rng.choice([-1.0, 1.0], 7))
         if terminated or truncated:
             break
     assert terminated and info["safety_stop"] is not None
+    assert env.compute_terminated(obs["achieved_goal"], obs["desired_goal"], info)
+    batch = env.compute_terminated(
+        np.stack([obs["achieved_goal"]] * 2), np.stack([obs["desired_goal"]] * 2), [info, {}]
+    )
+    np.testing.assert_array_equal(batch, [True, False])
     stop = env.safety.stop
     assert stop is not None
     assert stop.monitor in ("axis_velocity", "axis_range", "cartesian_velocity")
