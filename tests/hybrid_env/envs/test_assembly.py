@@ -208,6 +208,7 @@ def test_vectorised_envs_run_1000_steps(mode):
     if mode == "async":
         envs = gym.make_vec(env_id, num_envs=2, vectorization_mode="async", control_freq=100)
         envs.reset(seed=0)
+        envs.action_space.seed(0)
         for _ in range(1000):
             obs, *_ = envs.step(envs.action_space.sample())
     else:
@@ -218,6 +219,7 @@ def test_vectorised_envs_run_1000_steps(mode):
             env_id, n_envs=2, seed=0, vec_env_cls=SubprocVecEnv, env_kwargs={"control_freq": 100}
         )
         envs.reset()
+        envs.action_space.seed(0)
         for _ in range(1000):
             obs, *_ = envs.step(np.stack([envs.action_space.sample() for _ in range(2)]))
     assert obs["observation"].shape == (2, 49) and np.all(np.isfinite(obs["observation"]))
