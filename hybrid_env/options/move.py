@@ -27,6 +27,12 @@ MOVE_TOLERANCE = 0.003
 unmodelled held block at the default stiffness (about 2 mm)."""
 MOVE_SPEED = 0.08
 """Average TCP speed (m/s) of a straight move."""
+INSERT_SPEED = 0.04
+"""Average TCP speed (m/s) of ``approach(slot)``, the straight insertion of a held block into a
+slot with 3 mm of clearance a side: at :data:`MOVE_SPEED` the impedance-controlled TCP lags the
+line sideways by up to 5-7 mm while it accelerates down (the arm's inertia couples the axes, and
+the law has no feed-forward); at half the speed a quarter of the acceleration keeps it within
+about 2 mm."""
 MIN_MOVE_DURATION = 0.5
 """Shortest duration (s) of a straight move."""
 MOVE_SETTLE_TIME = 1.0
@@ -36,7 +42,7 @@ MOVE_SETTLE_TIME = 1.0
 class MoveOption(SimulatedOption):
     """A straight Cartesian move of the TCP to a pose (minimum jerk).
 
-    The move takes the distance over :data:`MOVE_SPEED`, at least :data:`MIN_MOVE_DURATION`,
+    The move takes the distance over ``speed``, at least :data:`MIN_MOVE_DURATION`,
     and fails when the TCP is not within the tolerance :data:`MOVE_SETTLE_TIME` after that, or
     when the env's reference guard has held its reference back for the guard's ``hold_time``.
 
@@ -46,6 +52,7 @@ class MoveOption(SimulatedOption):
         target: called at the start: the TCP goal position (m) and orientation (None: keep the
             current one), or None when there is no target.
         tolerance: the largest final position error (m) of a success.
+        speed: the average TCP speed (m/s) along the line.
     """
 
     def __init__(
@@ -54,10 +61,12 @@ class MoveOption(SimulatedOption):
         name: str,
         target: Callable[[], tuple[np.ndarray, np.ndarray | None] | None],
         tolerance: float = MOVE_TOLERANCE,
+        speed: float = MOVE_SPEED,
     ) -> None:
         super().__init__(robot, name)
         self._target_fn = target
         self.tolerance = tolerance
+        self.speed = speed
         self.target = np.zeros(3)
         self._start = np.zeros(3)
         self._quat = np.zeros(4)
@@ -92,7 +101,7 @@ class MoveOption(SimulatedOption):
         if goal[1] is not None:
             self._quat = goal[1]
         distance = float(np.linalg.norm(self.target - self._start))
-        self._duration = max(MIN_MOVE_DURATION, distance / MOVE_SPEED)
+        self._duration = max(MIN_MOVE_DURATION, distance / self.speed)
         self._elapsed = 0
         return OptionResult.running()
 

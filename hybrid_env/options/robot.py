@@ -48,7 +48,7 @@ from hybrid_env.options.goals import (
 from hybrid_env.options.gripper import GripperOption, Operator
 from hybrid_env.options.library import TARGETS, FineSkill, OptionLibrary
 from hybrid_env.options.log import LOG_INTERVAL, TrajectoryLog
-from hybrid_env.options.move import MoveOption
+from hybrid_env.options.move import INSERT_SPEED, MOVE_SPEED, MoveOption
 from hybrid_env.options.reach import ReachOption
 from hybrid_env.options.retreat import RetreatOption
 from hybrid_env.perception import ObjectNotSeenError, PerceivedPose
@@ -221,7 +221,8 @@ class SimulatedRobot:
             except ObjectNotSeenError as error:
                 return ReachOption(self, name, None, missing=f"not seen: {error}")
         if kind == "approach" and argument in TARGETS:
-            return MoveOption(self, name, lambda: self._approach_goal(argument))
+            speed = INSERT_SPEED if argument == "slot" else MOVE_SPEED
+            return MoveOption(self, name, lambda: self._approach_goal(argument), speed=speed)
         raise OptionSpecError(
             f"unknown option {name!r}; accepted: reach(<configuration>), fine(<skill>), "
             "gripper(open|close), move(up), retreat(up), reach_pose(block|slot), "

@@ -12,7 +12,9 @@ spiral against the friction of the block on the wall top. Once the measured TCP 
 ``drop_height`` below its slow height (a low-pass of time constant :data:`SLOW_TIME`, which a
 block creeping up between the pads under the press follows; a block that drops falls fast) and
 is no higher than ``seated_height`` above the place's goal (the table's height is known, so the
-goal's is), the block went in. Once the TCP lags the spiral sideways by more than
+goal's is), the block went in; a spiral that reaches its radius with the TCP that low and
+``drop_height`` below the first contact let the block slide in too slowly for a fall, and it is
+seated from there too. Once the TCP lags the spiral sideways by more than
 ``blocked_offset`` with the integral term at its limit (a block sliding on a wall top needs far
 less), an edge holds the block: where the block is entering the slot (fallen
 :data:`ENTERING_DEPTH`) or low enough to be in it, the spiral starts again around where the TCP
@@ -137,7 +139,7 @@ class SpiralSearch:
 
     def step(self, n_steps: int) -> OptionResult:
         """Advance up to ``n_steps`` physics steps: RUNNING, SUCCESS once the block is down, or
-        FAILURE when the spiral has reached its radius without a drop."""
+        FAILURE when the spiral has reached its radius without the block in the slot."""
         robot, s = self.robot, self.settings
         dt = robot.dt
         press, seat = s.press_force / self._k_z, s.seat_force / self._k_z
@@ -146,13 +148,14 @@ class SpiralSearch:
             if self._held is None:
                 self._theta += s.search_speed * dt / max(self.radius, s.search_pitch)
                 self.radius = s.search_pitch * self._theta / (2.0 * math.pi)
-                if self.radius > s.search_radius:
+                if self.radius > s.search_radius and not self._slid_in(float(position[2])):
                     self.restore()
                     return OptionResult.failure(
                         f"{self.name}: no drop within the {s.search_radius * 1e3:.0f} mm search "
                         f"radius: the TCP is {(position[2] - self.goal) * 1e3:.1f} mm above "
                         "its goal"
                     )
+            if self._held is None:
                 turn = np.array([math.cos(self._theta), math.sin(self._theta)])
                 xy = self.centre + self.radius * turn
                 if self._hop <= 0.0:
@@ -196,6 +199,19 @@ class SpiralSearch:
                     )
             self._previous_z = height
         return OptionResult.running()
+
+    def _slid_in(self, height: float) -> bool:
+        """At the spiral's end: whether the block slid into the slot too slowly to count as a
+        drop (the TCP at ``height`` (m) no higher than ``seated_height`` above the goal and
+        ``drop_height`` below the first contact); if so it is seated from where it is."""
+        s = self.settings
+        slid = height <= self.goal + s.seated_height and (
+            height < self.contact_height - s.drop_height
+        )
+        if slid:
+            self._held = self.robot.data.site_xpos[self.robot.scene.tcp_site][:2].copy()
+            self.how = f"slid into the slot {(self.contact_height - height) * 1e3:.1f} mm"
+        return slid
 
     def _track(self, height: float, dt: float) -> float:
         """Follow the TCP's ``height`` (m) with the slow height (time constant
