@@ -40,13 +40,7 @@ from hybrid_env.control.kernel_math import (
     slerp_step,
     symmetric_eigen,
 )
-from hybrid_env.control.rigid_body import (
-    bias_forces,
-    cholesky_inverse,
-    frame_jacobian,
-    kinematics,
-    mass_matrix,
-)
+from hybrid_env.control.rigid_body import cholesky_inverse, model_terms
 
 STATUS_GAINS_SETTLED = 1
 """The gains reached their targets this cycle (they are set to them and stop moving)."""
@@ -126,22 +120,65 @@ def cartesian_cycle(
     tau: np.ndarray,
     options: tuple[bool, bool, bool, int, int, float, float],
 ) -> int:
-    """One control cycle of the Cartesian impedance law, in place (see the module docs).
+    """One control cycle of the Cartesian impedance law, in place (see the module docs): the
+    model's terms at ``q``, ``qd`` (:func:`~hybrid_env.control.rigid_body.model_terms` on the
+    chain ``links`` and ``frame`` of :mod:`hybrid_env.control.rigid_body`), then
+    :func:`cartesian_law` with the other arguments (documented there).
+
+    Returns:
+        The ``STATUS_*`` bits of this cycle.
+    """
+    n = q.shape[0]
+    dynamic = options[3] == DAMPING_INERTIA or options[4] == PROJECTOR_DYNAMIC
+    terms = (np.empty(3), np.empty((3, 3)), np.empty((6, n)), np.empty(n), np.empty((n, n)))
+    scratch = (np.empty((n, 6)), np.empty((n, 13)))
+    model_terms(q, qd, links, frame, dynamic, scratch, terms, np.empty(n))
+    return cartesian_law(
+        q,
+        qd,
+        terms,
+        (gains, gains_target, gains_factor),
+        (targets, targets_target, targets_factor),
+        (quat, quat_target),
+        derived,
+        max_wrench,
+        limiter,
+        error,
+        tau,
+        options,
+    )
+
+
+@_jit
+def cartesian_law(
+    q: np.ndarray,
+    qd: np.ndarray,
+    terms: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    gain_filter: tuple[np.ndarray, np.ndarray, np.ndarray],
+    target_filter: tuple[np.ndarray, np.ndarray, np.ndarray],
+    orientation: tuple[np.ndarray, np.ndarray],
+    derived: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    max_wrench: np.ndarray,
+    limiter: tuple[np.ndarray, np.ndarray, np.ndarray],
+    error: np.ndarray,
+    tau: np.ndarray,
+    options: tuple[bool, bool, bool, int, int, float, float],
+) -> int:
+    """The law of one control cycle given the model's terms at the state, in place.
 
     Args:
         q: joint positions (rad), (n,).
         qd: joint velocities (rad/s), (n,).
-        links: the controller's model, its serial chain (:mod:`hybrid_env.control.rigid_body`).
-        frame: its controlled frame and gravity (:mod:`hybrid_env.control.rigid_body`).
-        gains: the filtered gains K (6), ζ (6), K_ns (n), ζ_ns (n), updated while moving.
-        gains_target: their targets.
-        gains_factor: their per-cycle filter factors.
-        targets: the filtered q_ns (n, rad), wrench (6, N and N·m), position (3, m) and twist
-            (6, m/s and rad/s), updated.
-        targets_target: their targets.
-        targets_factor: their per-cycle filter factors.
-        quat: the filtered reference orientation (w, x, y, z), updated while moving.
-        quat_target: its target.
+        terms: at ``q``, ``qd``: the TCP's world position (m), rotation matrix, Jacobian (6, n,
+            ``LOCAL_WORLD_ALIGNED``), ``C(q, q̇) q̇ + g(q)`` (N·m) and ``M(q)`` (read only where
+            the design or the projector is dynamic), as
+            :func:`~hybrid_env.control.rigid_body.model_terms` writes them.
+        gain_filter: the filtered gains K (6), ζ (6), K_ns (n), ζ_ns (n), updated while moving;
+            their targets; their per-cycle filter factors.
+        target_filter: the filtered q_ns (n, rad), wrench (6, N and N·m), position (3, m) and
+            twist (6, m/s and rad/s), updated; their targets; their per-cycle filter factors.
+        orientation: the filtered reference orientation (w, x, y, z), updated while moving, and
+            its target.
         derived: ``√K√Kᵀ`` (6, 6), ``√(2ζK)`` (6), ``2ζ√K`` (6), ``2ζ_ns√K_ns`` (n), updated
             while the gains move.
         max_wrench: the limit on ``K e + F_cmd`` per axis (N, N·m; ``inf`` for none), (6,).
@@ -159,27 +196,19 @@ def cartesian_cycle(
         The ``STATUS_*`` bits of this cycle.
     """
     gains_moving, quat_moving, limit_wrench, damping, projector, reference, regular = options
+    translation, rotation, jac, bias, mass = terms
+    gains, gains_target, gains_factor = gain_filter
+    targets, targets_target, targets_factor = target_filter
+    quat, quat_target = orientation
     outer, scale, unit_damping, ns_damping = derived
     last, torque_limit, rate_limit = limiter
     n = q.shape[0]
     status = 0
 
-    subspace = np.empty((n, 6))
-    bodies = np.empty((n, 13))
-    translation = np.empty(3)
-    rotation = np.empty((3, 3))
-    jac = np.empty((6, n))
-    bias = np.empty(n)
-    kinematics(q, links, frame, subspace, bodies, translation, rotation)
-    frame_jacobian(links, subspace, translation, jac)
-    bias_forces(qd, subspace, bodies, frame[13:16], bias, np.empty(n))
     dynamic = damping == DAMPING_INERTIA or projector == PROJECTOR_DYNAMIC
     minv = np.empty((n, n))
-    if dynamic:
-        mass = np.empty((n, n))
-        mass_matrix(links, subspace, bodies, mass)
-        if not cholesky_inverse(mass, minv):
-            return STATUS_MASS_FAILED
+    if dynamic and not cholesky_inverse(mass, minv):
+        return STATUS_MASS_FAILED
 
     if gains_moving:
         _filter_step(gains, gains_target, gains_factor)

@@ -325,3 +325,37 @@ def cholesky_inverse(matrix: np.ndarray, inverse: np.ndarray) -> bool:
             inverse[i, j] = total
             inverse[j, i] = total
     return True
+
+
+@_jit
+def model_terms(
+    q: np.ndarray,
+    qd: np.ndarray,
+    links: np.ndarray,
+    frame: np.ndarray,
+    with_mass: bool,
+    scratch: tuple[np.ndarray, np.ndarray],
+    terms: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    coriolis_t_qd: np.ndarray,
+) -> None:
+    """The terms a control law needs at ``q`` (rad), ``qd`` (rad/s), written in place.
+
+    Args:
+        q: joint positions (rad), (n,).
+        qd: joint velocities (rad/s), (n,).
+        links: the chain (see the module documentation).
+        frame: the TCP frame (see the module documentation).
+        with_mass: whether to compute ``M`` (else ``terms[4]`` is left as it is).
+        scratch: written, the motion subspaces (n, 6) and link inertias (n, 13) of
+            :func:`kinematics` (for :func:`bias_forces` at other velocities).
+        terms: written, the TCP's world position (m) (3,), rotation (3, 3), Jacobian (6, n),
+            ``C(q, q̇) q̇ + g(q)`` (N·m) (n,) and ``M(q)`` (n, n).
+        coriolis_t_qd: written, ``C(q, q̇)ᵀ q̇`` (N·m), (n,).
+    """
+    subspace, bodies = scratch
+    position, rotation, jac, bias, mass = terms
+    kinematics(q, links, frame, subspace, bodies, position, rotation)
+    frame_jacobian(links, subspace, position, jac)
+    bias_forces(qd, subspace, bodies, frame[13:16], bias, coriolis_t_qd)
+    if with_mass:
+        mass_matrix(links, subspace, bodies, mass)

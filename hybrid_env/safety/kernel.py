@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 from hybrid_env.control.kernel_cache import compile_kernel
-from hybrid_env.control.rigid_body import bias_forces, frame_jacobian, kinematics, mass_matrix
+from hybrid_env.control.rigid_body import bias_forces, model_terms
 
 MONITOR_NONE = 0
 MONITOR_AXIS_RANGE = 1
@@ -38,6 +38,8 @@ MONITOR_NAMES: dict[int, tuple[str, str]] = {
     MONITOR_COLLISION: ("collision", "N·m"),
 }
 """The monitors' configuration names and units by their kernel codes."""
+
+_jit = numba.njit(cache=False, fastmath=False, error_model="numpy")
 
 
 def safety_cycle(
@@ -80,24 +82,59 @@ def safety_cycle(
     Returns:
         The monitor's code, the joint (−1: the TCP), the value and the limit; code 0 if none.
     """
+    n = q.shape[0]
+    scratch = (np.empty((n, 6)), np.empty((n, 13)))
+    terms = (np.empty(3), np.empty((3, 3)), jacobian, np.empty(n), mass)
+    coriolis_t_qd = np.empty(n)
+    gravity = np.empty(n)
+    model_terms(q, qd, links, frame, True, scratch, terms, coriolis_t_qd)
+    bias_forces(np.zeros(n), scratch[0], scratch[1], frame[13:16], gravity, np.empty(n))
+    return safety_update(
+        q,
+        qd,
+        applied,
+        commanded,
+        observer,
+        (jacobian, mass, coriolis_t_qd, gravity),
+        monitors,
+        at_torque,
+        scalars,
+        check,
+    )
+
+
+@_jit
+def safety_update(
+    q: np.ndarray,
+    qd: np.ndarray,
+    applied: np.ndarray,
+    commanded: np.ndarray,
+    observer: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    terms: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    monitors: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    at_torque: np.ndarray,
+    scalars: tuple[float, float, float, float, float, float],
+    check: bool,
+) -> tuple[int, int, float, float]:
+    """:func:`safety_cycle` after the model's terms: the observer's update and the monitors.
+
+    Args:
+        q, qd, applied, commanded, observer, monitors, at_torque, scalars, check: as for
+            :func:`safety_cycle`.
+        terms: at ``q``, ``qd``: the TCP Jacobian (6, n), the symmetric ``M(q)``,
+            ``C(q, q̇)ᵀ q̇`` (N·m) and ``g(q)`` (N·m).
+
+    Returns:
+        The monitor's code, the joint (−1: the TCP), the value and the limit; code 0 if none.
+    """
     damping, integral, tau_ext, momentum0, rate = observer
+    jacobian, mass, coriolis_t_qd, gravity = terms
     lower, upper, speed_limit, torque_limit, external_limit, qd_last = monitors
     gain, dt, deceleration, lookahead, tcp_limit, torque_duration = scalars
     n = q.shape[0]
 
     for i in range(n):
         integral[i] += (applied[i] + rate[i] + tau_ext[i]) * dt
-    subspace = np.empty((n, 6))
-    bodies = np.empty((n, 13))
-    scratch = np.empty(n)
-    coriolis_t_qd = np.empty(n)
-    gravity = np.empty(n)
-    tcp = np.empty(3)
-    kinematics(q, links, frame, subspace, bodies, tcp, np.empty((3, 3)))
-    frame_jacobian(links, subspace, tcp, jacobian)
-    mass_matrix(links, subspace, bodies, mass)
-    bias_forces(qd, subspace, bodies, frame[13:16], scratch, coriolis_t_qd)
-    bias_forces(np.zeros(n), subspace, bodies, frame[13:16], gravity, scratch)
     for j in range(n):
         rate[j] = coriolis_t_qd[j] - gravity[j] - damping[j] * qd[j]
     for i in range(n):
