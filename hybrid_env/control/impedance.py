@@ -385,13 +385,32 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         tau += ns
         return self._limiter(tau)
 
-    def _compute_compiled(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """:meth:`compute` in one call of the compiled kernel, model terms included."""
-        tau = np.empty(self._n)
-        flags = (self._gains_moving, self._quat_moving, *self._kernel_flags)
-        status = self._kernel(q, qd, *self._kernel_arrays, tau, flags)
+    @property
+    def kernel_arguments(self) -> tuple[tuple[object, ...], tuple[object, ...]] | None:
+        """For a kernel that runs control cycles itself (:mod:`hybrid_env.envs.substep_kernel`):
+        the compiled law's arrays (the controller's own, not copies: the arguments of
+        :func:`~hybrid_env.control.cartesian_kernel.cartesian_cycle` from ``links`` to
+        ``error``) and its options now; None for ``"numpy"`` or before the first reset. Hand
+        the cycles' status bits to :meth:`take_status`."""
+        if self._implementation != "compiled" or not self._initialised:
+            return None
+        return self._kernel_arrays, (self._gains_moving, self._quat_moving, *self._kernel_flags)
+
+    def take_status(self, status: int, q: np.ndarray, qd: np.ndarray) -> None:
+        """Take the status bits of compiled cycles (``STATUS_*`` of
+        :mod:`hybrid_env.control.cartesian_kernel`): settled gains or orientation stop moving.
+
+        Raises:
+            ControlError: a failure bit, at the state ``q`` (rad), ``qd`` (rad/s).
+        """
         if status:
             check_status(status, q, qd)
             self._gains_moving &= not status & STATUS_GAINS_SETTLED
             self._quat_moving &= not status & STATUS_QUAT_SETTLED
+
+    def _compute_compiled(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """:meth:`compute` in one call of the compiled kernel, model terms included."""
+        tau = np.empty(self._n)
+        flags = (self._gains_moving, self._quat_moving, *self._kernel_flags)
+        self.take_status(self._kernel(q, qd, *self._kernel_arrays, tau, flags), q, qd)
         return tau

@@ -61,6 +61,10 @@ SHARED_SOURCES: tuple[Path, ...] = (
 """Source files of numba functions that the kernels inline (part of every entry's stamp): the
 kernels' shared math and the arm's rigid-body dynamics."""
 
+_KERNEL_SOURCES: dict[Path, tuple[Path, ...]] = {}
+"""Further source files stamped into the entries of the kernels of a source file (the
+``sources`` of :func:`compile_kernel`), by that file's resolved path."""
+
 LOCK_NAME = "hybrid_env_kernels.lock"
 """The lock file, in the cache directory, that serialises first compilations."""
 
@@ -123,11 +127,13 @@ class _ConfiguredLocator(caching.UserProvidedCacheLocator):
         self._cache_path = str(directory / f"{Path(py_file).stem}-{digest}")
 
     def get_source_stamp(self) -> bytes:
-        """SHA-256 of the kernel's source file and of :data:`SHARED_SOURCES`, whose functions
-        the kernels inline: numba's own stamp covers the kernel's file only, so a change in a
-        shared file would otherwise load stale machine code."""
-        digest = hashlib.sha256(Path(self._py_file).read_bytes())
-        for path in SHARED_SOURCES:
+        """SHA-256 of the kernel's source file, of :data:`SHARED_SOURCES` and of the further
+        sources given to :func:`compile_kernel`, whose functions the kernels inline: numba's own
+        stamp covers the kernel's file only, so a change in another file would otherwise load
+        stale machine code."""
+        source = Path(self._py_file)
+        digest = hashlib.sha256(source.read_bytes())
+        for path in (*SHARED_SOURCES, *_KERNEL_SOURCES.get(source.resolve(), ())):
             digest.update(path.read_bytes())
         return digest.digest()
 
@@ -168,7 +174,9 @@ def _compile_lock(directory: str) -> Iterator[None]:
 
 
 def compile_kernel(
-    py_func: Callable[..., Any], signature: str | numba.core.typing.templates.Signature
+    py_func: Callable[..., Any],
+    signature: str | numba.core.typing.templates.Signature,
+    sources: tuple[Path, ...] = (),
 ) -> numba.core.registry.CPUDispatcher:
     """Compile ``py_func`` in nopython mode for ``signature``, from the cache where it holds
     the machine code, else compiling it and writing the cache (see the module documentation).
@@ -176,10 +184,14 @@ def compile_kernel(
     Args:
         py_func: the kernel's Python source function.
         signature: its one signature (numba's string or type form).
+        sources: further source files of numba functions it calls (stamped into its cache
+            entry with :data:`SHARED_SOURCES`), e.g. other kernels' laws.
 
     Returns:
         The compiled dispatcher; ``dispatcher.stats`` counts its cache hits and misses.
     """
+    if sources:
+        _KERNEL_SOURCES[Path(py_func.__code__.co_filename).resolve()] = tuple(sources)
     use_cache = configured_cache_dir() is not False
     dispatcher = None
     if use_cache:

@@ -99,6 +99,11 @@ class ControlLoop:
         self.controller = controller
         self.sensors = sensors or JointSensors(scene.model, scene.arm_qpos, scene.arm_dof)
         self.latency_cycles = int(latency_cycles)
+        self._addresses = (
+            np.ascontiguousarray(scene.arm_qpos, dtype=np.int64),
+            np.ascontiguousarray(scene.arm_dof, dtype=np.int64),
+            np.ascontiguousarray(scene.arm_actuators, dtype=np.int64),
+        )
 
     @property
     def sensed(self) -> SensedState:
@@ -106,6 +111,16 @@ class ControlLoop:
         (rad), velocities (rad/s) and joint-torque-sensor readings (N·m). Its arrays change
         at every cycle; copy them to keep them."""
         return self.sensors.sensed
+
+    @property
+    def kernel_addresses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """For a kernel that reads the sensors and writes the torques itself: the arm joints'
+        qpos and dof addresses and the motors' ids (int64), where the sensors read the
+        simulator's own values (:attr:`JointSensors.simulator_readings`) and torques act at
+        once; else None."""
+        if self.latency_cycles or not self.sensors.simulator_readings:
+            return None
+        return self._addresses
 
     def start(self, data: mujoco.MjData, seed: int = 0) -> None:
         """Take the sensors' first reading of the arm (at rest, e.g. after a reset) and restart

@@ -121,6 +121,12 @@ class JointSensors:
         """Whether positions and velocities are read as the simulator has them."""
         return self._encoder_noise == 0.0 and not self._differentiate
 
+    @property
+    def simulator_readings(self) -> bool:
+        """Whether every reading is the simulator's own value: no noise, measured velocities and
+        no joint friction (the torque readings are ``qfrc_actuator + qfrc_damper``)."""
+        return not (self._noisy or self._differentiate or self._friction)
+
     def start(self, data: mujoco.MjData, seed: int = 0) -> SensedState:
         """Take a first reading of the arm at rest (the velocity estimate starts at the true
         velocity) and restart the noise from ``seed`` (a non-negative integer)."""

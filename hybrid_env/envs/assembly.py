@@ -24,12 +24,13 @@ from hybrid_env.envs.control_stack import control_stack
 from hybrid_env.envs.copies import FaithfulCopies, record_arguments
 from hybrid_env.envs.episode import EpisodeGuard
 from hybrid_env.envs.images import IMAGE_SIZE
-from hybrid_env.envs.info import step_info
+from hybrid_env.envs.info import info_flag, step_info
 from hybrid_env.envs.monitor import SimulationMonitor
 from hybrid_env.envs.observation import Observer, observation_space
 from hybrid_env.envs.reference import GuardedReferenceInput
 from hybrid_env.envs.rendering import EnvRenderer
 from hybrid_env.envs.rewards import compute_reward, is_success
+from hybrid_env.envs.substeps import SubstepRunner
 from hybrid_env.perception import PerceivedPose, Perception
 from hybrid_env.robot_model import RobotModel, power_up, sensor_seed
 from hybrid_env.scene import HOME_Q, Scene, SceneConfig, build_scene
@@ -188,8 +189,7 @@ class IiwaBlockAssemblyEnv(
         self.place_offset = offset_range("place_offset", place_offset)
         self.pick_yaw = yaw_range("pick_yaw", pick_yaw)
         self.place_yaw = yaw_range("place_yaw", place_yaw)
-        self.reward_type = reward_type
-        self.impedance_mode = impedance_mode
+        self.reward_type, self.impedance_mode = reward_type, impedance_mode
         self.stiffness = np.asarray(stiffness, dtype=float)
         choices = (reference_guard, self.robot_model, safety, controller_implementation)
         stack = control_stack(self.scene, self.stiffness, *choices)
@@ -200,6 +200,8 @@ class IiwaBlockAssemblyEnv(
         self._observer = Observer(
             self.scene, self.data, self.perception, camera_mount_error, camera_calibration, images
         )
+        parts = (self.loop, self.controller, self.safety, self._monitor, self._observer)
+        self._substeps = SubstepRunner(self.model, self.data, *parts, (self, IiwaBlockAssemblyEnv))
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
         self.renderer = EnvRenderer(self.model, self.data, self.metadata["render_fps"])
@@ -319,8 +321,7 @@ class IiwaBlockAssemblyEnv(
         """Start an episode (see the class docstring, "Starting state")."""
         super().reset(seed=seed)
         self.initialize_episode()
-        obs = self.observation()
-        self._last_obs = obs
+        obs = self._last_obs = self.observation()
         info = self.step_info(obs, (0.0, 0.0, 0.0))
         self._episode.start()
         if self.render_mode == "human":
@@ -338,10 +339,7 @@ class IiwaBlockAssemblyEnv(
         self._episode.check_step()
         self._apply_action(action)
         self._monitor.start_step()
-        for _ in range(self.n_substeps):
-            self.physics_step()
-            if self._monitor.unstable:
-                break
+        self._substeps.run(self.n_substeps, self.physics_step)
         self.after_step()
         if self._monitor.unstable:
             assert self._last_obs is not None
@@ -380,19 +378,14 @@ class IiwaBlockAssemblyEnv(
         ``info`` is one step's info dict (scalar answer) or a sequence of them (one per row).
         """
         success = is_success(achieved_goal, desired_goal, info)
-        if isinstance(info, dict):
-            stopped: bool | np.ndarray = bool(info.get("safety_stop", False))
-        else:
-            stopped = np.array([bool(item.get("safety_stop", False)) for item in info])
-        return (success & (self._current == self.scene.n_blocks - 1)) | stopped
+        last = self._current == self.scene.n_blocks - 1
+        return (success & last) | info_flag(info, "safety_stop")
 
     def compute_truncated(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
     ) -> np.ndarray | bool:
         """Whether the transition is cut short: an unstable simulation (time limits aside)."""
-        if isinstance(info, dict):
-            return bool(info.get("sim_unstable", False))
-        return np.array([bool(item.get("sim_unstable", False)) for item in info])
+        return info_flag(info, "sim_unstable")
 
     def render(self) -> np.ndarray | None:
         """Render according to ``render_mode`` (RGB uint8 (H, W, 3), depth float32 (H, W) m)."""

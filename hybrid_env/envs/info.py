@@ -56,3 +56,11 @@ def step_info(
         "blocks_placed": k + int(success),
         "safety_stop": safety_stop,
     }
+
+
+def info_flag(info: dict[str, Any] | Any, key: str) -> bool | np.ndarray:
+    """Whether ``info[key]`` is set (False where missing): a bool for one step's info dict, a
+    bool array for a sequence of them (one per row, for the vectorised ``compute_*``)."""
+    if isinstance(info, dict):
+        return bool(info.get(key, False))
+    return np.array([bool(item.get(key, False)) for item in info])

@@ -73,6 +73,15 @@ class SimulationMonitor:
         self.saturated = False
         self.unstable = False
 
+    @property
+    def kernel_arguments(self) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+        """For a kernel that does :meth:`check_torque` and :meth:`after_substep` itself: the
+        warning counters and (the bad-state warning indices, robot-geom flags, contact
+        categories, :attr:`step_peaks`, :attr:`episode_peaks` and the saturation limits (N·m)),
+        the monitor's own arrays; it sets :attr:`saturated` and :attr:`unstable` after."""
+        arrays = (_BAD_STATE, self._robot, self._category, self.step_peaks, self.episode_peaks)
+        return self._warnings, (*arrays, self._torque_limit)
+
     def start_episode(self) -> None:
         """Forget the instability and the peak forces of the last episode."""
         self.unstable = False

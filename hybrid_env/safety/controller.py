@@ -134,6 +134,52 @@ class SafetyController:
         """
         self.reset(data)
 
+    @property
+    def kernel_arguments(self) -> tuple[bool, tuple[object, ...] | None] | None:
+        """For a kernel that runs the safety cycles itself (:mod:`hybrid_env.envs.
+        substep_kernel`): whether the controller watches and its arrays (its own, not copies:
+        the arguments of :func:`~hybrid_env.safety.kernel.safety_cycle` from ``links`` to
+        ``scalars``; None when switched off). None where a kernel cannot do all of a cycle:
+        the ``"numpy"`` implementation, a stopped robot (the braking), a TCP force threshold
+        (a least-squares solve). Hand the result to :meth:`take_kernel_result`."""
+        if self._watch is None:
+            return False, None
+        if (
+            self._implementation != "compiled"
+            or self._stop
+            or self._watch.monitors.tcp_force is not None
+        ):
+            return None
+        return True, (*self._kernel_arrays, self._kernel_scalars)
+
+    def take_kernel_result(
+        self,
+        data: mujoco.MjData,
+        tau: np.ndarray,
+        code: int,
+        joint: int,
+        value: float,
+        limit: float,
+    ) -> None:
+        """After a kernel ran running cycles (:attr:`kernel_arguments`): ``tau`` (N·m) was
+        commanded and applied at the last; a monitor's ``code``, ``joint``, ``value`` and
+        ``limit`` there (:func:`~hybrid_env.safety.kernel.safety_cycle`; code 0 for none)
+        start its stop at the state in ``data``."""
+        self._commanded = self._applied = tau
+        watch = self._watch
+        if watch is None or not code:
+            return
+        stop = watch.monitors.stop_from_kernel(
+            code, joint, value, limit, watch.observer, float(data.time)
+        )
+        self._start_stop(stop, *self._loop.current(data))
+
+    def _start_stop(self, stop: SafetyStop | None, q: np.ndarray, qd: np.ndarray) -> None:
+        """Record ``stop`` (if any) and start its braking at the state ``q``, ``qd``."""
+        if stop is not None and self._watch is not None:
+            self._stop.update(asdict(stop))
+            self._watch.braking.start(stop.reaction, q, qd, self._applied)
+
     def command(self, data: mujoco.MjData, tau: np.ndarray) -> np.ndarray:
         """The torques (N·m) for this physics step: the motion controller's ``tau`` (already in
         ``data.ctrl``) while running; once stopped, the braking torques, written to
@@ -176,6 +222,4 @@ class SafetyController:
             if self._stop:
                 return
             stop = watch.monitors.check(q, qd, self._commanded, watch.observer, float(data.time))
-        if stop is not None:
-            self._stop.update(asdict(stop))
-            watch.braking.start(stop.reaction, q, qd, self._applied)
+        self._start_stop(stop, q, qd)

@@ -76,6 +76,11 @@ class Monitors:
         (m/s) and the torque duration (s)."""
         return self._deceleration, self._lookahead, self._tcp_speed, self._torque_duration
 
+    @property
+    def tcp_force(self) -> float | None:
+        """The collision threshold on the TCP force estimate (N), or None for none."""
+        return self._force
+
     def stop_from_kernel(
         self,
         code: int,

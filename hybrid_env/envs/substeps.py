@@ -1,0 +1,185 @@
+"""The physics steps of a low-level env step: in one compiled call where that is exact.
+
+:class:`SubstepRunner` runs an env step's ``n_substeps`` physics steps. Where the compiled loop
+(:mod:`hybrid_env.envs.substep_kernel`) does exactly what the env's per-step hooks would do, it
+runs them in one call; otherwise, and for what is left after the loop stopped early (a safety
+stop: the braking runs in Python), it calls the env's ``physics_step`` once per step. The loop
+applies to the default low-level env: the compiled Cartesian controller driving the arm through
+exact joint sensors without latency (an ideal robot), the compiled safety controller running
+(or switched off) without a TCP force threshold, no camera perception, and none of the hooks
+(the env's ``before_substep``, ``after_substep``, ``physics_step``; the loop's ``apply``, the
+controller's ``compute``, the safety controller's ``command`` and ``observe``, the monitor's
+``check_torque`` and ``after_substep``, the observer's ``after_substep``) replaced on the
+instance or overridden by a subclass. Everything else steps one hook at a time, as before:
+a realistic robot, a camera, a skill's own controller in the loop, a stopped robot, an
+unstable simulation.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from hybrid_env.control import CartesianImpedanceController, ControlLoop
+from hybrid_env.control.rigid_body import FRAME_SIZE, LINK_COLUMNS
+from hybrid_env.envs.monitor import SimulationMonitor
+from hybrid_env.envs.native_mujoco import NativeMujocoError, data_layout
+from hybrid_env.envs.observation import Observer
+from hybrid_env.envs.substep_kernel import substep_kernel
+from hybrid_env.safety import SafetyController
+
+ENV_HOOKS: tuple[str, ...] = ("before_substep", "after_substep", "physics_step")
+"""The env's hooks that the compiled loop reproduces."""
+
+
+def _own_methods(obj: object, cls: type, names: tuple[str, ...]) -> bool:
+    """Whether ``obj`` runs ``cls``'s own methods ``names`` (none replaced on the instance or
+    overridden by a subclass)."""
+    kind = type(obj)
+    attributes = vars(obj)
+    return all(
+        name not in attributes and getattr(kind, name) is getattr(cls, name) for name in names
+    )
+
+
+class SubstepRunner:
+    """Runs the physics steps of an env step (see the module documentation).
+
+    Args:
+        model: the env's model.
+        data: the env's data.
+        loop: the control loop (its controller must be ``controller`` for the compiled loop).
+        controller: the env's Cartesian impedance controller.
+        safety: the safety controller.
+        monitor: the simulation monitor.
+        observer: the env's observer (the compiled loop needs one without a camera).
+        env: the env and the class whose :data:`ENV_HOOKS` the compiled loop reproduces.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        loop: ControlLoop,
+        controller: CartesianImpedanceController,
+        safety: SafetyController,
+        monitor: SimulationMonitor,
+        observer: Observer,
+        env: tuple[object, type],
+    ) -> None:
+        self._model, self._data = model, data
+        self._loop, self._controller, self._safety = loop, controller, safety
+        self._monitor, self._observer = monitor, observer
+        self._hooks: tuple[tuple[object, type, tuple[str, ...]], ...] = (
+            (*env, ENV_HOOKS),
+            (loop, ControlLoop, ("apply",)),
+            (controller, CartesianImpedanceController, ("compute",)),
+            (safety, SafetyController, ("command", "observe")),
+            (monitor, SimulationMonitor, ("check_torque", "after_substep")),
+            (observer, Observer, ("after_substep",)),
+        )
+        self._kernel = None
+        self._layout = np.zeros(0, dtype=np.int64)
+        if controller.implementation == "compiled":
+            try:
+                self._layout = data_layout().as_array()
+                self._kernel = substep_kernel()
+            except NativeMujocoError as error:
+                warnings.warn(
+                    f"{error}; the env runs its physics steps one hook at a time",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+        n = len(controller.last_torque)
+        vector = np.zeros(n)
+        self._off = (
+            np.zeros((n, LINK_COLUMNS)),
+            np.zeros(FRAME_SIZE),
+            (vector,) * 5,
+            np.zeros((6, n)),
+            np.zeros((n, n)),
+            (vector,) * 6,
+            vector,
+            (0.0,) * 6,
+        )
+        """Arrays of the kernel's types for a safety controller switched off (never read)."""
+        self._shared: bool | None = None
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the compiled loop is available (it still applies only where exact)."""
+        return self._kernel is not None
+
+    def run(self, n_substeps: int, physics_step: Callable[[], None]) -> None:
+        """Run ``n_substeps`` physics steps, stopping after one at which the simulation became
+        unstable; ``physics_step`` is the env's step with its hooks."""
+        done = self._run_compiled(n_substeps) if self._applies() else 0
+        if done and self._monitor.unstable:
+            return
+        for _ in range(n_substeps - done):
+            physics_step()
+            if self._monitor.unstable:
+                break
+
+    def _applies(self) -> bool:
+        """Whether the compiled loop does exactly what the hooks would do now."""
+        return (
+            self._kernel is not None
+            and not self._monitor.unstable
+            and self._observer.camera is None
+            and self._loop.controller is self._controller
+            and self._loop.kernel_addresses is not None
+            and self._controller.kernel_arguments is not None
+            and self._safety.kernel_arguments is not None
+            and all(_own_methods(*hook) for hook in self._hooks)
+        )
+
+    def _share(self, controller: tuple[object, ...], safety: tuple[object, ...]) -> bool:
+        """Whether the controller's model is the safety controller's (equal chain arrays), so
+        the observer's terms after a step are the law's before the next (checked once)."""
+        if self._shared is None:
+            self._shared = all(
+                np.array_equal(mine, theirs)  # type: ignore[arg-type]  (arrays)
+                for mine, theirs in zip(controller[:2], safety[:2], strict=True)
+            )
+        return self._shared
+
+    def _run_compiled(self, n_substeps: int) -> int:
+        """The compiled loop over up to ``n_substeps`` steps; returns the steps it ran.
+
+        Raises:
+            ControlError: the control law failed (as :meth:`CartesianImpedanceController.compute`).
+        """
+        data, loop, monitor, safety = self._data, self._loop, self._monitor, self._safety
+        controller = self._controller.kernel_arguments
+        addresses = loop.kernel_addresses
+        watch = safety.kernel_arguments
+        assert self._kernel is not None and controller is not None
+        assert addresses is not None and watch is not None
+        watching, safety_arrays = watch
+        shared = safety_arrays is not None and self._share(controller[0], safety_arrays)
+        sensed = loop.sensed
+        counters, monitor_arrays = monitor.kernel_arguments
+        tau = np.empty(len(sensed.q))
+        done, settled, failure, saturated, unstable, code, joint, value, limit = self._kernel(
+            n_substeps,
+            (self._model._address, data._address, self._layout),
+            (data.qpos, data.qvel, data.ctrl, data.qfrc_actuator, data.qfrc_damper, counters),
+            addresses,
+            (sensed.q, sensed.qd, sensed.torque),
+            controller,
+            tau,
+            (watching, shared, safety_arrays or self._off),
+            monitor_arrays,
+            monitor.saturated,
+        )
+        monitor.saturated = saturated
+        monitor.unstable = unstable
+        if done:
+            safety.take_kernel_result(data, tau, code, joint, value, limit)
+        self._controller.take_status(settled, sensed.q, sensed.qd)
+        self._controller.take_status(failure, sensed.q, sensed.qd)
+        return done

@@ -1,0 +1,177 @@
+"""The compiled loop over an env step's physics steps (:mod:`hybrid_env.envs.substeps`) against
+the env's per-step hooks: the same seeded actions through both give the same simulation state,
+observations, rewards and infos to the last bit, on both robots, over random actions, a scripted
+grasp with robot-block contacts, safety stops (the rest of the step brakes through the hooks)
+and an unstable simulation; it applies to the default env only."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hybrid_env  # noqa: F401  (registers the env ids)
+from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
+from hybrid_env.envs.oracle import ScriptedOracle
+
+ENV_ID = "hybrid_env/IiwaBlockAssembly-v0"
+SATURATION_SCALE = {"iiwa14": 0.2, "iiwa7": 0.4}
+"""The share of the torque limits at which the first test's monitors count a saturation."""
+
+
+def assert_equal(hooks: Any, compiled: Any, where: str) -> None:
+    """Equal to the last bit (NaN equal to NaN), recursively through dicts and sequences."""
+    if isinstance(hooks, dict):
+        assert hooks.keys() == compiled.keys(), where
+        for key in hooks:
+            assert_equal(hooks[key], compiled[key], f"{where}[{key!r}]")
+    elif isinstance(hooks, tuple | list):
+        assert len(hooks) == len(compiled), where
+        for k, (one, other) in enumerate(zip(hooks, compiled, strict=True)):
+            assert_equal(one, other, f"{where}[{k}]")
+    elif isinstance(hooks, np.ndarray | float | np.floating):
+        assert np.array_equal(hooks, compiled, equal_nan=True), where
+    else:
+        assert hooks == compiled, where
+
+
+def make_pair(**kwargs: Any) -> tuple[IiwaBlockAssemblyEnv, IiwaBlockAssemblyEnv]:
+    """An env stepping through its hooks (one replaced on the instance by itself, which keeps
+    the compiled loop out) and one running the compiled loop."""
+    hooks, compiled = (gym.make(ENV_ID, **kwargs).unwrapped for _ in range(2))
+    hooks.after_substep = hooks.after_substep  # type: ignore[method-assign]
+    return hooks, compiled
+
+
+def state(env: IiwaBlockAssemblyEnv) -> dict[str, Any]:
+    """What the two envs must agree on besides what a step returns."""
+    data = env.data
+    estimate = env.safety.estimate
+    return {
+        "time": data.time,
+        "qpos": data.qpos.copy(),
+        "qvel": data.qvel.copy(),
+        "ctrl": data.ctrl.copy(),
+        "qacc_warmstart": data.qacc_warmstart.copy(),
+        "last_torque": env.controller.last_torque.copy(),
+        "error": env.controller.error,
+        "sensed": (env.loop.sensed.q.copy(), env.loop.sensed.qd.copy()),
+        "sensed_torque": env.loop.sensed.torque.copy(),
+        "tau_ext": None if estimate is None else estimate.tau_ext.copy(),
+        "stop": env.safety.stop,
+        "saturated": env._monitor.saturated,
+        "peaks": env.peak_forces,
+        "unstable": env.sim_unstable,
+    }
+
+
+def step_pair(
+    envs: tuple[IiwaBlockAssemblyEnv, IiwaBlockAssemblyEnv], action: np.ndarray, where: str
+) -> tuple[Any, ...]:
+    """One step of both with the same action, compared; returns the hooks env's result."""
+    assert not envs[0]._substeps._applies() and envs[1]._substeps._applies(), where
+    results = [env.step(action.copy()) for env in envs]
+    assert_equal(results[0], results[1], where)
+    assert_equal(state(envs[0]), state(envs[1]), where)
+    return results[0]
+
+
+@pytest.mark.parametrize("robot", ["iiwa14", "iiwa7"])
+@pytest.mark.parametrize("impedance_mode", ["fixed", "variable"])
+def test_random_and_extreme_actions_and_safety_stops(robot: str, impedance_mode: str) -> None:
+    """Random actions, then extreme ones until the safety controller stops the robot (the rest
+    of that step brakes through the hooks), then new episodes: 300 steps, every one equal, with
+    saturated torques (against a lowered threshold) in some."""
+    envs = make_pair(robot=robot, impedance_mode=impedance_mode)
+    assert envs[1]._substeps.compiled
+    for env in envs:  # the monitor's saturation threshold lowered: some flags to compare
+        env._monitor._torque_limit *= SATURATION_SCALE[robot]
+    rng = np.random.default_rng(11)
+    seed = 3
+    assert_equal(envs[0].reset(seed=seed), envs[1].reset(seed=seed), "reset")
+    stops, saturated, in_episode = [], 0, 0
+    for step in range(300):
+        extreme = in_episode >= 30
+        size = envs[0].action_space.shape[0]
+        action = rng.choice([-1.0, 1.0], size) if extreme else rng.uniform(-0.5, 0.5, size)
+        _, _, terminated, truncated, info = step_pair(envs, action, f"step {step}")
+        saturated += info["controller_saturated"]
+        in_episode += 1
+        if terminated or truncated:
+            stops.append(info["safety_stop"])
+            assert not envs[1]._substeps._applies(), "a stopped robot brakes through the hooks"
+            seed += 1
+            assert_equal(envs[0].reset(seed=seed), envs[1].reset(seed=seed), f"reset {seed}")
+            in_episode = 0
+    assert len(stops) >= 2 and all(stops), stops
+    assert 0 < saturated < 300, saturated
+    for env in envs:
+        env.close()
+
+
+@pytest.mark.parametrize("robot", ["iiwa14", "iiwa7"])
+def test_scripted_grasp_with_contacts(robot: str) -> None:
+    """The scripted oracle's reach and grasp: robot-block contacts in many steps, the peak
+    forces per step and per episode equal."""
+    envs = make_pair(robot=robot, block_seed=1, safety="off")
+    assert_equal(envs[0].reset(seed=5), envs[1].reset(seed=5), "reset")
+    oracle = ScriptedOracle(envs[0])
+    touching = 0
+    for step in range(240):
+        info = step_pair(envs, oracle.act(), f"step {step}")[4]
+        touching += info["peak_force_block"] > 0.0
+    assert touching >= 20, touching
+    for env in envs:
+        env.close()
+
+
+def test_unstable_simulation_truncates_alike() -> None:
+    """A block thrown at 1e11 m/s: MuJoCo's bad-velocity warning, the monitor's instability,
+    a truncated step with the last finite observation, in both."""
+    envs = make_pair()
+    assert_equal(envs[0].reset(seed=2), envs[1].reset(seed=2), "reset")
+    action = np.zeros(7)
+    for step in range(5):
+        step_pair(envs, action, f"step {step}")
+    for env in envs:
+        dof = env.model.jnt_dofadr[env.model.body_jntadr[env.scene.block_bodies[0]]]
+        env.data.qvel[dof] = 1e11
+    _, _, terminated, truncated, info = step_pair(envs, action, "unstable step")
+    assert truncated and not terminated and info["sim_unstable"]
+    for env in envs:
+        env.close()
+
+
+def test_compiled_loop_only_where_exact() -> None:
+    """The compiled loop runs for the default env and not where a hook is replaced, the robot
+    is realistic or the controller is numpy's (a stopped robot: the first test)."""
+    calls: list[int] = []
+
+    def counting(env: IiwaBlockAssemblyEnv) -> None:
+        physics_step = env.physics_step
+
+        def step() -> None:
+            calls.append(1)
+            physics_step()
+
+        env.physics_step = step  # type: ignore[method-assign]
+
+    default = gym.make(ENV_ID).unwrapped
+    default.reset(seed=0)
+    assert default._substeps._applies()
+    default.after_substep = default.after_substep  # type: ignore[method-assign]
+    assert not default._substeps._applies()
+    for kwargs in ({"robot_model": "realistic"}, {"controller_implementation": "numpy"}):
+        env = gym.make(ENV_ID, **kwargs).unwrapped
+        env.reset(seed=0)
+        assert not env._substeps._applies(), kwargs
+        env.close()
+    env = gym.make(ENV_ID).unwrapped
+    env.reset(seed=0)
+    counting(env)
+    env.step(np.zeros(7))
+    assert len(calls) == env.n_substeps, "a replaced physics_step runs at every physics step"
+    default.close()
+    env.close()
