@@ -76,17 +76,8 @@ from hybrid_env.control.base import (
     check_joint_state,
     default_torque_limit,
 )
-from hybrid_env.control.cartesian_kernel import (
-    DAMPING_INERTIA,
-    DAMPING_UNIT,
-    PROJECTOR_DYNAMIC,
-    PROJECTOR_KINEMATIC,
-    STATUS_GAINS_SETTLED,
-    STATUS_QUAT_SETTLED,
-    cartesian_kernel,
-    check_status,
-)
 from hybrid_env.control.cartesian_targets import CartesianTargets
+from hybrid_env.control.compiled_cartesian import CompiledCartesianLaw
 from hybrid_env.control.damping import (
     DAMPING_DESIGNS,
     REGULARISATION,
@@ -109,7 +100,7 @@ Implementation = Literal["compiled", "numpy"]
 IMPLEMENTATIONS: tuple[str, ...] = ("compiled", "numpy")
 
 
-class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
+class CartesianImpedanceController(CompiledCartesianLaw, CartesianTargets, LimitedTorqueController):
     """Cartesian impedance controller of one frame of an arm (see the module documentation).
 
     Use, once per 1 ms physics step (:class:`hybrid_env.control.ControlLoop` does the state
@@ -215,25 +206,7 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         self._dynamic = self._damping == "inertia" or self._projector == "dynamic"
         self._implementation = check_choice("implementation", implementation, IMPLEMENTATIONS)
         if self._implementation == "compiled":
-            self._kernel = cartesian_kernel()
-            self._kernel_arrays = (
-                *chain_arrays(model, frame_id),
-                *self._gains.kernel_arrays,
-                *self._targets.kernel_arrays,
-                self._quat,
-                self._quat_target,
-                (self._outer, self._scale, self._unit_damping, self._ns_damping),
-                self._max_wrench,
-                self._limiter.kernel_arrays,
-                self._error,
-            )
-            self._kernel_flags = (
-                self._limit_wrench,
-                DAMPING_INERTIA if self._damping == "inertia" else DAMPING_UNIT,
-                PROJECTOR_DYNAMIC if self._projector == "dynamic" else PROJECTOR_KINEMATIC,
-                float(factors.reference),
-                REGULARISATION,
-            )
+            self._bind_kernel(chain_arrays(model, frame_id), factors.reference)
 
     @property
     def frame_id(self) -> int:
@@ -384,33 +357,3 @@ class CartesianImpedanceController(CartesianTargets, LimitedTorqueController):
         tau += jac.T @ force
         tau += ns
         return self._limiter(tau)
-
-    @property
-    def kernel_arguments(self) -> tuple[tuple[object, ...], tuple[object, ...]] | None:
-        """For a kernel that runs control cycles itself (:mod:`hybrid_env.envs.substep_kernel`):
-        the compiled law's arrays (the controller's own, not copies: the arguments of
-        :func:`~hybrid_env.control.cartesian_kernel.cartesian_cycle` from ``links`` to
-        ``error``) and its options now; None for ``"numpy"`` or before the first reset. Hand
-        the cycles' status bits to :meth:`take_status`."""
-        if self._implementation != "compiled" or not self._initialised:
-            return None
-        return self._kernel_arrays, (self._gains_moving, self._quat_moving, *self._kernel_flags)
-
-    def take_status(self, status: int, q: np.ndarray, qd: np.ndarray) -> None:
-        """Take the status bits of compiled cycles (``STATUS_*`` of
-        :mod:`hybrid_env.control.cartesian_kernel`): settled gains or orientation stop moving.
-
-        Raises:
-            ControlError: a failure bit, at the state ``q`` (rad), ``qd`` (rad/s).
-        """
-        if status:
-            check_status(status, q, qd)
-            self._gains_moving &= not status & STATUS_GAINS_SETTLED
-            self._quat_moving &= not status & STATUS_QUAT_SETTLED
-
-    def _compute_compiled(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """:meth:`compute` in one call of the compiled kernel, model terms included."""
-        tau = np.empty(self._n)
-        flags = (self._gains_moving, self._quat_moving, *self._kernel_flags)
-        self.take_status(self._kernel(q, qd, *self._kernel_arrays, tau, flags), q, qd)
-        return tau
