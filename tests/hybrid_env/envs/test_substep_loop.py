@@ -6,6 +6,11 @@ and an unstable simulation; it applies to the default env only."""
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -15,8 +20,16 @@ import pytest
 import hybrid_env  # noqa: F401  (registers the env ids)
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.envs.oracle import ScriptedOracle
+from hybrid_env.envs.substep_kernel import substep_kernel
 
 ENV_ID = "hybrid_env/IiwaBlockAssembly-v0"
+REPO = Path(__file__).resolve().parents[3]
+PROBE = (
+    "import json\n"
+    "from hybrid_env.envs.substep_kernel import substep_kernel\n"
+    "stats = substep_kernel().stats\n"
+    "print(json.dumps([sum(stats.cache_hits.values()), sum(stats.cache_misses.values())]))\n"
+)
 SATURATION_SCALE = {"iiwa14": 0.2, "iiwa7": 0.4}
 """The share of the torque limits at which the first test's monitors count a saturation."""
 
@@ -175,3 +188,14 @@ def test_compiled_loop_only_where_exact() -> None:
     assert len(calls) == env.n_substeps, "a replaced physics_step runs at every physics step"
     default.close()
     env.close()
+
+
+def test_a_second_process_loads_the_loop_from_the_cache() -> None:
+    """The loop calls libmujoco by symbol name, which keeps its machine code cacheable."""
+    stats = substep_kernel().stats
+    assert sum(stats.cache_hits.values()) + sum(stats.cache_misses.values()) == 1
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    result = subprocess.run(
+        [sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, check=True
+    )
+    assert json.loads(result.stdout.strip().splitlines()[-1]) == [1, 0], result.stderr
