@@ -64,9 +64,9 @@ def run_substeps(
     state: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     arm: tuple[np.ndarray, np.ndarray, np.ndarray],
     sensed: tuple[np.ndarray, np.ndarray, np.ndarray],
-    controller: tuple[tuple, tuple[bool, bool, bool, int, int, float, float]],
+    controller: tuple[tuple[object, ...], tuple[bool, bool, bool, int, int, float, float]],
     tau: np.ndarray,
-    safety: tuple[bool, bool, tuple],
+    safety: tuple[bool, bool, tuple[object, ...]],
     monitor: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     saturated: bool,
 ) -> tuple[int, int, int, bool, bool, int, int, float, float]:

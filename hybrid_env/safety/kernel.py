@@ -119,10 +119,17 @@ def safety_update(
     """:func:`safety_cycle` after the model's terms: the observer's update and the monitors.
 
     Args:
-        q, qd, applied, commanded, observer, monitors, at_torque, scalars, check: as for
-            :func:`safety_cycle`.
+        q: joint positions (rad), (n,).
+        qd: joint velocities (rad/s), (n,).
+        applied: the torque applied over the cycle that led to this state (N·m), (n,).
+        commanded: the motion controller's torque of this cycle (N·m), (n,).
+        observer: as for :func:`safety_cycle` (the last four updated).
         terms: at ``q``, ``qd``: the TCP Jacobian (6, n), the symmetric ``M(q)``,
             ``C(q, q̇)ᵀ q̇`` (N·m) and ``g(q)`` (N·m).
+        monitors: as for :func:`safety_cycle` (the last velocities updated).
+        at_torque: time each joint has been at its torque limit (s), (n,), updated.
+        scalars: as for :func:`safety_cycle`.
+        check: whether to run the monitors (False once stopped: the estimate only).
 
     Returns:
         The monitor's code, the joint (−1: the TCP), the value and the limit; code 0 if none.
