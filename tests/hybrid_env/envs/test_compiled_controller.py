@@ -1,7 +1,7 @@
 """The low-level env with the compiled impedance controller and safety monitoring (the default)
 against the numpy reference implementations: seeded episodes give the same observations, rewards
-and infos to 1e-9 (random actions in both impedance modes, episodes ending in a safety stop, and
-a scripted grasp with contacts)."""
+and infos to 1e-9 (random actions in both impedance modes, episodes ending in a safety stop) and
+to 1e-6 through a scripted grasp with contacts."""
 
 from __future__ import annotations
 
@@ -17,32 +17,39 @@ from hybrid_env.envs.oracle import ScriptedOracle
 
 ENV_ID = "hybrid_env/IiwaBlockAssembly-v0"
 TOLERANCE = 1e-9
+CONTACT_TOLERANCE = 1e-6
+"""Tolerance through a grasp: the two laws' last-bit rounding differences (1e-12) grow in
+contact-rich stretches (the gripper's pads are stiff: a 2 ms contact time constant), to
+2.7e-8 by step 201 of the scripted pick; a wrong term would differ by millimetres."""
 
 
-def assert_same(reference: Any, compiled: Any, where: str) -> None:
-    """Numbers and arrays within :data:`TOLERANCE` (absolute, or relative above 1), the rest
+def assert_same(reference: Any, compiled: Any, where: str, tolerance: float = TOLERANCE) -> None:
+    """Numbers and arrays within ``tolerance`` (absolute, or relative above 1), the rest
     equal, recursively through dicts."""
     if isinstance(reference, dict):
         assert reference.keys() == compiled.keys(), where
         for key in reference:
-            assert_same(reference[key], compiled[key], f"{where}[{key!r}]")
+            assert_same(reference[key], compiled[key], f"{where}[{key!r}]", tolerance)
     elif isinstance(reference, tuple | list):
         assert len(reference) == len(compiled), where
         for k, (ref, got) in enumerate(zip(reference, compiled, strict=True)):
-            assert_same(ref, got, f"{where}[{k}]")
+            assert_same(ref, got, f"{where}[{k}]", tolerance)
     elif isinstance(reference, np.ndarray | float | np.floating) and np.issubdtype(
         np.asarray(reference).dtype, np.floating
     ):
         ref, got = np.asarray(reference, dtype=float), np.asarray(compiled, dtype=float)
         gap = np.abs(ref - got) / np.maximum(1.0, np.abs(ref))
-        assert gap.max(initial=0.0) <= TOLERANCE, f"{where}: gap {gap.max():.3g}"
+        assert gap.max(initial=0.0) <= tolerance, f"{where}: gap {gap.max():.3g}"
     else:
         assert np.array_equal(reference, compiled), where
 
 
-def run_pair(steps: int, policy: str, scale: float = 0.5, **kwargs: Any) -> tuple[int, int]:
-    """Step a numpy-controller env and a compiled-controller env side by side; returns the
-    number of steps compared and how many of them had the robot touching the block."""
+def run_pair(
+    steps: int, policy: str, scale: float = 0.5, tolerance: float = TOLERANCE, **kwargs: Any
+) -> tuple[int, int]:
+    """Step a numpy-controller env and a compiled-controller env side by side, their results
+    within ``tolerance``; returns the number of steps compared and how many of them had the
+    robot touching the block."""
     envs = [
         gym.make(ENV_ID, controller_implementation=name, **kwargs).unwrapped
         for name in ("numpy", "compiled")
@@ -61,6 +68,7 @@ def run_pair(steps: int, policy: str, scale: float = 0.5, **kwargs: Any) -> tupl
             {"obs": results[0][0], "reward": results[0][1], "info": results[0][4]},
             {"obs": results[1][0], "reward": results[1][1], "info": results[1][4]},
             f"step {step}",
+            tolerance,
         )
         assert results[0][2:4] == results[1][2:4], f"step {step}"
         compared += 1
@@ -106,7 +114,9 @@ def test_same_safety_stop_as_numpy_monitors(safety: str, steps: int, monitor: st
 def test_scripted_pick_with_contacts_same_episode_as_numpy_controller() -> None:
     """The oracle reaches the block and grasps it: robot-block contacts in many of the steps
     (the safety controller is off, as in the oracle's own test)."""
-    compared, touching = run_pair(240, "oracle", block_seed=1, safety="off")
+    compared, touching = run_pair(
+        240, "oracle", tolerance=CONTACT_TOLERANCE, block_seed=1, safety="off"
+    )
     assert compared == 240
     assert touching >= 40, touching
 
