@@ -23,6 +23,12 @@ magnitude comes from:
   sent to the robot over FRI.
 - Payload mismatch, 0.2 kg 6 cm behind the TCP on its axis: a tool-load entry off by about a
   fifth of the 0.9 kg gripper (cables, an adapter plate).
+- The drives' joint-torque loop, as on the real iiwa (torque-controlled LWR: Albu-Schäffer,
+  Ott and Hirzinger, IJRR 2007): each drive adds to the command a 5 ms first-order estimate of
+  its friction from its commanded and sensed torque
+  (:class:`hybrid_env.control.drive.DriveTorqueLoop`), so that the link feels what the
+  controller's model expects. It uses only the drive's own readings and the model's nominal
+  damping, never the friction parameters above.
 
 The values are this project's choices of those orders, not an identified robot.
 Friction is MuJoCo's: Coulomb as the joint's ``frictionloss`` (a soft constraint that also
@@ -43,10 +49,10 @@ from hybrid_env.control import (
     ArmBinding,
     ControlLoop,
     JointSensors,
-    TorqueController,
     add_mujoco_payload,
 )
 from hybrid_env.control.base import LimitedTorqueController
+from hybrid_env.control.drive import drive_torque_loop
 from hybrid_env.errors import HybridEnvError
 from skills.schema import StrictModel, validate
 
@@ -67,8 +73,12 @@ PAYLOAD_MASS = 0.2
 """Mass (kg) on the realistic robot's flange that its controller's model lacks."""
 PAYLOAD_COM = (0.0, 0.0, -0.06)
 """Centre of that payload (m) in the TCP frame: 6 cm behind the TCP on its axis."""
+DRIVE_TORQUE_FILTER = 0.005
+"""Time constant (s) of the realistic robot's drive friction estimate (5 cycles: 0.03 N·m of
+the 0.1 N·m sensor noise reaches the motors; see :mod:`hybrid_env.control.drive`)."""
 
 NonNegative = Annotated[float, Field(ge=0.0)]
+Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 
 
 class RobotModelError(HybridEnvError, ValueError):
@@ -91,6 +101,9 @@ class RobotModel(StrictModel, frozen=True):
         latency_cycles: control cycles between computing a torque and applying it (0 or 1).
         payload_mass: mass (kg) fixed to the TCP's body, unknown to the controller.
         payload_com: its centre (m) in the TCP frame.
+        drive_torque_filter: the time constant (s, > 0) of the drives' friction estimate from
+            their torque sensors (:class:`hybrid_env.control.drive.DriveTorqueLoop`), or
+            ``None`` for drives that apply the command open loop.
     """
 
     name: str = "ideal"
@@ -103,6 +116,7 @@ class RobotModel(StrictModel, frozen=True):
     latency_cycles: Annotated[int, Field(ge=0, le=1)] = 0
     payload_mass: NonNegative = 0.0
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    drive_torque_filter: Positive | None = None
 
     @property
     def exact_sensing(self) -> bool:
@@ -126,6 +140,7 @@ REALISTIC = RobotModel(
     latency_cycles=1,
     payload_mass=PAYLOAD_MASS,
     payload_com=PAYLOAD_COM,
+    drive_torque_filter=DRIVE_TORQUE_FILTER,
 )
 """The realistic robot of the module table."""
 
@@ -183,9 +198,12 @@ def apply_robot_model(
         add_mujoco_payload(model, int(model.site_bodyid[tcp_site]), robot.payload_mass, com)
 
 
-def control_loop(scene: ArmBinding, controller: TorqueController, robot: RobotModel) -> ControlLoop:
+def control_loop(
+    scene: ArmBinding, controller: LimitedTorqueController, robot: RobotModel
+) -> ControlLoop:
     """A control loop of ``controller`` on the arm of ``scene`` with the robot's joint sensors
-    (encoder and torque-sensor noise, derived velocities) and latency."""
+    (encoder and torque-sensor noise, derived velocities), latency and drive torque loop (its
+    nominal damping the controller's model's)."""
     sensors = JointSensors(
         scene.model,
         scene.arm_qpos,
@@ -194,7 +212,15 @@ def control_loop(scene: ArmBinding, controller: TorqueController, robot: RobotMo
         velocity_filter=robot.velocity_filter if robot.velocity == "filtered_difference" else None,
         torque_noise=robot.torque_noise,
     )
-    return ControlLoop(scene, controller, sensors, robot.latency_cycles)
+    drive = None
+    if robot.drive_torque_filter is not None:
+        drive = drive_torque_loop(
+            scene.model,
+            scene.arm_actuators,
+            np.array(controller.model.damping),
+            robot.drive_torque_filter,
+        )
+    return ControlLoop(scene, controller, sensors, robot.latency_cycles, drive)
 
 
 def sensor_seed(robot: RobotModel, rng: np.random.Generator) -> int:

@@ -4,7 +4,9 @@
 (:class:`~hybrid_env.control.sensors.JointSensors`: exact by default, or with a real robot's
 encoder and torque-sensor noise), asks the controller for torques and writes them to the arm's
 motors (``data.ctrl``), at once or one cycle later (``latency_cycles=1``: the torque computed at
-cycle k acts from cycle k+1). :attr:`ControlLoop.sensed` is what the robot sensed at the last
+cycle k acts from cycle k+1), directly or through the drives' joint-torque loop
+(:class:`~hybrid_env.control.drive.DriveTorqueLoop`: the motor torque is the command plus the
+drive's friction estimate). :attr:`ControlLoop.sensed` is what the robot sensed at the last
 cycle. The env calls :meth:`ControlLoop.apply` before every ``mj_step``.
 """
 
@@ -16,6 +18,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from hybrid_env.control.drive import DriveTorqueLoop
 from hybrid_env.control.errors import ControllerModelError
 from hybrid_env.control.sensors import JointSensors, SensedState, address_index
 
@@ -67,6 +70,8 @@ class ControlLoop:
         controller: the torque controller (Cartesian, joint impedance, gravity compensation).
         sensors: the arm's joint sensors; ``None`` for exact ones (the simulator's values).
         latency_cycles: control cycles from computing a torque to applying it, 0 or 1.
+        drive: the drives' torque loop between the command and the motors; ``None`` writes the
+            command to the motors as it is.
 
     Raises:
         ControllerModelError: the controller's joint count differs from the arm's, the
@@ -79,6 +84,7 @@ class ControlLoop:
         controller: TorqueController,
         sensors: JointSensors | None = None,
         latency_cycles: int = 0,
+        drive: DriveTorqueLoop | None = None,
     ) -> None:
         n = len(scene.arm_qpos)
         if len(scene.arm_dof) != n or len(scene.arm_actuators) != n:
@@ -99,6 +105,7 @@ class ControlLoop:
         self.controller = controller
         self.sensors = sensors or JointSensors(scene.model, scene.arm_qpos, scene.arm_dof)
         self.latency_cycles = int(latency_cycles)
+        self.drive = drive
         self._addresses = (
             np.ascontiguousarray(scene.arm_qpos, dtype=np.int64),
             np.ascontiguousarray(scene.arm_dof, dtype=np.int64),
@@ -117,15 +124,17 @@ class ControlLoop:
         """For a kernel that reads the sensors and writes the torques itself: the arm joints'
         qpos and dof addresses and the motors' ids (int64), where the sensors read the
         simulator's own values (:attr:`JointSensors.simulator_readings`) and torques act at
-        once; else None."""
-        if self.latency_cycles or not self.sensors.simulator_readings:
+        once, unchanged by a drive torque loop; else None."""
+        if self.latency_cycles or self.drive is not None or not self.sensors.simulator_readings:
             return None
         return self._addresses
 
     def start(self, data: mujoco.MjData, seed: int = 0) -> None:
         """Take the sensors' first reading of the arm (at rest, e.g. after a reset) and restart
-        their noise from ``seed``."""
+        their noise from ``seed``; the drive's friction estimate starts at zero."""
         self.sensors.start(data, seed)
+        if self.drive is not None:
+            self.drive.start()
 
     def state(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """The arm's joint positions (rad) and velocities (rad/s) as the controller knows them,
@@ -156,18 +165,27 @@ class ControlLoop:
 
     def apply(self, data: mujoco.MjData) -> np.ndarray:
         """Read the sensors, compute the torques and write them to ``data.ctrl`` (with one cycle
-        of latency, the torques computed at the last cycle).
+        of latency, the torques computed at the last cycle; with a drive torque loop, plus its
+        friction estimate).
 
         Returns:
             The torques computed now (N·m).
         """
         sensed = self.sensors.read(data)
         if self.latency_cycles:
-            data.ctrl[self._ctrl] = self.controller.last_torque
+            self._command(data, self.controller.last_torque, sensed)
         tau = self.controller.compute(sensed.q, sensed.qd)
         if not self.latency_cycles:
-            data.ctrl[self._ctrl] = tau
+            self._command(data, tau, sensed)
         return tau
+
+    def _command(self, data: mujoco.MjData, tau: np.ndarray, sensed: SensedState) -> None:
+        """Write the controller's torque ``tau`` (N·m) to the motors, through the drive's torque
+        loop where there is one."""
+        if self.drive is None:
+            data.ctrl[self._ctrl] = tau
+        else:
+            data.ctrl[self._ctrl] = self.drive.motor_torque(tau, data.ctrl[self._ctrl], sensed)
 
     def step(self, data: mujoco.MjData, n_steps: int = 1) -> np.ndarray:
         """Run ``n_steps`` physics steps, applying the controller before each.
