@@ -9,6 +9,7 @@ joint (measured: at most 3.1 %). Switched off, the loop is today's realistic rob
 
 from __future__ import annotations
 
+import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
@@ -26,6 +27,7 @@ from hybrid_env.robot_model import (
     power_up,
     robot_model,
 )
+from hybrid_env.safety import SafetyController
 from hybrid_env.scene import Scene, build_scene
 
 ROBOTS = ("iiwa14", "iiwa7")
@@ -172,3 +174,41 @@ def test_bad_drive_parameters_are_refused(kwargs: dict[str, object], match: str)
     }
     with pytest.raises(GainError, match=match):
         DriveTorqueLoop(**{**arguments, **kwargs})  # type: ignore[arg-type]  (test values)
+
+
+def test_the_momentum_observer_sees_no_friction_through_the_drive_loop(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The safety controller's observer takes the commanded torque and the model's damping:
+    with the drive loop the link sees just that, so a free motion (2 s of Cartesian sway, the
+    encoder noise and the payload off to isolate the friction) leaves 99 % of its external
+    torques below 0.6 N·m (measured 0.30-0.45 N·m on joints 1-2); without, the friction shows
+    as 1.9-2.0 N·m of external torque there (measured 1.87, 2.04)."""
+    samples: list[np.ndarray] = []
+    observe = SafetyController.observe
+
+    def recording(self: SafetyController, data: mujoco.MjData) -> None:
+        observe(self, data)
+        assert self.estimate is not None
+        samples.append(self.estimate.tau_ext.copy())
+
+    monkeypatch.setattr(SafetyController, "observe", recording)
+    update = {"encoder_noise": 0.0, **NO_PAYLOAD}
+    peaks = []
+    for drive in (DRIVE_TORQUE_FILTER, None):
+        samples.clear()
+        model = REALISTIC.model_copy(update={**update, "drive_torque_filter": drive})
+        env = gym.make(
+            "hybrid_env/IiwaBlockAssembly-v0", robot_model=model, disable_env_checker=True
+        ).unwrapped
+        env.reset(seed=0)
+        action = np.zeros(env.action_space.shape)
+        for k in range(40):
+            action[:3] = 0.3 * np.sin(k / 10.0 + np.arange(3))
+            env.step(action)
+        env.close()
+        peaks.append(np.percentile(np.abs(np.array(samples[100:])), 99, axis=0))
+    with_loop, without = peaks
+    print(f"99 % |tau_ext| with the loop {np.round(with_loop, 2)}, without {np.round(without, 2)}")
+    assert np.all(with_loop < 0.6)
+    assert np.all(without[:2] > 3.0 * with_loop[:2])
