@@ -74,8 +74,9 @@ PAYLOAD_MASS = 0.2
 PAYLOAD_COM = (0.0, 0.0, -0.06)
 """Centre of that payload (m) in the TCP frame: 6 cm behind the TCP on its axis."""
 DRIVE_TORQUE_FILTER = 0.005
-"""Time constant (s) of the realistic robot's drive friction estimate (5 cycles: 0.03 N·m of
-the 0.1 N·m sensor noise reaches the motors; see :mod:`hybrid_env.control.drive`)."""
+"""Time constant (s) of the realistic robot's drive friction estimate (5 cycles: while a joint
+slides, 0.03 N·m of the 0.1 N·m sensor noise reaches its motor; see
+:mod:`hybrid_env.control.drive`)."""
 
 NonNegative = Annotated[float, Field(ge=0.0)]
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]

@@ -39,10 +39,15 @@ realistic robot) of a measured signal; the one-cycle delay is the sensor's.
   The static error a spring K leaves against Coulomb friction, up to :math:`F_c/K` without the
   loop, thus shrinks to what the sensor noise leaves: the noise (std σ) random-walks the
   estimate by :math:`ασ\\sqrt N` over N cycles while the error drifts it by :math:`αNKe`, which
-  balance within the friction band :math:`2F_c` at :math:`Ke \\approx ασ^2/(2F_c)` — about
-  1e-3 N·m at σ = 0.1 N·m, far below :math:`F_c`.
+  balance within the friction band :math:`2F_c` at :math:`Ke \\approx ασ^2/(2F_c)`: 5e-4 to
+  5e-3 N·m for σ = 0.1 N·m and F_c = 1.6 to 0.2 N·m. Measured (joint impedance, 40 N·m/rad,
+  :mod:`tests.hybrid_env.control.test_drive`): at most 3.1 % of :math:`F_c/K`, more than this
+  estimate (the friction is MuJoCo's soft constraint, and the joints are coupled), against
+  3-96 % without the loop.
 - Noise: sliding, the estimate carries :math:`σ\\sqrt{α/(2-α)}` of the sensor noise (0.03 N·m
-  at T = 5 ms) into the motor torque.
+  at T = 5 ms) into the motor torque; sticking, it wanders inside the friction band (0.09 to
+  0.25 N·m std at rest), which the friction absorbs: the torque on the link varies by the
+  sensor's own noise only.
 
 The drive reads the motor torque it applied from ``data.ctrl`` before the new command replaces
 it (what acted over the last step, also when the safety controller's braking wrote it),

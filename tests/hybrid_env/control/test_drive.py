@@ -3,7 +3,7 @@
 A joint impedance of K = 40 N·m/rad holds each joint against Coulomb friction F_c only to
 within F_c / K without the loop. With it the estimate integrates the spring torque K e while
 the joint sticks (the module's derivation), so the static error falls to what the sensor noise
-leaves (K e ≈ α σ² / (2 F_c), about 1e-3 N·m): the test asks for 10 % of F_c / K on every
+leaves (K e ≈ α σ² / (2 F_c), 5e-4 to 5e-3 N·m): the test asks for 10 % of F_c / K on every
 joint (measured: at most 3.1 %). Switched off, the loop is today's realistic robot to the bit.
 """
 
