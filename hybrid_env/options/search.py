@@ -2,30 +2,30 @@
 
 Started where a held block sits on a wall of its slot (a contact felt above the slot floor, see
 :mod:`hybrid_env.options.contact`). The lateral (world x, y) stiffness drops to
-``search_stiffness``; the reference presses down with ``press_force`` (it follows the measured
-TCP at the lead ``press_force / K_z``, never lower than ``press_depth`` below the place's goal);
-and its horizontal position runs along the Archimedean spiral :math:`r = p\\,θ / 2π` (pitch
-``p = search_pitch``) around the TCP's position at the contact, at ``search_speed`` along the
-path, out to ``search_radius``; an integral term (time constant :data:`TRACKING_TIME`, at most
-:data:`MAX_TRACKING_OFFSET`) moves the reference ahead so that the measured TCP follows the
-spiral against the friction of the block on the wall top. Once the measured TCP has fallen
-``drop_height`` below its slow height (a low-pass of time constant :data:`SLOW_TIME`, which a
-block creeping up between the pads under the press follows; a block that drops falls fast) and
-is no higher than ``seated_height`` above the place's goal (the table's height is known, so the
-goal's is), the block went in; a spiral that reaches its radius with the TCP that low and
-``drop_height`` below the first contact let the block slide in too slowly for a fall, and it is
-seated from there too. Once the TCP lags the spiral sideways by more than
+``search_stiffness``; the reference presses down with ``press_force`` (it follows the measured TCP
+at the lead ``press_force / K_z``, never lower than ``press_depth`` below the place's goal, never
+descending faster than :data:`DESCENT_SPEED`); and its horizontal position runs along the
+Archimedean spiral :math:`r = p\\,θ / 2π` (pitch ``p = search_pitch``) around the TCP's position at
+the contact, at ``search_speed`` along the path, out to ``search_radius``; an integral term (time
+constant :data:`TRACKING_TIME`, at most :data:`MAX_TRACKING_OFFSET`) moves the reference ahead so
+that the measured TCP follows the spiral against the friction of the block on the wall top. Once
+the measured TCP has fallen ``drop_height`` below its slow height (a low-pass of time constant
+:data:`SLOW_TIME`, which a block creeping up between the pads under the press follows; a block that
+drops falls fast) and is no higher than ``seated_height`` above the place's goal (the table's
+height is known, so the goal's is), the block went in; a spiral that reaches its radius with the
+TCP that low and ``drop_height`` below the first contact let the block slide in too slowly for a
+fall, and it is seated from there too. Once the TCP lags the spiral sideways by more than
 ``blocked_offset`` with the integral term at its limit (a block sliding on a wall top needs far
 less), an edge holds the block: where the block is entering the slot (fallen
-:data:`ENTERING_DEPTH`) or low enough to be in it, the spiral starts again around where the TCP
-is, at most :data:`BLOCKED_RESTARTS` times, after which a block that fell on its way in and is
-``drop_height`` below the first contact is held by the slot's walls; otherwise a corner caught
-on an edge above the slot (a gap between the fixed cells, the slot's rim): the reference stops
-pushing sideways and lifts the block to :data:`HOP_HEIGHT` over the first contact for
-:data:`HOP_TIME` while the spiral's point goes on. Once the block is in, the spiral stops, the
-reference holds the TCP's horizontal position and presses with ``seat_force`` until the TCP has
-been at rest (vertical speed below :data:`REST_SPEED`) for ``settle_time``; then the block is
-down. The stiffness is restored when the search ends, whichever way.
+:data:`ENTERING_DEPTH`) or low enough to be in it, the spiral starts again around where the TCP is,
+at most :data:`BLOCKED_RESTARTS` times, after which a block that fell on its way in and is
+``drop_height`` below the first contact is held by the slot's walls; otherwise a corner caught on
+an edge above the slot (a gap between the fixed cells, the slot's rim): the reference stops pushing
+sideways and lifts the block to :data:`HOP_HEIGHT` over the first contact for :data:`HOP_TIME`
+while the spiral's point goes on. Once the block is in, the spiral stops, the reference holds the
+TCP's horizontal position and presses with ``seat_force`` until the TCP has been at rest (vertical
+speed below :data:`REST_SPEED`) for ``settle_time``; then the block is down. The stiffness is
+restored when the search ends, whichever way.
 
 Frames and units: world frame; metres, seconds, newtons; quaternions (w, x, y, z).
 """
@@ -71,6 +71,11 @@ HOP_TIME = 0.15
 """How long (s) such a lift lasts before the search presses down again."""
 REST_SPEED = 0.002
 """Vertical TCP speed (m/s) below which the pressed block is at rest."""
+DESCENT_SPEED = 0.01
+"""Fastest downward speed (m/s) of the reference: a block that drops into its slot takes the
+hand down with it no faster, so it lands on the slot floor without an impact that the stiff
+pads would pass to the arm (a free drop jolted joint 2 by 19-23 N·m, over the collision
+detection's 15 N·m)."""
 DOWN_TIMEOUT = 2.0
 """Longest time (s) after the drop for the pressed block to come to rest."""
 
@@ -113,6 +118,7 @@ class SpiralSearch:
         self._held: np.ndarray | None = None
         self._integral = np.zeros(2)
         self._previous_z = self.contact_height
+        self._z = self.contact_height
         self._rest = 0.0
         self._down = 0.0
         self.radius = 0.0
@@ -167,10 +173,11 @@ class SpiralSearch:
             else:
                 xy = command = self._held
             lead = press if self._held is None else seat
-            z = max(float(position[2]) - lead, self.floor)
+            z = max(float(position[2]) - lead, self.floor, self._z - DESCENT_SPEED * dt)
             if self._hop > 0.0:
                 self._hop -= dt
                 z = float(self._lift[2])
+            self._z = z
             robot.set_reference(np.array([command[0], command[1], z]), self.quaternion)
             robot.physics_step()
             height = float(robot.data.site_xpos[robot.scene.tcp_site][2])
