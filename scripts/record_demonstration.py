@@ -39,6 +39,9 @@ The committed demonstrations are reproduced by::
         python -m scripts.record_demonstration --robot $robot --kind $kind --seed 0
     done; done
 
+(up to the gripper's first close within 0.2 mm; after it within about 2 mm, as the committed
+files were recorded before the gripper's stiffer pads and damped finger.)
+
 Exit status: 0 on success, 1 when the recording failed or a file's contents were rejected, 2
 for a usage error or a rejected argument (a seed or rate out of range, a missing configuration
 file, a demonstration file that cannot be written: all checked before anything runs).
