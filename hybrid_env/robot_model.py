@@ -29,6 +29,11 @@ magnitude comes from:
   (:class:`hybrid_env.control.drive.DriveTorqueLoop`), so that the link feels what the
   controller's model expects. It uses only the drive's own readings and the model's nominal
   damping, never the friction parameters above.
+- The contact sense's filter, 20 ms: the momentum observer passes the velocity noise on at its
+  gain (:math:`K_O M(q)\\dot q`, 2.9 N std of TCP force at rest), against the fine skills' 3 N
+  contact threshold; the skills read the estimate through a first-order filter of 20 ms
+  (:attr:`hybrid_env.safety.observer.MomentumObserver.filtered_wrench`), the collision monitors
+  read it unfiltered.
 
 The values are this project's choices of those orders, not an identified robot.
 Friction is MuJoCo's: Coulomb as the joint's ``frictionloss`` (a soft constraint that also
@@ -77,6 +82,9 @@ DRIVE_TORQUE_FILTER = 0.005
 """Time constant (s) of the realistic robot's drive friction estimate (5 cycles: while a joint
 slides, 0.03 N·m of the 0.1 N·m sensor noise reaches its motor; see
 :mod:`hybrid_env.control.drive`)."""
+ESTIMATE_FILTER = 0.02
+"""Time constant (s) of the filter on the realistic robot's external-wrench estimate as its fine
+skills feel contacts with it (:class:`hybrid_env.safety.controller.SafetyController`)."""
 
 NonNegative = Annotated[float, Field(ge=0.0)]
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
@@ -105,6 +113,9 @@ class RobotModel(StrictModel, frozen=True):
         drive_torque_filter: the time constant (s, > 0) of the drives' friction estimate from
             their torque sensors (:class:`hybrid_env.control.drive.DriveTorqueLoop`), or
             ``None`` for drives that apply the command open loop.
+        estimate_filter: the time constant (s, > 0) of the first-order filter on the safety
+            controller's external-wrench estimate as the fine skills read it, or ``None``
+            (unfiltered; the collision monitors always read it unfiltered).
     """
 
     name: str = "ideal"
@@ -118,6 +129,7 @@ class RobotModel(StrictModel, frozen=True):
     payload_mass: NonNegative = 0.0
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
     drive_torque_filter: Positive | None = None
+    estimate_filter: Positive | None = None
 
     @property
     def exact_sensing(self) -> bool:
@@ -142,6 +154,7 @@ REALISTIC = RobotModel(
     payload_mass=PAYLOAD_MASS,
     payload_com=PAYLOAD_COM,
     drive_torque_filter=DRIVE_TORQUE_FILTER,
+    estimate_filter=ESTIMATE_FILTER,
 )
 """The realistic robot of the module table."""
 

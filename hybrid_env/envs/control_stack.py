@@ -82,5 +82,7 @@ def control_stack(
         guard,
         controller,
         loop,
-        SafetyController(scene, loop, safety_config(safety), implementation),
+        SafetyController(
+            scene, loop, safety_config(safety), implementation, robot_model.estimate_filter
+        ),
     )

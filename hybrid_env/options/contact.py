@@ -172,13 +172,13 @@ class ContactSense:
         """Take the present estimate as the baseline (no contact now)."""
         self._felt_for = 0.0
         if self._observer is not None:
-            self._baseline = np.array(self._observer.wrench)  # type: ignore[attr-defined]
+            self._baseline = np.array(self._observer.filtered_wrench)  # type: ignore[attr-defined]
 
     def change(self) -> np.ndarray:
         """The external wrench (6: N, N·m; world) minus the baseline."""
         if self._observer is None:
             return np.zeros(6)
-        return np.array(self._observer.wrench) - self._baseline  # type: ignore[attr-defined]
+        return np.array(self._observer.filtered_wrench) - self._baseline  # type: ignore[attr-defined]
 
     def update(self, elapsed: float) -> bool:
         """Account ``elapsed`` seconds at the present estimate; whether a contact is felt (the

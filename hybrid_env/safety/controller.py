@@ -53,6 +53,10 @@ class SafetyController:
         config: the safety configuration; ``None`` switches the safety controller off (it then
             passes every torque on and estimates nothing).
         implementation: ``"compiled"`` (one numba kernel per step) or ``"numpy"``.
+        estimate_filter: the time constant (s) of the first-order filter on the estimate that
+            the fine skills feel contacts with (:attr:`MomentumObserver.filtered_wrench`), for
+            a robot whose velocity readings are noisy; None: unfiltered. The monitors always
+            read the unfiltered estimate.
 
     Raises:
         OptionError: another ``implementation``.
@@ -69,6 +73,7 @@ class SafetyController:
         loop: ControlLoop,
         config: SafetyFile | None,
         implementation: str = "compiled",
+        estimate_filter: float | None = None,
     ) -> None:
         robot = scene.robot
         dt = scene.model.opt.timestep
@@ -78,7 +83,13 @@ class SafetyController:
         self._watch: _Watch | None = None
         if config is not None:
             self._watch = _Watch(
-                MomentumObserver(robot.model, robot.tcp_frame, config.collision.observer_gain, dt),
+                MomentumObserver(
+                    robot.model,
+                    robot.tcp_frame,
+                    config.collision.observer_gain,
+                    dt,
+                    estimate_filter,
+                ),
                 Monitors(config, robot.limits, dt),
                 Braking(robot.model, config.stops, dt),
             )
@@ -104,7 +115,8 @@ class SafetyController:
     @property
     def estimate(self) -> MomentumObserver | None:
         """The external-torque estimate: ``estimate.tau_ext`` (N·m, per joint) and
-        ``estimate.wrench`` (N, N·m at the TCP, world axes); ``None`` when switched off."""
+        ``estimate.wrench`` (N, N·m at the TCP, world axes), filtered for the fine skills in
+        ``estimate.filtered_wrench``; ``None`` when switched off."""
         return None if self._watch is None else self._watch.observer
 
     @property
@@ -141,13 +153,15 @@ class SafetyController:
         the arguments of :func:`~hybrid_env.safety.kernel.safety_cycle` from ``links`` to
         ``scalars``; None when switched off). None where a kernel cannot do all of a cycle:
         the ``"numpy"`` implementation, a stopped robot (the braking), a TCP force threshold
-        (a least-squares solve). Hand the result to :meth:`take_kernel_result`."""
+        (a least-squares solve), a filtered estimate (``estimate_filter``). Hand the result to
+        :meth:`take_kernel_result`."""
         if self._watch is None:
             return False, None
         if (
             self._implementation != "compiled"
             or self._stop
             or self._watch.monitors.tcp_force is not None
+            or self._watch.observer.filtered
         ):
             return None
         return True, (*self._kernel_arrays, self._kernel_scalars)
@@ -211,6 +225,7 @@ class SafetyController:
                 self._kernel_scalars,
                 not self._stop,
             )
+            watch.observer.filter()
             if self._stop:
                 return
             stop = watch.monitors.stop_from_kernel(
@@ -219,6 +234,7 @@ class SafetyController:
         else:
             q, qd = self._loop.state(data)
             watch.observer.update(q, qd, self._applied)
+            watch.observer.filter()
             if self._stop:
                 return
             stop = watch.monitors.check(q, qd, self._commanded, watch.observer, float(data.time))

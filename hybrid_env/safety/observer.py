@@ -14,12 +14,20 @@ which follows the external torque as a first-order lag, :math:`\\dot r = K_O(τ_
 (time constant :math:`1/K_O`). The TCP wrench is the least-squares solution of
 :math:`J^T(q) F = r` (:math:`F = (J^T)^+ r`), with :math:`J` the TCP Jacobian in the world
 frame: force (N) and moment (N·m) at the TCP, world axes.
+
+The estimate passes the velocity readings' noise straight on (:math:`K_O M(q)\\dot q`): on a
+robot that derives its velocities from noisy encoders it is several newtons at the TCP. The
+collision monitors read it as it is (their reaction time is the point); what the fine skills
+feel contacts with (:attr:`MomentumObserver.filtered_wrench`) may go through a first-order
+filter of its own (``filter_time``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+
+from hybrid_env.control.filters import filter_factor
 
 
 class MomentumObserver:
@@ -30,12 +38,26 @@ class MomentumObserver:
         tcp_frame: its TCP frame id.
         gain: :math:`K_O` (1/s), the same on every joint.
         dt: the control period (s).
+        filter_time: the time constant (s) of the first-order filter of
+            :attr:`filtered_tau_ext`; None: no filter (it is :attr:`tau_ext`).
 
     Attributes:
-        tau_ext: the external joint torque estimate (N·m), updated by :meth:`update`.
+        tau_ext: the external joint torque estimate (N·m), updated by :meth:`update` (or the
+            safety kernel, then :meth:`filter`).
+        filtered_tau_ext: ``tau_ext`` through the filter (N·m), updated by :meth:`filter`.
+
+    Raises:
+        GainError: a negative or non-finite ``filter_time``.
     """
 
-    def __init__(self, model: pin.Model, tcp_frame: int, gain: float, dt: float) -> None:
+    def __init__(
+        self,
+        model: pin.Model,
+        tcp_frame: int,
+        gain: float,
+        dt: float,
+        filter_time: float | None = None,
+    ) -> None:
         self._model = model
         self._data = model.createData()
         self._frame = tcp_frame
@@ -43,6 +65,8 @@ class MomentumObserver:
         self._gain = float(gain)
         self._dt = float(dt)
         self.tau_ext = np.zeros(model.nv)
+        self._filter = None if filter_time is None else filter_factor(filter_time, dt)
+        self.filtered_tau_ext = self.tau_ext if self._filter is None else np.zeros(model.nv)
         self._momentum0 = np.zeros(model.nv)
         self._integral = np.zeros(model.nv)
         self._rate = np.zeros(model.nv)
@@ -55,6 +79,24 @@ class MomentumObserver:
         """The external wrench at the TCP (6: force N, moment N·m; world axes) that explains
         :attr:`tau_ext` best (least squares, :math:`(J^T)^+ τ_{ext}`)."""
         return np.linalg.lstsq(self._jacobian.T, self.tau_ext, rcond=None)[0]
+
+    @property
+    def filtered_wrench(self) -> np.ndarray:
+        """The TCP wrench (6: N, N·m; world axes) that explains :attr:`filtered_tau_ext` best:
+        what the fine skills feel contacts with (:attr:`wrench` without a filter)."""
+        return np.linalg.lstsq(self._jacobian.T, self.filtered_tau_ext, rcond=None)[0]
+
+    @property
+    def filtered(self) -> bool:
+        """Whether :attr:`filtered_tau_ext` goes through a filter (:meth:`filter` must then run
+        after every update)."""
+        return self._filter is not None
+
+    def filter(self) -> None:
+        """Advance :attr:`filtered_tau_ext` by one control cycle toward :attr:`tau_ext` (nothing
+        without a filter)."""
+        if self._filter is not None:
+            self.filtered_tau_ext += self._filter * (self.tau_ext - self.filtered_tau_ext)
 
     @property
     def jacobian(self) -> np.ndarray:
@@ -85,6 +127,7 @@ class MomentumObserver:
     def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Start at the state ``q`` (rad), ``qd`` (rad/s) with a zero estimate."""
         self.tau_ext[:] = 0.0
+        self.filtered_tau_ext[:] = 0.0
         self._integral[:] = 0.0
         self._terms(q, qd)
         self._momentum0[:] = self._mass @ qd
