@@ -188,6 +188,18 @@ QuaternionTuple = tuple[float, float, float, float]
 VectorTuple = tuple[float, float, float]
 
 
+def quaternion_tuple(q: ArrayLike) -> QuaternionTuple:
+    """One quaternion (4,) as Python floats, for the ``*_tuple`` functions."""
+    w, x, y, z = np.asarray(q, dtype=float).tolist()
+    return w, x, y, z
+
+
+def vector_tuple(v: ArrayLike) -> VectorTuple:
+    """One vector (3,) as Python floats, for the ``*_tuple`` functions."""
+    x, y, z = np.asarray(v, dtype=float).tolist()
+    return x, y, z
+
+
 def multiply_tuple(a: QuaternionTuple, b: QuaternionTuple) -> QuaternionTuple:
     """:func:`multiply` of one pair of quaternions on Python floats (per-step loops)."""
     aw, ax, ay, az = a
@@ -203,6 +215,21 @@ def multiply_tuple(a: QuaternionTuple, b: QuaternionTuple) -> QuaternionTuple:
 def conjugate_tuple(q: QuaternionTuple) -> QuaternionTuple:
     """:func:`conjugate` of one quaternion on Python floats."""
     return q[0], -q[1], -q[2], -q[3]
+
+
+def rotate_tuple(q: QuaternionTuple, v: VectorTuple) -> VectorTuple:
+    """:func:`rotate` of one vector by one unit quaternion on Python floats (the same
+    operations in the same order: the same result to the bit)."""
+    w, ux, uy, uz = q
+    vx, vy, vz = v
+    tx = 2.0 * (uy * vz - uz * vy)
+    ty = 2.0 * (uz * vx - ux * vz)
+    tz = 2.0 * (ux * vy - uy * vx)
+    return (
+        vx + w * tx + (uy * tz - uz * ty),
+        vy + w * ty + (uz * tx - ux * tz),
+        vz + w * tz + (ux * ty - uy * tx),
+    )
 
 
 def exp_tuple(u: VectorTuple) -> QuaternionTuple:

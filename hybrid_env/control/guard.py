@@ -250,7 +250,7 @@ class ReferenceGuard:
             time: the simulated time (s), for :attr:`limited_for`.
         """
         found: list[Limitation] = []
-        inside = np.clip(position, self._low, self._high)
+        inside = np.minimum(np.maximum(position, self._low), self._high)
         outside = np.abs(inside - position)
         if outside.max() > INSIDE:
             axis = int(np.argmax(outside))
@@ -260,9 +260,11 @@ class ReferenceGuard:
         lead = inside - tcp_position
         scale = self._scale(lead, stiffness[:3], self.limits.max_lead, self._force, found, False)
         self._lead = lead * scale
-        rotation = spatial.rotation_vector(
-            spatial.multiply(quaternion, spatial.conjugate(tcp_quaternion))
+        relative = spatial.multiply_tuple(
+            spatial.quaternion_tuple(quaternion),
+            spatial.conjugate_tuple(spatial.quaternion_tuple(tcp_quaternion)),
         )
+        rotation = spatial.rotation_vector(relative)
         turn = self._scale(
             rotation, stiffness[3:], self.limits.max_rotation_lead, self._torque, found, True
         )
@@ -291,11 +293,11 @@ class ReferenceGuard:
     ) -> float:
         """The factor ``s ≤ 1`` that brings ``lead`` within its norm and wrench limits; the
         binding limit, if any, is added to ``found``."""
-        norm = float(np.linalg.norm(lead))
+        norm = math.sqrt(lead.dot(lead))
         by_norm = max_norm / norm if norm > max_norm else math.inf
         wrench = np.abs(stiffness * lead)
-        with np.errstate(divide="ignore"):
-            ratio = np.where(wrench > 0.0, max_wrench / wrench, math.inf)
+        ratio = np.full(len(wrench), math.inf)
+        np.divide(max_wrench, wrench, out=ratio, where=wrench > 0.0)
         axis = int(np.argmin(ratio))
         scale = min(1.0, by_norm, float(ratio[axis]))
         if scale >= 1.0:

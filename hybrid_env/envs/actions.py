@@ -10,6 +10,8 @@ Frames and units: world frame; metres, radians; quaternions (w, x, y, z).
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 from gymnasium import spaces
@@ -60,11 +62,11 @@ def checked_action(action: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     action = np.asarray(action, dtype=float)
     if action.shape != shape:
         raise ValueError(f"action must have shape {shape}, got {action.shape}")
-    if not np.all(np.isfinite(action)):
+    if not np.isfinite(action).all():
         raise ValueError(
             f"action contains NaN or infinite values: {action}; actions must be finite"
         )
-    return np.clip(action, -1.0, 1.0)
+    return np.minimum(np.maximum(action, -1.0), 1.0)
 
 
 def stepped_reference(
@@ -78,22 +80,25 @@ def stepped_reference(
     :class:`~hybrid_env.control.guard.ReferenceGuard` then keeps it at most
     :data:`~hybrid_env.control.guard.MAX_REFERENCE_LEAD` ahead of the TCP.
     """
-    target = np.clip(
-        ref_pos + MAX_POSITION_STEP * action[:3], ACTION_WORKSPACE_LOW, ACTION_WORKSPACE_HIGH
+    target = np.minimum(
+        np.maximum(ref_pos + MAX_POSITION_STEP * action[:3], ACTION_WORKSPACE_LOW),
+        ACTION_WORKSPACE_HIGH,
     )
     rotation = MAX_ROTATION_STEP * action[3:6]
-    angle = float(np.linalg.norm(rotation))
+    angle = math.sqrt(rotation.dot(rotation))
     if angle > MIN_ROTATION:
         delta = np.empty(4)
         mujoco.mju_axisAngle2Quat(delta, rotation / angle, angle)
-        ref_quat = quat.multiply(delta, ref_quat)
-        ref_quat /= np.linalg.norm(ref_quat)
+        ref_quat = np.array(
+            quat.multiply_tuple(quat.quaternion_tuple(delta), quat.quaternion_tuple(ref_quat))
+        )
+        ref_quat /= math.sqrt(ref_quat.dot(ref_quat))
     return target, ref_quat
 
 
 def gripper_command(action: np.ndarray) -> float:
     """The gripper actuator's control from ``action[6]``: 0 (band closes it) to 1 (open)."""
-    return float(np.clip(action[6], 0.0, 1.0))
+    return min(max(float(action[6]), 0.0), 1.0)
 
 
 def commanded_impedance(action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -165,9 +165,9 @@ class Observer:
         slot_pos, slot_quat = scene.target_pose(k)
         seen_block = self.perceive("block", k)
         seen_slot = self.perceive("slot", k)
-        inverse = quat.conjugate(tcp_quat)
-        block_in_tcp = quat.rotate(inverse, seen_block.position - tcp_pos)
-        quat_in_tcp = quat.multiply(inverse, seen_block.quat)
+        inverse = quat.conjugate_tuple(quat.quaternion_tuple(tcp_quat))
+        block_in_tcp = quat.rotate_tuple(inverse, quat.vector_tuple(seen_block.position - tcp_pos))
+        quat_in_tcp = quat.multiply_tuple(inverse, quat.quaternion_tuple(seen_block.quat))
         observation = np.concatenate(
             [
                 data.qpos[scene.arm_qpos],

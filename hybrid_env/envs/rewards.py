@@ -9,6 +9,7 @@ transition, carried in ``info`` (``block_at_rest``, ``released``), so that
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -30,11 +31,29 @@ def pose_errors(achieved: np.ndarray, desired: np.ndarray) -> tuple[np.ndarray, 
     """Position error (m) and orientation error (rad) between goal arrays of shape (..., 7)."""
     achieved = np.asarray(achieved, dtype=float)
     desired = np.asarray(desired, dtype=float)
+    if achieved.ndim == 1 and desired.ndim == 1:
+        return _pose_errors_one(achieved, desired)
     position = np.linalg.norm(achieved[..., :3] - desired[..., :3], axis=-1)
     dot = np.abs(np.sum(achieved[..., 3:7] * desired[..., 3:7], axis=-1))
     norms = np.linalg.norm(achieved[..., 3:7], axis=-1) * np.linalg.norm(desired[..., 3:7], axis=-1)
     orientation = 2.0 * np.arccos(np.clip(dot / norms, 0.0, 1.0))
     return position, orientation
+
+
+def _pose_errors_one(achieved: np.ndarray, desired: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pose_errors` of one pair of goals (7,) on Python floats, for the env's every step:
+    the same operations in the same order as numpy's reductions over so few elements, so the
+    same numbers to the bit."""
+    a = achieved.tolist()
+    d = desired.tolist()
+    ex, ey, ez = a[0] - d[0], a[1] - d[1], a[2] - d[2]
+    position = math.sqrt(ex * ex + ey * ey + ez * ez)
+    dot = abs(a[3] * d[3] + a[4] * d[4] + a[5] * d[5] + a[6] * d[6])
+    norms = math.sqrt(a[3] * a[3] + a[4] * a[4] + a[5] * a[5] + a[6] * a[6]) * math.sqrt(
+        d[3] * d[3] + d[4] * d[4] + d[5] * d[5] + d[6] * d[6]
+    )
+    orientation = 2.0 * np.arccos(min(max(dot / norms, 0.0), 1.0))
+    return np.float64(position), np.float64(orientation)
 
 
 def _info_flag(

@@ -32,11 +32,6 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 
 
-def _as_tuple(q: FloatArray) -> quat.QuaternionTuple:
-    w, x, y, z = q.tolist()
-    return w, x, y, z
-
-
 @dataclass(frozen=True)
 class CartesianDMPState:
     """State of an online Cartesian DMP run (see :meth:`CartesianDMP.step`).
@@ -171,21 +166,23 @@ def step(
         The next state: reference pose and velocities at ``state.time + dt``.
     """
     dt = check_positive("dt", dt, "s")
-    reference = _as_tuple(state.quaternion)
-    goal = _as_tuple(state.goal_quaternion)
+    reference = quat.quaternion_tuple(state.quaternion)
+    goal = quat.quaternion_tuple(state.goal_quaternion)
     slowdown = 1.0
     if actual_position is not None and state.position_error_gain > 0.0:
         lag = np.linalg.norm(check_position("actual_position", actual_position) - state.position)
         slowdown += state.position_error_gain * float(lag)
     if actual_quaternion is not None and state.orientation_error_gain > 0.0:
-        actual = _as_tuple(check_quaternion("actual_quaternion", actual_quaternion))
+        actual = quat.quaternion_tuple(check_quaternion("actual_quaternion", actual_quaternion))
         lag_rotation = quat.rotation_vector_tuple(
             quat.multiply_tuple(actual, quat.conjugate_tuple(reference))
         )
         slowdown += state.orientation_error_gain * math.hypot(*lag_rotation)
     tau = state.tau * slowdown
     start_rotation = quat.rotation_vector_tuple(
-        quat.multiply_tuple(goal, quat.conjugate_tuple(_as_tuple(state.start_quaternion)))
+        quat.multiply_tuple(
+            goal, quat.conjugate_tuple(quat.quaternion_tuple(state.start_quaternion))
+        )
     )
     rotation = quat.rotation_vector_tuple(
         quat.multiply_tuple(goal, quat.conjugate_tuple(reference))

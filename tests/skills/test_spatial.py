@@ -71,3 +71,23 @@ def test_minimum_jerk_profile_and_rate() -> None:
     np.testing.assert_allclose(np.gradient(profile, s), spatial.minimum_jerk_rate(s), atol=1e-5)
     assert spatial.minimum_jerk_rate(0.5) == pytest.approx(1.875)
     assert spatial.minimum_jerk(-0.5) == 0.0 and spatial.minimum_jerk(1.5) == 1.0
+
+
+def test_float_tuple_functions_give_the_array_functions_numbers() -> None:
+    """The per-step tuple variants: the product, conjugate and rotation to the bit (the same
+    operations in the same order), the logarithm and exponential maps to rounding."""
+    rng = np.random.default_rng(11)
+    for _ in range(2000):
+        a, b = (q / np.linalg.norm(q) for q in rng.normal(size=(2, 4)))
+        v = rng.normal(size=3) * 10.0 ** rng.uniform(-4, 1)
+        qa, qb = spatial.quaternion_tuple(a), spatial.quaternion_tuple(b)
+        np.testing.assert_array_equal(spatial.multiply_tuple(qa, qb), spatial.multiply(a, b))
+        np.testing.assert_array_equal(spatial.conjugate_tuple(qa), spatial.conjugate(a))
+        rotated = spatial.rotate_tuple(qa, spatial.vector_tuple(v))
+        np.testing.assert_array_equal(rotated, spatial.rotate(a, v))
+        np.testing.assert_allclose(
+            spatial.rotation_vector_tuple(qa), spatial.rotation_vector(a), rtol=0, atol=1e-14
+        )
+        np.testing.assert_allclose(
+            spatial.exp_tuple(spatial.vector_tuple(v)), spatial.exp(v), rtol=0, atol=1e-14
+        )

@@ -113,6 +113,19 @@ def test_a_held_or_moving_block_at_its_target_is_not_a_success(facts: dict[str, 
     assert compute_reward(TARGET, TARGET, AT_REST, "sparse") == 0.0
 
 
+def test_one_goal_pair_gives_the_batched_errors_to_the_bit() -> None:
+    """The env's per-step path (one pair of goals, on floats) and the vectorised one (HER
+    relabelling) compute the same numbers."""
+    rng = np.random.default_rng(4)
+    achieved, desired = rng.normal(size=(2, 500, 7))
+    for goals in (achieved, desired):
+        goals[:, 3:] /= np.linalg.norm(goals[:, 3:], axis=1, keepdims=True)
+    batched = pose_errors(achieved, desired)
+    for i in range(len(achieved)):
+        one = pose_errors(achieved[i], desired[i])
+        assert one[0] == batched[0][i] and one[1] == batched[1][i]
+
+
 def test_batched_success_takes_the_facts_of_each_transition() -> None:
     """The HER relabelling path: (n, 7) goals with one info dict per transition."""
     achieved = np.stack([TARGET] * 4)
