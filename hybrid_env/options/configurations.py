@@ -6,7 +6,14 @@ another block, or a feeder or an assembly site turned from that layout, ``reach(
 them>)`` goes to the configuration with joint 7 turned by the difference of the two blocks'
 grasp yaws plus the turn of the configuration's target (the feeder for a configuration above
 it, the site for one above the site: whichever the TCP is nearer), so the hand arrives above the
-block turned to its grasp (within joint 7's limits, else the reach fails with the reason).
+block turned to its grasp. Joint 7 turns ±175°, so some turns end near a limit, where the fine
+skills that start there (they turn the wrist by up to about 0.15 rad) run the arm into the
+safety controller's axis range monitoring. A turn is therefore taken first where joint 7 stays
+:data:`JOINT7_MARGIN` inside its limits: directly, or with the wrist flipped — the iiwa's last
+three axes meet in one point, so ``(q5 ± π, −q6, q7 ± π)`` holds the flange in the same pose —
+where joint 5 stays within its limits less :data:`JOINT5_MARGIN`; only where neither fits, the
+direct turn nearest the middle of joint 7's range within its limits; else the reach fails with
+the reason.
 
 Units: radians.
 """
@@ -31,6 +38,11 @@ configuration that holds the tool axis vertical."""
 TOOL_AXIS_OFFSET = 1e-3
 """Largest linear TCP rate (m/rad) per unit rate of joint 7 of a configuration that holds the
 TCP on joint 7's axis."""
+JOINT7_MARGIN = 0.25
+"""Distance (rad) from joint 7's limits within which a turned configuration is taken only when
+no other fits: the place turned the wrist by 0.13 rad past its reach's goal on patch seed 15."""
+JOINT5_MARGIN = 0.05
+"""Distance (rad) from joint 5's limits that a configuration with the wrist flipped keeps."""
 
 
 def configuration_target(
@@ -53,10 +65,13 @@ def _turned(
     name: str,
     turn: float,
     block: int,
+    margin: float,
 ) -> tuple[np.ndarray | None, str]:
     """Stored configuration ``name`` turned about the tool axis by ``turn`` (rad, wrapped to
-    (-π, π]), choosing among the turns that differ by whole revolutions the smallest one within
-    joint 7's limits; or None and why not."""
+    (-π, π]) with joint 7 at least ``margin`` (rad) inside its limits: directly (the smallest of
+    the turns that differ by whole revolutions), else with the wrist flipped (module
+    documentation); with ``margin`` 0 the direct turn nearest the middle of joint 7's range.
+    None and why not where none fits."""
     q = library.store.get(name)
     if abs(turn) < NO_TURN:
         return q, ""
@@ -67,16 +82,28 @@ def _turned(
     yaw_rate = float(jacobian[5, 6])
     if abs(yaw_rate) < TOOL_AXIS_RATE or np.linalg.norm(jacobian[:3, 6]) > TOOL_AXIS_OFFSET:
         return None, f"configuration {name!r} does not hold the tool axis vertical"
-    lower, upper = robot.limits.lower[6], robot.limits.upper[6]
-    steps = [(turn + 2.0 * math.pi * n) / yaw_rate for n in (-1, 0, 1)]
-    inside = [step for step in steps if lower <= q[6] + step <= upper]
-    if not inside:
-        return None, (
-            f"turning {name!r} by {math.degrees(turn):.0f} deg to block {block}'s grasp "
-            f"takes joint 7 out of its limits"
-        )
-    q[6] += min(inside, key=abs)
-    return q, ""
+    lower, upper = robot.limits.lower, robot.limits.upper
+    steps = sorted(((turn + 2.0 * math.pi * n) / yaw_rate for n in (-1, 0, 1)), key=abs)
+    direct = [step for step in steps if lower[6] + margin <= q[6] + step <= upper[6] - margin]
+    if direct:
+        q[6] += direct[0] if margin > 0.0 else min(direct, key=lambda step: abs(q[6] + step))
+        return q, ""
+    if margin > 0.0:
+        for sign in (1.0, -1.0):
+            flipped = q.copy()
+            flipped[4] += sign * math.pi
+            flipped[5] = -q[5]
+            if not lower[4] + JOINT5_MARGIN <= flipped[4] <= upper[4] - JOINT5_MARGIN:
+                continue
+            for step in steps:
+                for half in (math.pi, -math.pi):
+                    if lower[6] + margin <= q[6] + step + half <= upper[6] - margin:
+                        flipped[6] = q[6] + step + half
+                        return flipped, ""
+    return None, (
+        f"turning {name!r} by {math.degrees(turn):.0f} deg to block {block}'s grasp "
+        f"takes joint 7 {f'within {margin} rad of' if margin > 0.0 else 'out of'} its limits"
+    )
 
 
 def _turn(
@@ -107,9 +134,10 @@ def block_configuration(
     A configuration of ``reference_block.configurations`` is turned about the tool axis
     (joint 7) by the grasp yaw the block is taken with (its current grasp, see
     :func:`choose_grasp`) minus the reference block's plus the turn of its target
-    (:func:`configuration_target`), choosing among the turns that differ by whole revolutions
-    the smallest one within joint 7's limits; the other stored configurations are returned as
-    stored.
+    (:func:`configuration_target`): the smallest of the turns that differ by whole revolutions
+    that keeps joint 7 :data:`JOINT7_MARGIN` inside its limits, else that turn with the wrist
+    flipped, else the one nearest the middle of joint 7's range (module documentation); the
+    other stored configurations are returned as stored.
 
     Args:
         library: the option library (stored configurations, reference block).
@@ -131,7 +159,8 @@ def block_configuration(
         return store.get(name), ""
     spec = scene.patch.blocks[scene.patch.targets[block]]
     turn = _turn(library, reference_yaw, scene, name, spec.grasp_yaw, target_turn)
-    return _turned(library, scene, name, turn, block)
+    q, reason = _turned(library, scene, name, turn, block, JOINT7_MARGIN)
+    return (q, reason) if q is not None else _turned(library, scene, name, turn, block, 0.0)
 
 
 def choose_grasp(
@@ -143,8 +172,9 @@ def choose_grasp(
 ) -> tuple[int | None, str]:
     """The first of ``block``'s grasps (designed first, then its alternatives,
     :attr:`hybrid_env.blocks.Block.grasps`) for which every configuration of
-    ``reference_block.configurations`` turns within joint 7's limits (see
-    :func:`block_configuration`), or None and why none does.
+    ``reference_block.configurations`` turns with joint 7 :data:`JOINT7_MARGIN` inside its
+    limits (directly or with the wrist flipped, see :func:`block_configuration`), else the first
+    for which they turn within its limits, or None and why none does.
 
     Args:
         library, reference_yaw, scene, block, target_turn: as for :func:`block_configuration`.
@@ -154,16 +184,18 @@ def choose_grasp(
     """
     spec = scene.designed_patch.blocks[scene.designed_patch.targets[block]]
     reasons = []
-    for index, grasp in enumerate(spec.grasps):
-        failures = []
-        for name in library.reference.configurations:
-            turn = _turn(library, reference_yaw, scene, name, grasp.yaw, target_turn)
-            q, reason = _turned(library, scene, name, turn, block)
-            if q is None:
-                failures.append(reason)
-        if not failures:
-            return index, ""
-        reasons.append(f"grasp {index}: {'; '.join(failures)}")
+    for margin in (JOINT7_MARGIN, 0.0):
+        reasons = []
+        for index, grasp in enumerate(spec.grasps):
+            failures = []
+            for name in library.reference.configurations:
+                turn = _turn(library, reference_yaw, scene, name, grasp.yaw, target_turn)
+                q, reason = _turned(library, scene, name, turn, block, margin)
+                if q is None:
+                    failures.append(reason)
+            if not failures:
+                return index, ""
+            reasons.append(f"grasp {index}: {'; '.join(failures)}")
     return None, (
         f"none of block {block}'s {len(spec.grasps)} grasps is reachable: {' | '.join(reasons)}"
     )
