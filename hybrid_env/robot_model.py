@@ -30,7 +30,7 @@ magnitude comes from:
   controller's model expects. It uses only the drive's own readings and the model's nominal
   damping, never the friction parameters above.
 - The contact sense's filter, 20 ms: the momentum observer passes the velocity noise on at its
-  gain (:math:`K_O M(q)\\dot q`, 2.9 N std of TCP force at rest), against the fine skills' 3 N
+  gain (:math:`K_O M(q)\\dot q`, 2.5-2.8 N std of TCP force at rest), against the fine skills' 3 N
   contact threshold; the skills read the estimate through a first-order filter of 20 ms
   (:attr:`hybrid_env.safety.observer.MomentumObserver.filtered_wrench`), the collision monitors
   read it unfiltered.

@@ -7,13 +7,13 @@ them>)`` goes to the configuration with joint 7 turned by the difference of the 
 grasp yaws plus the turn of the configuration's target (the feeder for a configuration above
 it, the site for one above the site: whichever the TCP is nearer), so the hand arrives above the
 block turned to its grasp. Joint 7 turns ±175°, so some turns end near a limit, where the fine
-skills that start there (they turn the wrist by up to about 0.15 rad) run the arm into the
-safety controller's axis range monitoring. A turn is therefore taken first where joint 7 stays
-:data:`JOINT7_MARGIN` inside its limits: directly, or with the wrist flipped — the iiwa's last
-three axes meet in one point, so ``(q5 ± π, −q6, q7 ± π)`` holds the flange in the same pose —
-where joint 5 stays within its limits less :data:`JOINT5_MARGIN`; only where neither fits, the
-direct turn nearest the middle of joint 7's range within its limits; else the reach fails with
-the reason.
+skills that start there (the place turned the wrist 0.13 rad past its reach's goal on patch seed 15)
+run the arm into the safety controller's axis range monitoring. A turn is therefore taken first
+where joint 7 stays :data:`JOINT7_MARGIN` inside its limits: directly, or with the wrist flipped —
+the iiwa's last three axes meet in one point, so ``(q5 ± π, −q6, q7 ± π)`` holds the flange in the
+same pose — where joint 5 stays within its limits less :data:`JOINT5_MARGIN`; only where neither
+fits, the direct turn nearest the middle of joint 7's range within its limits; else the reach fails
+with the reason.
 
 Units: radians.
 """
@@ -183,7 +183,7 @@ def choose_grasp(
         The grasp's index and an empty string, or None and the reasons, grasp by grasp.
     """
     spec = scene.designed_patch.blocks[scene.designed_patch.targets[block]]
-    reasons = []
+    reasons: list[str] = []
     for margin in (JOINT7_MARGIN, 0.0):
         reasons = []
         for index, grasp in enumerate(spec.grasps):
