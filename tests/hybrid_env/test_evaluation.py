@@ -141,15 +141,18 @@ def test_a_record_round_trips_its_json_exactly() -> None:
     assert json.dumps(again) == json.dumps(failed)
 
 
-def test_the_committed_results_predate_the_contact_categories_and_are_refused() -> None:
-    """The committed results hold one summed ``peak_contact_force``: every episode is refused
-    with the message that says so (their figures cannot be split into the categories)."""
-    for name in ("learned_bias.json", "patch3.json"):
-        document = json.loads((ROOT / "docs" / "results" / name).read_text())
-        assert document["episodes"]
-        for episode in document["episodes"]:
-            with pytest.raises(EpisodeRecordError, match=r"'peak_contact_force'.*again"):
-                EpisodeRecord.from_json(episode)
+def test_committed_results_before_the_contact_categories_are_refused_and_rerun_ones_load() -> None:
+    """``learned_bias.json`` holds one summed ``peak_contact_force``: every episode is refused
+    with the message that says so (its figures cannot be split into the categories); the rerun
+    ``patch3.json`` has the categories and loads."""
+    document = json.loads((ROOT / "docs" / "results" / "learned_bias.json").read_text())
+    assert document["episodes"]
+    for episode in document["episodes"]:
+        with pytest.raises(EpisodeRecordError, match=r"'peak_contact_force'.*again"):
+            EpisodeRecord.from_json(episode)
+    rerun = json.loads((ROOT / "docs" / "results" / "patch3.json").read_text())
+    records = [EpisodeRecord.from_json(episode) for episode in rerun["episodes"]]
+    assert len(records) == 40 and sum(record.success for record in records) == 37
 
 
 def test_a_record_with_a_missing_or_unknown_field_is_refused() -> None:
