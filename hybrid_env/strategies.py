@@ -1,11 +1,16 @@
-"""The three assembly strategies of the published experiments, run on seeded episodes.
+"""The assembly strategies of the published experiments, run on seeded episodes.
 
 - ``planning_only``: plan to the perceived block and slot poses (IK), approach straight, grasp,
   place (``configs/trees/planning_only.yaml``);
 - ``dmp_only``: one DMP learnt from a demonstration of the whole assembly motion
   (``configs/trees/dmp_only.yaml``);
 - ``hybrid``: reach by planning between stored configurations, grasp and place by DMPs, in the
-  behaviour tree of the published system (``configs/trees/hybrid.yaml``).
+  behaviour tree of the published system, made robust: the fine skills feel their contacts
+  (spiral search, re-centred grasp), a failed grasp or place is retreated from and tried again
+  (``configs/trees/hybrid.yaml``);
+- ``hybrid_published``: the same reaches and DMPs as published, before that: the fine skills run
+  as plain DMPs (the option library's contact sensing off) and a failed grasp or place fails
+  the episode (``configs/trees/hybrid_published.yaml``).
 
 Every strategy runs in the same low-level env (``hybrid_env/IiwaBlockAssembly-v0``), at the
 same seeds, so the episodes differ only by the strategy. Success is measured from the simulated
@@ -18,7 +23,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import gymnasium as gym
 import mujoco
@@ -36,8 +41,10 @@ from hybrid_env.options import (
 from hybrid_env.resources import config_path
 from skills.tree import TickRecord, TreeRun, load_tree, run_tree
 
-STRATEGIES: tuple[str, ...] = ("planning_only", "dmp_only", "hybrid")
+STRATEGIES: tuple[str, ...] = ("planning_only", "dmp_only", "hybrid", "hybrid_published")
 """The hand-written strategies, each a behaviour tree of ``configs/trees/``."""
+PLAIN_DMPS: frozenset[str] = frozenset({"hybrid_published"})
+"""The strategies whose fine skills feel nothing (the option library's ``contact.sensing`` off)."""
 LEARNED_OPTIONS = "learned_options"
 """The strategy of a policy trained over the options env: it runs the hybrid's options, in the
 order and with the grasp-goal corrections it learnt (:mod:`hybrid_env.training.strategy`)."""
@@ -94,6 +101,14 @@ def check_strategy(name: str) -> str:
     return name
 
 
+def strategy_library(strategy: str, library: OptionLibrary) -> OptionLibrary:
+    """``library`` as ``strategy`` runs it: with its contact sensing off for :data:`PLAIN_DMPS`,
+    else unchanged."""
+    if strategy not in PLAIN_DMPS:
+        return library
+    return replace(library, contact=library.contact.model_copy(update={"sensing": False}))
+
+
 def run_episode(
     strategy: str,
     *,
@@ -117,13 +132,14 @@ def run_episode(
     """Run one seeded episode of ``strategy``.
 
     Args:
-        strategy: ``"planning_only"``, ``"dmp_only"`` or ``"hybrid"``.
+        strategy: ``"planning_only"``, ``"dmp_only"``, ``"hybrid"`` or ``"hybrid_published"``.
         robot: ``"iiwa14"`` or ``"iiwa7"``.
         perception: ``"exact"``, ``"position_only"``, or the overhead depth camera's
             ``"camera"`` (positions) or ``"camera_pose"`` (with yaws).
         pick_offset, place_offset: feeder and assembly-site offset ranges (see the env).
         seed: the episode seed (layout offsets, start configuration, perception error).
-        library: the option library (default ``configs/options/<robot>.yaml``).
+        library: the option library (default ``configs/options/<robot>.yaml``); the strategies
+            of :data:`PLAIN_DMPS` run it with its contact sensing off.
         on_step: called with the model and data every 10 ms of simulated time (video).
         max_ticks: the tree's tick limit (one tick is ``library.tick`` simulated seconds).
         human_gripper: the gripper waits for a simulated operator's signal (reaction times
@@ -149,7 +165,7 @@ def run_episode(
             f"dmp_only places one block (its demonstration is one whole assembly motion), "
             f"got n_blocks={n_blocks}"
         )
-    library = library or OptionLibrary.load(default_library_path(robot))
+    library = strategy_library(strategy, library or OptionLibrary.load(default_library_path(robot)))
     env = gym.make(
         "hybrid_env/IiwaBlockAssembly-v0",
         robot=robot,

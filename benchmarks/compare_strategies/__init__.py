@@ -65,7 +65,8 @@ strategy in the position-only / uniform16 cell (``OUT.trajectory_<robot>_<strate
 bar chart per condition of success rate and orientation error (``OUT.bars_<condition>.png``).
 
 ``--quick`` runs the iiwa 14, both perceptions, conditions none and uniform16, 2 episodes, and
-skips ``dmp_only`` (its long DMP runs into the tick limit: about 85 s of compute per episode).
+skips ``dmp_only`` (its long DMP runs into the tick limit: about 85 s of compute per episode)
+and ``hybrid_published`` (the hybrid before contact sensing and recovery).
 
 Usage: ``python -m benchmarks.compare_strategies [--quick] --json OUT.json [--episodes N]
 [--seeds START] [--workers N] [--backend pool|ray] [--address HOST:PORT] [--robots iiwa14,iiwa7]

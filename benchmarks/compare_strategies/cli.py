@@ -28,11 +28,12 @@ from skills.arguments import finite_float, float_list, integer, name_list, seed_
 from skills.cli import make_parser
 from skills.file_arguments import output_file
 
-QUICK_SKIPPED = "dmp_only"
-"""The strategy ``--quick`` leaves out."""
+QUICK_SKIPPED: tuple[str, ...] = ("dmp_only", "hybrid_published")
+"""The strategies ``--quick`` leaves out."""
 QUICK_NOTE = (
-    "--quick skips dmp_only: its long whole-assembly DMP runs into the tick limit, "
-    "about 85 s of compute per episode"
+    "--quick skips dmp_only (its long whole-assembly DMP runs into the tick limit, "
+    "about 85 s of compute per episode) and hybrid_published (the hybrid before contact "
+    "sensing and recovery, the robustness sweep's baseline)"
 )
 PROG_MODULE = "benchmarks.compare_strategies"
 """The module ``python -m`` runs; its docstring is the help's description."""
@@ -119,8 +120,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.quick:
         robots = args.robots or ["iiwa14"]
         conditions: Sequence[str] = args.conditions or ("none", "uniform16")
-        strategies = args.strategies or [s for s in STRATEGIES if s != QUICK_SKIPPED]
-        if QUICK_SKIPPED not in strategies and not multi:
+        strategies = args.strategies or [s for s in STRATEGIES if s not in QUICK_SKIPPED]
+        if not set(QUICK_SKIPPED) & set(strategies) and not multi:
             notes.append(QUICK_NOTE)
         episodes = args.episodes or 2
     else:

@@ -83,6 +83,7 @@ SETUP: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "planning_only": ((), ()),
     "dmp_only": ((), ("assembly",)),
     "hybrid": (("grasp", "assembly"), ("grasp", "place")),
+    "hybrid_published": (("grasp", "assembly"), ("grasp", "place")),
     LEARNED_OPTIONS: (("grasp", "assembly"), ("grasp", "place")),
 }
 """What each strategy was taught: stored joint configurations and demonstrations (file stems)."""

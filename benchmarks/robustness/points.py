@@ -29,7 +29,8 @@ BIAS = 0.01
 CONDITION = "uniform16"
 """The goal-offset condition of every point (``benchmarks.compare_strategies``)."""
 PUBLISHED = STRATEGIES
-"""The strategies of the noise curve: planning-only, DMP-only and the hybrid."""
+"""The strategies of the noise curve: planning-only, DMP-only, the robust hybrid and the hybrid
+as published (``hybrid_published``)."""
 
 
 @dataclass(frozen=True)

@@ -33,9 +33,13 @@ controller's model does not know) by more than ``contact_force``, for ``contact_
 - The **retreat** (``retreat(up)``, :mod:`hybrid_env.options.retreat`) rises to
   ``retreat_clearance`` above the perceived grasp point.
 
+A library can switch the sensing off (``sensing: false``): its fine skills then run as plain
+DMPs, as the published system's did, and feel nothing (the ``hybrid_published`` strategy).
+
 Library file section (every field optional, defaults as below)::
 
     contact:
+      sensing: true             # feel contacts (false: plain DMPs, as published)
       contact_force: 3.0        # N, rise of the upward external force that counts as contact
       contact_time: 0.01        # s, for this long without a break
       floor_band: 0.004         # m above the place's goal: a lower contact is the slot floor
@@ -91,6 +95,7 @@ class ContactSettings(StrictModel, frozen=True):
             the file and the field).
     """
 
+    sensing: bool = True
     contact_force: Positive = 3.0
     contact_time: Positive = 0.01
     floor_band: Annotated[float, Field(ge=0.0, le=0.05)] = 0.004
@@ -152,12 +157,12 @@ class ContactSense:
     Args:
         observer: the safety controller's estimate (``None`` when the safety controller is
             switched off: then nothing is ever felt).
-        settings: the library's contact settings.
+        settings: the library's contact settings (with ``sensing`` off nothing is felt either).
         dt: the physics timestep (s).
     """
 
     def __init__(self, observer: object | None, settings: ContactSettings, dt: float) -> None:
-        self._observer = observer
+        self._observer = observer if settings.sensing else None
         self._settings = settings
         self._dt = dt
         self._baseline = np.zeros(6)
@@ -165,7 +170,7 @@ class ContactSense:
 
     @property
     def available(self) -> bool:
-        """Whether there is an observer to feel with."""
+        """Whether there is an observer to feel with and the library senses contacts."""
         return self._observer is not None
 
     def reset(self) -> None:

@@ -61,7 +61,12 @@ def test_the_points_and_groups() -> None:
     assert POINTS["bias_-y"].variations == {"perception_bias": [0.0, -0.01, 0.0]}
     assert POINTS["yaw_30"].perception == "exact"
     assert POINTS["yaw_30"].variations["site_yaw"] == pytest.approx(math.radians(30.0))
-    assert set(POINTS["noise_0"].strategies) == {"planning_only", "dmp_only", "hybrid"}
+    assert set(POINTS["noise_0"].strategies) == {
+        "planning_only",
+        "dmp_only",
+        "hybrid",
+        "hybrid_published",
+    }
     assert POINTS["patches"].strategies == ("hybrid",)
     # a group and one of its points: each point once, in the sweep's order
     assert [p.name for p in select(["bias_+z", "yaw", "bias_+x"])] == [

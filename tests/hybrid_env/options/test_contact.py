@@ -9,9 +9,9 @@ import pytest
 
 from hybrid_env.grasping import grasp_tcp_in_block
 from hybrid_env.options import OptionLibrary, SimulatedRobot, default_library_path
-from hybrid_env.options.contact import contact_offset
+from hybrid_env.options.contact import ContactSense, contact_offset
 from hybrid_env.perception import PerceivedPose
-from hybrid_env.strategies import TREE_DIR
+from hybrid_env.strategies import TREE_DIR, strategy_library
 from skills import spatial
 from skills.options import OptionStatus
 from skills.planning import seed_ompl
@@ -27,11 +27,14 @@ def test_a_point_contact_is_located_from_its_force_and_moment() -> None:
 
 
 def _episode(
-    seed: int, shift_block: np.ndarray | None = None, shift_slot: np.ndarray | None = None
+    seed: int,
+    shift_block: np.ndarray | None = None,
+    shift_slot: np.ndarray | None = None,
+    strategy: str = "hybrid",
 ) -> tuple[gym.Env, SimulatedRobot]:
-    """A position-only hybrid episode of the iiwa 14; ``shift_block`` and ``shift_slot`` (m,
-    world) are added to every perceived position of the block and of the slot (injected
-    perception errors); without them that perception is exact."""
+    """A position-only episode of the iiwa 14 with the option library as ``strategy`` runs it;
+    ``shift_block`` and ``shift_slot`` (m, world) are added to every perceived position of the
+    block and of the slot (injected perception errors); without them that perception is exact."""
     seed_ompl(seed + 1)
     env = gym.make(
         "hybrid_env/IiwaBlockAssembly-v0", robot="iiwa14", perception="position_only"
@@ -49,7 +52,8 @@ def _episode(
             return PerceivedPose(seen.position + shift, seen.quat, seen.has_orientation)
 
         env.perceive = shifted
-    return env, SimulatedRobot(env, OptionLibrary.load(default_library_path("iiwa14")))
+    library = strategy_library(strategy, OptionLibrary.load(default_library_path("iiwa14")))
+    return env, SimulatedRobot(env, library)
 
 
 def _pad_side(env: gym.Env) -> np.ndarray:
@@ -151,4 +155,41 @@ def test_a_place_that_sees_its_slot_22_mm_off_feels_its_way_in_and_the_tree_asse
     assert run.success and error < 0.005, (run.reason, error)
     assert env.peak_forces["peak_force_environment"] < 60.0
     assert env.peak_forces["peak_force_block"] < 60.0
+    env.close()
+
+
+def test_a_library_with_its_sensing_off_feels_nothing() -> None:
+    class Observer:
+        filtered_wrench = np.zeros(6)
+
+    library = OptionLibrary.load(default_library_path("iiwa14"))
+    observer = Observer()
+    for settings, felt in (
+        (library.contact, True),
+        (strategy_library("hybrid_published", library).contact, False),
+    ):
+        sense = ContactSense(observer, settings, 0.001)
+        observer.filtered_wrench = np.zeros(6)
+        sense.reset()
+        observer.filtered_wrench = np.array([0.0, 0.0, 10.0, 0.0, 0.0, 0.0])
+        assert sense.available is felt
+        assert any(sense.update(0.001) for _ in range(20)) is felt
+    assert strategy_library("hybrid", library) is library
+
+
+@pytest.mark.slow
+def test_the_published_hybrid_with_its_slot_22_mm_off_catches_the_block_on_a_wall() -> None:
+    # the same episode as the compliant place's above, with the fine skills as plain DMPs
+    env, robot = _episode(3, shift_slot=np.array([-0.017, 0.014, 0.0]), strategy="hybrid_published")
+    try:
+        run = run_tree(load_tree(TREE_DIR / "hybrid_published.yaml", robot), max_ticks=20_000)
+    finally:
+        robot.close()
+    places = [r for r in run.log if r.leaf == "fine(place)"]
+    # measured: "did not reach the goal within 11.71 s: 10.46 mm ... off", the block 25 mm away
+    assert places and "did not reach the goal" in places[-1].reason, places
+    body = env.scene.block_bodies[0]
+    error = np.linalg.norm(env.data.xpos[body] - env.scene.target_pose(0)[0])
+    assert not run.success and error > 0.01, (run.reason, error)
+    assert env.peak_forces["peak_force_environment"] < 150.0
     env.close()
