@@ -141,18 +141,27 @@ def test_a_vertical_perception_error_moves_no_fine_goal_and_a_horizontal_one_doe
 
 
 @pytest.mark.slow
-def test_a_place_that_sees_its_slot_22_mm_off_feels_its_way_in_and_the_tree_assembles() -> None:
-    # 22 mm along -x and +y: farther than a held block's 3 mm clearance in its slot by 7 times
-    env, robot = _episode(3, shift_slot=np.array([-0.017, 0.014, 0.0]))
+@pytest.mark.parametrize(
+    ("strategy", "reason", "assembled"),
+    [("hybrid", "spiral search", True), ("hybrid_published", "did not reach the goal", False)],
+)
+def test_a_place_that_sees_its_slot_22_mm_off_feels_its_way_in_unless_it_runs_as_published(
+    strategy: str, reason: str, assembled: bool
+) -> None:
+    # 22 mm along -x and +y: farther than a held block's 3 mm clearance in its slot by 7 times;
+    # the published hybrid's plain DMP catches the block on a wall (measured: "did not reach the
+    # goal within 11.71 s: 10.46 mm ... off", the block 25 mm from its slot)
+    env, robot = _episode(3, shift_slot=np.array([-0.017, 0.014, 0.0]), strategy=strategy)
     try:
-        run = run_tree(load_tree(TREE_DIR / "hybrid.yaml", robot), max_ticks=20_000)
+        run = run_tree(load_tree(TREE_DIR / f"{strategy}.yaml", robot), max_ticks=20_000)
     finally:
         robot.close()
     places = [r for r in run.log if r.leaf == "fine(place)"]
-    assert places and "spiral search" in places[-1].reason, places
+    assert places and reason in places[-1].reason, places
     body = env.scene.block_bodies[0]
     error = np.linalg.norm(env.data.xpos[body] - env.scene.target_pose(0)[0])
-    assert run.success and error < 0.005, (run.reason, error)
+    assert run.success is assembled, run.reason
+    assert error < 0.005 if assembled else error > 0.01, error
     assert env.peak_forces["peak_force_environment"] < 60.0
     assert env.peak_forces["peak_force_block"] < 60.0
     env.close()
@@ -175,21 +184,3 @@ def test_a_library_with_its_sensing_off_feels_nothing() -> None:
         assert sense.available is felt
         assert any(sense.update(0.001) for _ in range(20)) is felt
     assert strategy_library("hybrid", library) is library
-
-
-@pytest.mark.slow
-def test_the_published_hybrid_with_its_slot_22_mm_off_catches_the_block_on_a_wall() -> None:
-    # the same episode as the compliant place's above, with the fine skills as plain DMPs
-    env, robot = _episode(3, shift_slot=np.array([-0.017, 0.014, 0.0]), strategy="hybrid_published")
-    try:
-        run = run_tree(load_tree(TREE_DIR / "hybrid_published.yaml", robot), max_ticks=20_000)
-    finally:
-        robot.close()
-    places = [r for r in run.log if r.leaf == "fine(place)"]
-    # measured: "did not reach the goal within 11.71 s: 10.46 mm ... off", the block 25 mm away
-    assert places and "did not reach the goal" in places[-1].reason, places
-    body = env.scene.block_bodies[0]
-    error = np.linalg.norm(env.data.xpos[body] - env.scene.target_pose(0)[0])
-    assert not run.success and error > 0.01, (run.reason, error)
-    assert env.peak_forces["peak_force_environment"] < 150.0
-    env.close()
