@@ -190,7 +190,8 @@ def test_the_installed_wheel_runs_the_options_env_from_outside_the_checkout(
     assert report["outcome"] == "success" and report["finite"]
     assert not (report["terminated"] or report["truncated"])
     assert {"home", "grasp", "assembly"} <= set(report["configurations"])
-    assert report["trees"] == ["AssemblyTree"] * 3
+    shipped = sorted((ROOT / "configs" / "trees").glob("*.yaml"))
+    assert report["trees"] == ["AssemblyTree"] * len(shipped) and len(shipped) == 4
     assert report["dmp_weights"][0] == 6 and report["demonstration_samples"] > 100
     assert report["policy_env"] == "hybrid_env/IiwaBlockAssemblyOptions-v0"
     assert report["policy_steps"] > 0 and report["training_name"] == "ppo_options"
