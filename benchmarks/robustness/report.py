@@ -90,7 +90,7 @@ def figure(document: dict[str, Any], path: Path) -> Path:
         axes.set_ylim(-5, 105)
         axes.set_title(TITLES[group], fontsize=10)
         axes.set_ylabel("assembled (%), 95 % Wilson interval")
-        axes.legend(fontsize=7)
+        axes.legend(fontsize=7, loc="center left")
     fig.suptitle(f"robustness, goal offsets {document['condition']}")
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
