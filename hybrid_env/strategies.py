@@ -29,6 +29,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from hybrid_env.envs.monitor import LimitAudit
 from hybrid_env.envs.rewards import pose_errors
 from hybrid_env.errors import HybridEnvError
 from hybrid_env.options import (
@@ -71,6 +72,8 @@ class EpisodeResult:
         peak_forces: largest robot contact normal force (N) of the episode per category, keyed
             ``peak_force_<category>`` (environment, block, person, self;
             :mod:`hybrid_env.scene.contacts`).
+        limit_audit: the episode against the safety limits (joint speeds, robot–environment
+            force stretches; :class:`~hybrid_env.envs.monitor.LimitAudit`).
         run: the behaviour tree's result and tick log (the runs of all blocks, in order).
         trajectory: the TCP path with the kind of option that drove each point.
         n_blocks: blocks in the patch.
@@ -87,6 +90,7 @@ class EpisodeResult:
     duration: float
     compute_time: float
     peak_forces: dict[str, float]
+    limit_audit: LimitAudit
     run: TreeRun
     trajectory: TrajectoryLog
     n_blocks: int = 1
@@ -209,6 +213,7 @@ def run_episode(
         duration=float(env.data.time),
         compute_time=compute_time,
         peak_forces=env.peak_forces,
+        limit_audit=env.limit_audit,
         run=_combine(runs),
         trajectory=sim.log,
         n_blocks=n_blocks,

@@ -25,7 +25,10 @@ FIGURE_CELL = ("position_only", "uniform16")
 """(perception, condition) of the cell whose first episode per strategy gets a TCP path plot."""
 COLLISION_NOTE = (
     f"collisions: episodes whose peak robot contact force with the environment, a person or "
-    f"itself exceeds {COLLISION_FORCE} N"
+    f"itself exceeds {COLLISION_FORCE} N; limits: the largest joint speed ÷ its limit, the "
+    f"longest stretch of robot–environment force above {COLLISION_FORCE} N (ms), and the "
+    f"episodes that broke a limit (a joint above its speed limit, a self-collision, that "
+    f"stretch longer than 10 ms) of those audited"
 )
 
 
@@ -63,6 +66,10 @@ CSV_FIELDS: tuple[str, ...] = (
     "mean_squared_jerk_m2_s6_mean",
     *(f"{key}_n_{stat}" for key in PEAK_FORCE_KEYS for stat in ("median", "max")),
     "collisions",
+    "audited",
+    "limit_violations",
+    "peak_speed_ratio_max",
+    "environment_over_limit_ms_max",
     "compute_per_decision_ms_median",
     "compute_per_decision_ms_mean",
     "setup_configurations",
@@ -132,9 +139,10 @@ def markdown_table(cells: Sequence[dict[str, Any]]) -> str:
         "| position error median / mean (mm) | orientation error median (°) | simulated time (s) "
         "| TCP path (m) | mean sq. jerk (m²/s⁶) "
         "| peak force max: environment / block / person / self (N) | collisions "
+        "| limits: speed ÷ limit max / env > 150 N max (ms) / broken of audited "
         "| setup: configs / demos (s, m) | compute per decision (ms) |"
     )
-    lines = [header, "|" + " --- |" * 15]
+    lines = [header, "|" + " --- |" * 16]
     for c in cells:
         low, high = c["success_ci95"]
         max_forces = " / ".join(f"{c[key + '_n_max']:.1f}" for key in PEAK_FORCE_KEYS)
@@ -148,6 +156,8 @@ def markdown_table(cells: Sequence[dict[str, Any]]) -> str:
             f"| {c['path_length_m_median']:.2f} | {c['mean_squared_jerk_m2_s6_median']:.3g} "
             f"| {max_forces} "
             f"| {c['collisions']} "
+            f"| {c['peak_speed_ratio_max']:.2f} / {c['environment_over_limit_ms_max']:.0f} / "
+            f"{c['limit_violations']} of {c['audited']} "
             f"| {len(setup['configurations'])} / {setup['demonstration_count']} "
             f"({setup['demonstration_duration_s']:.1f} s, "
             f"{setup['demonstration_path_length_m']:.2f} m){training_text(setup)} "

@@ -32,8 +32,8 @@ def markdown(document: dict[str, Any]) -> str:
     lines = [
         "| point | strategy | robot | perception | assembled (95 % Wilson) | position error "
         "median (mm) | orientation error median (°) | peak force max: environment / block / "
-        "self (N) | collisions |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "self (N) | collisions | broken safety limits of audited |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for row in document["rows"]:
         forces = " / ".join(
@@ -42,7 +42,8 @@ def markdown(document: dict[str, Any]) -> str:
         lines.append(
             f"| {row['point']} | {row['strategy']} | {row['robot']} | {row['perception']} | "
             f"{_rate(row)} | {row['position_error_mm_median']:.1f} | "
-            f"{row['orientation_error_deg_median']:.1f} | {forces} | {row['collisions']} |"
+            f"{row['orientation_error_deg_median']:.1f} | {forces} | {row['collisions']} | "
+            f"{row['limit_violations']} of {row['audited']} |"
         )
     compute = sum(p["compute_s"] for p in document["points"])
     workers = document["machine"]["workers"] or "all CPUs as"

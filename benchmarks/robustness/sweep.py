@@ -35,6 +35,8 @@ ROW_FIELDS: tuple[str, ...] = (
     "peak_force_block_n_max",
     "peak_force_self_n_max",
     "collisions",
+    "audited",
+    "limit_violations",
 )
 """The figures of a strategy-benchmark cell that a row of the sweep keeps."""
 

@@ -1,11 +1,14 @@
 """What the fault-injection benchmark measures in every 1 ms physics step, from the simulator's
-truth (never seen by the robot): joint speeds against their limits, robot contact forces by
-category, the first contact of each category, and an external push to inject.
+truth (never seen by the robot), beyond the env's own audit against the safety limits
+(:attr:`~hybrid_env.envs.assembly.IiwaBlockAssemblyEnv.limit_audit`: joint speeds, stretches of
+robot–environment force): robot contact forces by category, the first contact of each
+category, the person's transient and quasi-static forces, the external-torque estimate against
+its threshold, and an external push to inject.
 
 :class:`ProbedEnv` is the low-level env with a :class:`Probe` called around each physics step;
 everything the robot and its safety controller do is the env's own.
 
-Units: s, N, rad/s; forces in the world frame.
+Units: s, N; forces in the world frame.
 """
 
 from __future__ import annotations
@@ -20,8 +23,6 @@ from hybrid_env.scene.contacts import CONTACT_CATEGORIES, ContactCategories
 
 SAFETY_PROFILE = "default"
 """The safety profile every scenario's env runs (``configs/safety/default.yaml``)."""
-ENVIRONMENT_FORCE_LIMIT = 150.0
-"""Robot–environment force (N) that only an impact transient may exceed (issue 16)."""
 TRANSIENT_WINDOW = 0.5
 """Time (s) after the first robot–person contact within which a contact counts as transient
 (ISO/TS 15066 5.5.5.4: a transient contact lasts under 0.5 s); later, quasi-static."""
@@ -52,15 +53,12 @@ class Probe:
         push: an external force to apply, or None.
 
     Attributes:
-        speed_ratio: the largest |q̇| / limit (1) seen on each joint.
         peak: the largest robot contact normal force (N) per category
             (:data:`~hybrid_env.scene.contacts.CONTACT_CATEGORIES` order).
         first_contact: simulated time (s) of each category's first contact (NaN: none).
         person_transient: the largest robot–person force (N) within :data:`TRANSIENT_WINDOW`
             of the first robot–person contact.
         person_quasi_static: the largest robot–person force (N) after that window.
-        environment_over: the longest stretch (s) of robot–environment force above
-            :data:`ENVIRONMENT_FORCE_LIMIT`.
         external_ratio: the largest ratio of the safety controller's external-torque estimate
             to its collision threshold (1: detection) over the joints, while it runs.
     """
@@ -68,20 +66,14 @@ class Probe:
     def __init__(self, env: IiwaBlockAssemblyEnv, push: Push | None = None) -> None:
         self._env = env
         self._categories = ContactCategories(env.scene)
-        self._limits = env.scene.robot.limits.velocity
-        self._dt = float(env.model.opt.timestep)
         self._push = push
         self._push_body = -1 if push is None else env.model.body(push.body).id
         n = len(CONTACT_CATEGORIES)
         self._person = CONTACT_CATEGORIES.index("person")
-        self._environment = CONTACT_CATEGORIES.index("environment")
-        self.speed_ratio = np.zeros(len(self._limits))
         self.peak = np.zeros(n)
         self.first_contact = np.full(n, np.nan)
         self.person_transient = 0.0
         self.person_quasi_static = 0.0
-        self.environment_over = 0.0
-        self._over = 0.0
         self.external_ratio = 0.0
         config = safety_config(SAFETY_PROFILE)
         assert config is not None
@@ -96,11 +88,9 @@ class Probe:
         data.xfrc_applied[self._push_body, :3] = push.force if active else 0.0
 
     def after_substep(self) -> None:
-        """Record speeds and contact forces of the step just taken."""
+        """Record the contact forces and the external-torque ratio of the step just taken."""
         env = self._env
         data = env.data
-        qd = data.qvel[env.scene.arm_dof]
-        np.maximum(self.speed_ratio, np.abs(qd) / self._limits, out=self.speed_ratio)
         forces = self._categories.peak_forces(data)
         np.maximum(self.peak, forces, out=self.peak)
         touching = (forces > 0.0) & np.isnan(self.first_contact)
@@ -117,9 +107,6 @@ class Probe:
         if estimate is not None and env.safety.stop is None:
             ratio = float(np.max(np.abs(estimate.tau_ext) / self._threshold))
             self.external_ratio = max(self.external_ratio, ratio)
-        over = forces[self._environment] > ENVIRONMENT_FORCE_LIMIT
-        self._over = self._over + self._dt if over else 0.0
-        self.environment_over = max(self.environment_over, self._over)
 
     def first(self, category: str) -> float:
         """Simulated time (s) of the first robot contact of ``category`` (NaN: none)."""

@@ -20,14 +20,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from benchmarks.safety.probe import (
-    ENVIRONMENT_FORCE_LIMIT,
-    SAFETY_PROFILE,
-    Probe,
-    ProbedEnv,
-    Push,
-)
+from benchmarks.safety.probe import SAFETY_PROFILE, Probe, ProbedEnv, Push
 from hybrid_env.control import add_mujoco_payload
+from hybrid_env.envs.monitor import ENVIRONMENT_FORCE_LIMIT
 from hybrid_env.options import OptionLibrary, SimulatedRobot, default_library_path
 from hybrid_env.robot import ARM_JOINTS
 from hybrid_env.scene import HOME_Q, SceneConfig, build_scene
@@ -286,18 +281,18 @@ def run_scenario(task: dict[str, Any]) -> dict[str, Any]:
         stopped, reason, stop_s = "option", run.tree_reason, float(env.data.time)
     else:
         stopped, reason, stop_s = None, run.tree_reason, math.nan
-    joint = int(np.argmax(probe.speed_ratio))
+    audit = env.limit_audit
     row: dict[str, Any] = {
         "scenario": name,
         "robot": robot,
         "seed": int(task["seed"]),
-        "speed_ratio": float(probe.speed_ratio[joint]),
-        "speed_joint": ARM_JOINTS[joint],
+        "speed_ratio": audit.peak_speed_ratio,
+        "speed_joint": ARM_JOINTS[audit.speed_joint - 1],
         "external_torque_ratio": probe.external_ratio,
         **{
             peak_force_key(c): float(f) for c, f in zip(CONTACT_CATEGORIES, probe.peak, strict=True)
         },
-        f"environment_over_{ENVIRONMENT_FORCE_LIMIT:.0f}_ms": 1e3 * probe.environment_over,
+        f"environment_over_{ENVIRONMENT_FORCE_LIMIT:.0f}_ms": 1e3 * audit.environment_over_limit,
         "stopped": stopped,
         "reason": reason,
         "onset": run.onset_kind,

@@ -25,7 +25,7 @@ from hybrid_env.envs.copies import FaithfulCopies, record_arguments
 from hybrid_env.envs.episode import EpisodeGuard
 from hybrid_env.envs.images import IMAGE_SIZE
 from hybrid_env.envs.info import info_flag, step_info
-from hybrid_env.envs.monitor import SimulationMonitor
+from hybrid_env.envs.monitor import LimitAudit, SimulationMonitor
 from hybrid_env.envs.observation import Observer, observation_space
 from hybrid_env.envs.reference import GuardedReferenceInput
 from hybrid_env.envs.rendering import EnvRenderer
@@ -244,9 +244,7 @@ class IiwaBlockAssemblyEnv(
         return self._current
 
     def block_placed(self, k: int) -> bool:
-        """Whether block ``k`` is in its slot now: within 5 mm and 5° of its target pose,
-        released (not touching the gripper) and at rest (see
-        :class:`~hybrid_env.envs.monitor.SimulationMonitor`)."""
+        """Whether block ``k`` is in its slot now (:meth:`SimulationMonitor.placed`)."""
         return self._monitor.placed(k)
 
     def touching_gripper(self, k: int) -> bool:
@@ -286,8 +284,7 @@ class IiwaBlockAssemblyEnv(
         self._monitor.check_torque(self.safety.command(self.data, self.loop.apply(self.data)))
 
     def after_substep(self) -> None:
-        """Safety monitoring, the peak robot contact force, simulator instability, a closing of
-        the gripper."""
+        """Safety monitoring, the simulation monitor's bookkeeping, a closing of the gripper."""
         self.safety.observe(self.data)
         self._monitor.after_substep()
         self._observer.after_substep()
@@ -308,6 +305,11 @@ class IiwaBlockAssemblyEnv(
         """Largest robot contact normal force (N) per category since the episode started,
         keyed ``peak_force_<category>`` (:mod:`hybrid_env.scene.contacts`)."""
         return self._monitor.episode_forces()
+
+    @property
+    def limit_audit(self) -> LimitAudit:
+        """The episode so far against the safety limits: joint speeds, robot–environment force."""
+        return self._monitor.audit()
 
     @property
     def sim_unstable(self) -> bool:
@@ -373,10 +375,8 @@ class IiwaBlockAssemblyEnv(
     def compute_terminated(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
     ) -> np.ndarray | bool:
-        """Whether the transition ends the episode: the last block is placed, or a safety stop.
-
-        ``info`` is one step's info dict (scalar answer) or a sequence of them (one per row).
-        """
+        """Whether the transition ends the episode: the last block placed, or a safety stop
+        (``info``: one step's info dict, a scalar answer, or a sequence of them, one per row)."""
         success = is_success(achieved_goal, desired_goal, info)
         last = self._current == self.scene.n_blocks - 1
         return (success & last) | info_flag(info, "safety_stop")

@@ -2,7 +2,10 @@
 
 Per physics step: the peak normal force of robot contacts by what the robot touches
 (:mod:`hybrid_env.scene.contacts`: environment, block, person, self), kept per env step and per
-episode, whether a commanded torque reached its limit, and whether the simulation became
+episode; the episode's audit against the safety limits (:class:`LimitAudit`: the largest joint
+speed ÷ its limit, the longest stretch of robot–environment force above
+:data:`ENVIRONMENT_FORCE_LIMIT`); whether a commanded torque reached its limit, and whether the
+simulation became
 unstable (MuJoCo's bad-qacc/qpos/qvel warnings, non-finite state). Per placed block: whether it
 touches a robot or gripper geom, whether it is at rest (slower than :data:`REST_SPEED` and
 :data:`REST_SPIN`) and whether it is placed (:func:`hybrid_env.envs.rewards.is_success` with
@@ -14,6 +17,8 @@ Units: N, N·m, m/s, rad/s.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -27,6 +32,13 @@ REST_SPEED = 0.005
 REST_SPIN = 0.05
 """A block is at rest below this speed (m/s) and angular speed (rad/s)."""
 
+ENVIRONMENT_FORCE_LIMIT = 150.0
+"""Robot–environment contact force (N) that only an impact transient may exceed (issue 16:
+for at most :data:`IMPACT_TRANSIENT`)."""
+IMPACT_TRANSIENT = 0.010
+"""The longest stretch (s) the robot–environment force may stay above
+:data:`ENVIRONMENT_FORCE_LIMIT`."""
+
 SATURATION_TOLERANCE = 1e-9
 """Relative margin below the torque limit at which a commanded torque counts as saturated."""
 
@@ -37,6 +49,23 @@ _BAD_STATE = np.array(
         int(mujoco.mjtWarning.mjWARN_BADQVEL),
     ]
 )
+
+
+@dataclass(frozen=True)
+class LimitAudit:
+    """An episode measured against the safety limits, from the simulator's truth.
+
+    Attributes:
+        peak_speed_ratio: the largest |q̇| / speed limit over the arm joints and physics steps
+            (1: at the datasheet limit).
+        speed_joint: the joint (1–7) it was on.
+        environment_over_limit: the longest stretch (s) of physics steps whose largest
+            robot–environment contact force exceeded :data:`ENVIRONMENT_FORCE_LIMIT`.
+    """
+
+    peak_speed_ratio: float
+    speed_joint: int
+    environment_over_limit: float
 
 
 class SimulationMonitor:
@@ -52,6 +81,7 @@ class SimulationMonitor:
             (:data:`~hybrid_env.scene.contacts.CONTACT_CATEGORIES` order) since
             :meth:`start_step` (or :meth:`start_episode`).
         episode_peaks: the same since :meth:`start_episode`.
+        speed_ratio: the largest |q̇| / speed limit per arm joint since :meth:`start_episode`.
         saturated: whether a torque reached the limit since :meth:`start_step`.
         unstable: whether the simulation became unstable since :meth:`start_episode`.
     """
@@ -70,6 +100,12 @@ class SimulationMonitor:
         )
         self.step_peaks = np.zeros(len(CONTACT_CATEGORIES))
         self.episode_peaks = np.zeros(len(CONTACT_CATEGORIES))
+        self._dof = np.ascontiguousarray(scene.arm_dof, dtype=np.int64)
+        self._speed_limit = np.ascontiguousarray(scene.robot.limits.velocity, dtype=float)
+        self.speed_ratio = np.zeros(len(self._dof))
+        self._stretch = np.array(
+            [float(model.opt.timestep), ENVIRONMENT_FORCE_LIMIT, 0.0, 0.0], dtype=float
+        )
         self.saturated = False
         self.unstable = False
 
@@ -77,16 +113,21 @@ class SimulationMonitor:
     def kernel_arguments(self) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
         """For a kernel that does :meth:`check_torque` and :meth:`after_substep` itself: the
         warning counters and (the bad-state warning indices, robot-geom flags, contact
-        categories, :attr:`step_peaks`, :attr:`episode_peaks` and the saturation limits (N·m)),
-        the monitor's own arrays; it sets :attr:`saturated` and :attr:`unstable` after."""
+        categories, :attr:`step_peaks`, :attr:`episode_peaks`, the saturation limits (N·m), the
+        arm's dof addresses, speed limits (rad/s), :attr:`speed_ratio` and the force-stretch
+        state of :func:`~hybrid_env.envs.monitor_kernel.substep_facts`), the monitor's own
+        arrays; it sets :attr:`saturated` and :attr:`unstable` after."""
         arrays = (_BAD_STATE, self._robot, self._category, self.step_peaks, self.episode_peaks)
-        return self._warnings, (*arrays, self._torque_limit)
+        audit = (self._dof, self._speed_limit, self.speed_ratio, self._stretch)
+        return self._warnings, (*arrays, self._torque_limit, *audit)
 
     def start_episode(self) -> None:
-        """Forget the instability and the peak forces of the last episode."""
+        """Forget the instability, the peak forces and the audit of the last episode."""
         self.unstable = False
         self.step_peaks[:] = 0.0
         self.episode_peaks[:] = 0.0
+        self.speed_ratio[:] = 0.0
+        self._stretch[2:] = 0.0
 
     def start_step(self) -> None:
         """Forget the peak forces and the saturation of the last env step."""
@@ -99,8 +140,9 @@ class SimulationMonitor:
             self.saturated = True
 
     def after_substep(self) -> None:
-        """Track the peak robot contact forces per category and detect simulator instability
-        (one call of :func:`~hybrid_env.envs.monitor_kernel.substep_facts`)."""
+        """Track the peak robot contact forces per category, audit joint speeds and the
+        robot–environment force, and detect simulator instability (one call of
+        :func:`~hybrid_env.envs.monitor_kernel.substep_facts`)."""
         data = self._data
         contact = data.contact
         if self._substep_facts(
@@ -113,6 +155,11 @@ class SimulationMonitor:
             self._category,
             self.step_peaks,
             self.episode_peaks,
+            data.qvel,
+            self._dof,
+            self._speed_limit,
+            self.speed_ratio,
+            self._stretch,
         ):
             self.unstable = True
 
@@ -123,6 +170,11 @@ class SimulationMonitor:
     def episode_forces(self) -> dict[str, float]:
         """:attr:`episode_peaks` keyed ``peak_force_<category>`` (N)."""
         return named_forces(self.episode_peaks)
+
+    def audit(self) -> LimitAudit:
+        """The episode so far against the safety limits (:class:`LimitAudit`)."""
+        joint = int(np.argmax(self.speed_ratio))
+        return LimitAudit(float(self.speed_ratio[joint]), joint + 1, float(self._stretch[3]))
 
     def after_step(self) -> None:
         """Check the simulation state for non-finite values."""

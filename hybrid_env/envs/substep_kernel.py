@@ -67,7 +67,7 @@ def run_substeps(
     controller: tuple[tuple[object, ...], tuple[bool, bool, bool, int, int, float, float]],
     tau: np.ndarray,
     safety: tuple[bool, bool, tuple[object, ...]],
-    monitor: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    monitor: tuple[np.ndarray, ...],
     saturated: bool,
 ) -> tuple[int, int, int, bool, bool, int, int, float, float]:
     """Up to ``n_substeps`` physics steps with the env's per-step work (module documentation).
@@ -89,8 +89,10 @@ def run_substeps(
             controller's, and its kernel arrays (the arguments of
             :func:`~hybrid_env.safety.kernel.safety_cycle` from ``links`` to ``scalars``).
         monitor: the simulation monitor's bad-state warning indices, robot-geom flags,
-            contact categories, step and episode peaks (N, raised in place) and torque limits
-            at which a torque counts as saturated (N·m).
+            contact categories, step and episode peaks (N, raised in place), torque limits
+            at which a torque counts as saturated (N·m), and the audit's arm dof addresses,
+            speed limits (rad/s), speed ratios and force-stretch state (updated in place;
+            :func:`~hybrid_env.envs.monitor_kernel.substep_facts`).
         saturated: whether a torque saturated earlier in this env step.
 
     Returns:
@@ -112,7 +114,8 @@ def run_substeps(
     safety_links, safety_frame, observer, jacobian, mass, monitors, at_torque, scalars = (
         safety_arrays
     )
-    bad_state, robot, category, step_peaks, episode_peaks, torque_limit = monitor
+    bad_state, robot, category, step_peaks, episode_peaks, torque_limit = monitor[:6]
+    audit_dof, speed_limit, speed_ratio, stretch = monitor[6:]
     n = sensed_q.shape[0]
     dynamic = damping == cartesian_kernel.DAMPING_INERTIA or (
         projector == cartesian_kernel.PROJECTOR_DYNAMIC
@@ -197,6 +200,11 @@ def run_substeps(
             category,
             step_peaks,
             episode_peaks,
+            qvel,
+            audit_dof,
+            speed_limit,
+            speed_ratio,
+            stretch,
         )
         if code or unstable:
             return step + 1, statuses, 0, saturated, unstable, code, joint, value, limit
@@ -222,7 +230,8 @@ SIGNATURE = (
     f"int64, Tuple((int64, int64, {_INDEX})), "
     f"Tuple(({_VECTOR}, {_VECTOR}, {_VECTOR}, {_VECTOR}, {_VECTOR}, int32[:])), "
     f"UniTuple({_INDEX}, 3), UniTuple({_VECTOR}, 3), {_CONTROLLER}, {_VECTOR}, {_SAFETY}, "
-    f"Tuple(({_INDEX}, boolean[::1], {_INDEX}, {_VECTOR}, {_VECTOR}, {_VECTOR})), boolean)"
+    f"Tuple(({_INDEX}, boolean[::1], {_INDEX}, {_VECTOR}, {_VECTOR}, {_VECTOR}, {_INDEX}, "
+    f"{_VECTOR}, {_VECTOR}, {_VECTOR})), boolean)"
 )
 """The kernel's one signature: C-contiguous arrays but MuJoCo's strided warning counters."""
 

@@ -5,7 +5,8 @@
 - :mod:`~hybrid_env.evaluation.metrics`: the figures of one episode (errors, times, TCP path
   length, mean squared jerk, contact forces) from its :class:`hybrid_env.strategies.EpisodeResult`;
 - :mod:`~hybrid_env.evaluation.cells`: the figures of a cell of episodes: success rate with its
-  Wilson score interval, medians and means of the finite values, collisions.
+  Wilson score interval, medians and means of the finite values, collisions, the episodes that
+  broke a safety limit.
 """
 
 from hybrid_env.evaluation.cells import (
@@ -14,6 +15,7 @@ from hybrid_env.evaluation.cells import (
     CONFIDENCE_LEVEL,
     aggregate,
     finite_median,
+    limit_violations,
     median_mean,
     wilson_interval,
 )
@@ -48,6 +50,7 @@ __all__ = [
     "episode_key",
     "episode_metrics",
     "finite_median",
+    "limit_violations",
     "mean_squared_jerk",
     "median_mean",
     "path_length",

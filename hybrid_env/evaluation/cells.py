@@ -15,14 +15,18 @@ from typing import Any
 import numpy as np
 from scipy.stats import binomtest
 
+from hybrid_env.envs.monitor import ENVIRONMENT_FORCE_LIMIT, IMPACT_TRANSIENT
 from hybrid_env.scene.contacts import CONTACT_CATEGORIES, peak_force_key
 
-COLLISION_FORCE = 150.0
+COLLISION_FORCE = ENVIRONMENT_FORCE_LIMIT
 """Peak robot contact force (N) with the environment, a person or itself above which an
 episode counts as a collision (robot–block forces, grasping and pressing blocks into their
 slots, do not count)."""
 COLLISION_CATEGORIES: tuple[str, ...] = ("environment", "person", "self")
 """The contact categories whose peak force can make a collision."""
+TRANSIENT_TOLERANCE = 1e-6
+"""Slack (s) on :data:`~hybrid_env.envs.monitor.IMPACT_TRANSIENT`: a stretch summed from 1 ms
+steps may exceed 10 ms by rounding."""
 CONFIDENCE_LEVEL = 0.95
 """Confidence level of the success rate's Wilson score interval."""
 
@@ -63,6 +67,25 @@ def median_mean(values: Sequence[float]) -> tuple[float, float]:
     return (float(np.median(finite)), float(np.mean(finite)))
 
 
+def limit_violations(record: Mapping[str, Any]) -> list[str] | None:
+    """What of issue 16's limits an episode broke: a joint above its speed limit, a
+    self-collision, robot–environment force above 150 N for longer than a 10 ms impact
+    transient; None for a record without the audit (written before it, or an episode that
+    raised)."""
+    speed = record.get("peak_speed_ratio", math.nan)
+    over = record.get("environment_over_limit", math.nan)
+    if not (math.isfinite(speed) and math.isfinite(over)):
+        return None
+    broken = []
+    if speed > 1.0:
+        broken.append(f"joint speed {speed:.2f} × its limit")
+    if record[peak_force_key("self")] > 0.0:
+        broken.append(f"self-collision {record[peak_force_key('self')]:.0f} N")
+    if over > IMPACT_TRANSIENT + TRANSIENT_TOLERANCE:
+        broken.append(f"environment > {ENVIRONMENT_FORCE_LIMIT:.0f} N for {1e3 * over:.0f} ms")
+    return broken
+
+
 def aggregate(records: Sequence[Mapping[str, Any]], setup: dict[str, Any]) -> dict[str, Any]:
     """The figures of one cell from its episode records (units in the field names).
 
@@ -78,7 +101,10 @@ def aggregate(records: Sequence[Mapping[str, Any]], setup: dict[str, Any]) -> di
         contact category (environment, block, person, self) and ``compute_per_decision_ms``
         (as ``<name>_median``, ``<name>_mean``), ``peak_force_<category>_n_max``,
         ``collisions`` (episodes with a :data:`COLLISION_CATEGORIES` peak force above
-        :data:`COLLISION_FORCE`) and ``setup``.
+        :data:`COLLISION_FORCE`), the safety audit (``audited``: episodes with it,
+        ``limit_violations``: those that broke a limit, :func:`limit_violations`;
+        ``peak_speed_ratio_max`` and ``environment_over_limit_ms_max`` over them) and
+        ``setup``.
     """
     n = len(records)
     successes = sum(record["success"] for record in records)
@@ -118,6 +144,16 @@ def aggregate(records: Sequence[Mapping[str, Any]], setup: dict[str, Any]) -> di
     cell["collisions"] = sum(
         any(record[peak_force_key(c)] > COLLISION_FORCE for c in COLLISION_CATEGORIES)
         for record in records
+    )
+    audits = [(record, limit_violations(record)) for record in records]
+    audited = [(record, broken) for record, broken in audits if broken is not None]
+    cell["audited"] = len(audited)
+    cell["limit_violations"] = sum(bool(broken) for _, broken in audited)
+    cell["peak_speed_ratio_max"] = max(
+        (record["peak_speed_ratio"] for record, _ in audited), default=math.nan
+    )
+    cell["environment_over_limit_ms_max"] = max(
+        (1e3 * record["environment_over_limit"] for record, _ in audited), default=math.nan
     )
     cell["setup"] = setup
     return cell

@@ -40,7 +40,9 @@ def episode_metrics(result: EpisodeResult, period: float = SAMPLE_PERIOD) -> dic
         (simulated s), ``compute_time`` (wall-clock s), ``peak_force_environment``,
         ``peak_force_block``, ``peak_force_person``, ``peak_force_self`` (N), ``path_length``
         (m), ``mean_squared_jerk`` (m²/s⁶), ``decisions`` (leaf results), ``tree_status``,
-        ``tree_reason``, ``ticks`` and ``blocks_placed``, in this order.
+        ``tree_reason``, ``ticks``, ``blocks_placed``, ``peak_speed_ratio`` (largest |q̇| /
+        speed limit) and ``environment_over_limit`` (s, the longest stretch of
+        robot–environment force above 150 N), in this order.
     """
     positions = np.asarray(result.trajectory.positions, dtype=float).reshape(-1, 3)
     return {
@@ -57,4 +59,6 @@ def episode_metrics(result: EpisodeResult, period: float = SAMPLE_PERIOD) -> dic
         "tree_reason": result.run.reason,
         "ticks": result.run.ticks,
         "blocks_placed": result.blocks_placed,
+        "peak_speed_ratio": result.limit_audit.peak_speed_ratio,
+        "environment_over_limit": result.limit_audit.environment_over_limit,
     }

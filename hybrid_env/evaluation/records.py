@@ -5,13 +5,16 @@ line the journal of ``benchmarks.compare_strategies`` holds per episode and the 
 ``episodes`` list of its JSON output. Records of earlier runs, written before the journal held
 ``blocks``, ``perception_bias``, ``checkpoint``, ``robot_model``, ``perception_noise``,
 ``site_yaw`` and ``patch_seeds`` (or where an episode ran:
-``node``, ``wait_s``, ``overhead_s``), read with those fields' defaults; records with the one
+``node``, ``wait_s``, ``overhead_s``; or its audit against the safety limits:
+``peak_speed_ratio``, ``environment_over_limit``), read with those fields' defaults (NaN for
+the audit: not measured); records with the one
 ``peak_contact_force`` of all robot contacts (before the contact categories) are refused with a
 message saying so: their figure cannot be split into the categories.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, fields
 from typing import Any
@@ -42,6 +45,8 @@ DETERMINISTIC_FIELDS: tuple[str, ...] = (
     "path_length",
     "mean_squared_jerk",
     *PEAK_FORCE_KEYS,
+    "peak_speed_ratio",
+    "environment_over_limit",
     "decisions",
 )
 """The episode fields that do not depend on the machine, its load or the execution backend:
@@ -93,6 +98,11 @@ class EpisodeRecord:
         peak_force_person: largest robot–person contact normal force (N): the obstacle standing
             for a body region (:mod:`hybrid_env.scene.person`); 0 without one.
         peak_force_self: largest robot–robot (self-collision) contact normal force (N).
+        peak_speed_ratio: the largest |q̇| / datasheet speed limit over the arm joints and
+            physics steps (1: at the limit); NaN in records written before it was measured.
+        environment_over_limit: the longest stretch (s) of physics steps whose
+            robot–environment force exceeded 150 N (the audit allows an impact transient of
+            10 ms); NaN in records written before it was measured.
         path_length: length of the TCP path (m).
         mean_squared_jerk: mean squared jerk of the TCP path (m²/s⁶).
         decisions: behaviour-tree leaf results (or policy decisions).
@@ -143,6 +153,8 @@ class EpisodeRecord:
     perception_noise: float = 0.0
     site_yaw: float = 0.0
     patch_seeds: bool = False
+    peak_speed_ratio: float = math.nan
+    environment_over_limit: float = math.nan
     error: str | None = None
     trajectory: dict[str, Any] | None = None
     node: str | None = None

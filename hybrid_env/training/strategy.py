@@ -142,6 +142,7 @@ def run_learned_episode(
     status = "success" if success else "failure"
     reason = "the block is placed" if success else f"not placed after {len(log)} decisions"
     trajectory = base.trajectory if policy.config.env == OPTIONS_ENV else low_level
+    robot_env = base.low if policy.config.env == OPTIONS_ENV else base
     result = EpisodeResult(
         strategy=policy.strategy,
         robot=robot,
@@ -154,6 +155,7 @@ def run_learned_episode(
         duration=float(base.data.time),
         compute_time=compute_time,
         peak_forces=peaks,
+        limit_audit=robot_env.limit_audit,
         run=TreeRun(status, len(log), reason, tuple(log)),
         trajectory=trajectory,
         n_blocks=1,

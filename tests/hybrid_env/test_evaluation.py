@@ -11,12 +11,14 @@ from typing import Any
 import numpy as np
 import pytest
 
+from hybrid_env.envs.monitor import LimitAudit
 from hybrid_env.evaluation import (
     EpisodeRecord,
     EpisodeRecordError,
     aggregate,
     episode_metrics,
     finite_median,
+    limit_violations,
     mean_squared_jerk,
     median_mean,
     path_length,
@@ -24,6 +26,8 @@ from hybrid_env.evaluation import (
 )
 
 ROOT = Path(__file__).resolve().parents[2]
+AUDIT = ("peak_speed_ratio", "environment_over_limit")
+"""The fields of the safety audit, which records before it lack."""
 RECORD: dict[str, Any] = {
     "strategy": "hybrid",
     "robot": "iiwa14",
@@ -53,6 +57,8 @@ RECORD: dict[str, Any] = {
     "perception_noise": 0.005,
     "site_yaw": 0.1,
     "patch_seeds": True,
+    "peak_speed_ratio": 0.41,
+    "environment_over_limit": 0.0,
     "trajectory": {"positions": [[0.0, 0.1, 0.2]], "kinds": ["reach"], "quaternions": []},
 }
 """A journal line of a successful episode that kept its trajectory, as the benchmark writes it."""
@@ -109,9 +115,11 @@ def test_episode_metrics_of_a_result() -> None:
         run=run,
         trajectory=SimpleNamespace(positions=positions),
         blocks_placed=1,
+        limit_audit=LimitAudit(0.5, 6, 0.002),
     )
     metrics = episode_metrics(result)  # type: ignore[arg-type]
-    assert list(metrics) == list(RECORD)[5:21]
+    assert list(metrics) == [*list(RECORD)[5:21], "peak_speed_ratio", "environment_over_limit"]
+    assert metrics["peak_speed_ratio"] == 0.5 and metrics["environment_over_limit"] == 0.002
     assert metrics["success"] is True and metrics["decisions"] == 3 and metrics["ticks"] == 7
     assert metrics["path_length"] == pytest.approx(t[-1])
     assert type(metrics["peak_force_environment"]) is float
@@ -128,7 +136,7 @@ def test_a_record_round_trips_its_json_exactly() -> None:
     record = EpisodeRecord.from_json(RECORD)
     assert record.perception_bias == (0.04, -0.032, 0.0)
     assert record.key == ("hybrid", "iiwa14", "realistic", "position_only", "uniform16", 3)
-    later = ("robot_model", "perception_noise", "site_yaw", "patch_seeds")
+    later = ("robot_model", "perception_noise", "site_yaw", "patch_seeds", *AUDIT)
     earlier = EpisodeRecord.from_json({k: v for k, v in RECORD.items() if k not in later})
     assert earlier.key[2] == "ideal"
     assert (earlier.perception_noise, earlier.site_yaw, earlier.patch_seeds) == (0.0, 0.0, False)
@@ -182,3 +190,25 @@ def test_a_cell_aggregates_its_records() -> None:
     empty = aggregate([], setup={})
     assert empty["episodes"] == 0 and math.isnan(empty["success_rate"])
     assert empty["success_ci95"] == [0.0, 1.0]
+
+
+def test_the_safety_audit_of_a_cell() -> None:
+    """An episode breaks a limit with a joint above its speed limit, any self-collision, or
+    robot–environment force above 150 N for longer than 10 ms; 10 ms itself is a transient.
+    Records without the audit (before it, or an episode that raised) are not audited."""
+    before = {k: v for k, v in RECORD.items() if k not in AUDIT}
+    within = RECORD | {"peak_speed_ratio": 0.62, "environment_over_limit": 0.010}
+    fast = within | {"peak_speed_ratio": 1.05}
+    pressing = within | {"environment_over_limit": 0.011}
+    touching_itself = within | {"peak_force_self": 3.0}
+    assert limit_violations(within) == []
+    assert limit_violations(fast) == ["joint speed 1.05 × its limit"]
+    assert limit_violations(pressing) == ["environment > 150 N for 11 ms"]
+    assert limit_violations(touching_itself) == ["self-collision 3 N"]
+    assert limit_violations(before) is None
+    failed = EpisodeRecord.from_json(before).to_json()
+    assert math.isnan(failed["peak_speed_ratio"]) and limit_violations(failed) is None
+    cell = aggregate([within, fast, pressing, touching_itself, before, RECORD], setup={})
+    assert cell["audited"] == 5 and cell["limit_violations"] == 3
+    assert cell["peak_speed_ratio_max"] == 1.05
+    assert cell["environment_over_limit_ms_max"] == pytest.approx(11.0)

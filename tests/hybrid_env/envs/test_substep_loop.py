@@ -76,6 +76,7 @@ def state(env: IiwaBlockAssemblyEnv) -> dict[str, Any]:
         "stop": env.safety.stop,
         "saturated": env._monitor.saturated,
         "peaks": env.peak_forces,
+        "audit": env.limit_audit,
         "unstable": env.sim_unstable,
     }
 
