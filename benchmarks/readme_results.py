@@ -4,7 +4,10 @@ The table sits between the markers ``<!-- results:begin -->`` and ``<!-- results
 everything between them is replaced (atomically), the rest of the README is left as it is.
 One row per strategy × robot × perception: the assembled count with its 95 % Wilson interval for
 each goal-offset condition, then the median final position and orientation errors, the largest
-peak contact force and the setup effort, all over the row's conditions. Below the table: when
+peak contact force per category, the safety audit (the largest joint speed ÷ its limit, the
+longest stretch of robot–environment force above 150 N, the episodes that broke a limit of those
+audited: :func:`hybrid_env.evaluation.limit_violations`) and the setup effort, all over the
+row's conditions. Below the table: when
 and on which machine the run was made, and the command that regenerates it.
 
 Usage: ``python -m benchmarks.readme_results --json OUT.json [--readme README.md]``
@@ -21,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.compare_strategies.report import training_text
-from hybrid_env.evaluation import episode_key, finite_median
+from hybrid_env.evaluation import episode_key, finite_median, limit_violations
 from hybrid_env.scene.contacts import PEAK_FORCE_KEYS
 from skills.cli import CommandError, make_parser, run_main
 from skills.file_arguments import existing_file, loadable
@@ -55,7 +58,8 @@ def results_table(document: dict[str, Any]) -> str:
     titles = [CONDITION_TITLES.get(name, name) for name in conditions]
     header = ["strategy", "robot", "perception", *titles]
     header += ["position error (mm)", "orientation error (°)"]
-    header += ["peak force: environment / block / person / self (N)", "setup"]
+    header += ["peak force: environment / block / person / self (N)"]
+    header += ["safety: speed ÷ limit, env > 150 N, broken", "setup"]
     lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
     episodes = {episode_key(r): r for r in document["episodes"]}
     for (strategy, robot, model, perception), cells in rows.items():
@@ -91,6 +95,7 @@ def results_table(document: dict[str, Any]) -> str:
                     f"{position:.2f}",
                     f"{orientation:.2f}",
                     forces,
+                    _audit(members),
                     effort,
                 ]
             )
@@ -107,6 +112,19 @@ def results_table(document: dict[str, Any]) -> str:
         "`python -m benchmarks.readme_results --json " + _json_argument(document) + "`.",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _audit(members: Sequence[dict[str, Any]]) -> str:
+    """The row's safety audit: the largest joint speed ÷ limit, the longest stretch of
+    robot–environment force above 150 N (ms) and the episodes that broke a limit of those
+    audited; "—" for a run before the audit."""
+    audited = [(r, broken) for r in members if (broken := limit_violations(r)) is not None]
+    if not audited:
+        return "—"
+    speed = max(r["peak_speed_ratio"] for r, _ in audited)
+    over = max(1e3 * r["environment_over_limit"] for r, _ in audited)
+    broken = sum(bool(b) for _, b in audited)
+    return f"{speed:.2f}, {over:.0f} ms, {broken} of {len(audited)}"
 
 
 def _relative(command: Sequence[str]) -> list[str]:

@@ -9,6 +9,7 @@ rollouts shortened: 16 option decisions (PPO) and 300 low-level steps (SAC + HER
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -147,7 +148,11 @@ def zoo_train(
         "--hyperparams",
         *(f"{key}:{value!r}" for key, value in hyperparams.items()),
     ]
-    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    # rl_zoo3 configures SB3's logger without a folder: SB3_LOGDIR keeps it in tmp_path
+    sb3_logs = {**os.environ, "SB3_LOGDIR": str(tmp_path / "sb3")}
+    done = subprocess.run(
+        command, cwd=ROOT, capture_output=True, text=True, timeout=300, env=sb3_logs
+    )
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-4000:]
     return logs
 

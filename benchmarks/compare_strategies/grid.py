@@ -119,7 +119,8 @@ def run_one(task: dict[str, Any]) -> EpisodeRecord:
     if task["strategy"] == LEARNED_OPTIONS:
         from hybrid_env.training.strategy import run_learned_episode
 
-        result = run_learned_episode(task["checkpoint"], **episode)
+        # the grid's perception error, not the one the policy was trained with
+        result = run_learned_episode(task["checkpoint"], **{"perception_noise": 0.0, **episode})
     else:
         result = run_episode(task["strategy"], n_blocks=int(task["blocks"]), **episode)
     trajectory = None
@@ -384,10 +385,10 @@ def run_grid(
         if blocks > 1 and single in strategies:
             raise GridError(f"{single} places one block; leave it out of a run with blocks > 1")
     variations = Variations.checked(perception_bias, perception_noise, site_yaw, patch_seeds)
-    if LEARNED_OPTIONS in strategies and variations.beyond_bias:
+    if LEARNED_OPTIONS in strategies and variations.beyond_perception:
         raise GridError(
-            f"{LEARNED_OPTIONS} runs with its training's perception (a bias at most); leave it "
-            "out of a run with a perception noise, a site yaw or patch seeds"
+            f"{LEARNED_OPTIONS} runs in its training's scene (a perception bias and noise at "
+            "most); leave it out of a run with a site yaw or patch seeds"
         )
     policy = _check_checkpoint(checkpoint, strategies)
     output = Path(output)

@@ -88,9 +88,10 @@ class Variations:
         ]
 
     @property
-    def beyond_bias(self) -> bool:
-        """Whether a variation other than the bias is set (noise, site yaw, patch seeds)."""
-        return bool(self.perception_noise or self.site_yaw or self.patch_seeds)
+    def beyond_perception(self) -> bool:
+        """Whether a variation of the scene is set (site yaw, patch seeds), not only of the
+        perception (bias, noise)."""
+        return bool(self.site_yaw or self.patch_seeds)
 
     def describe(self) -> str:
         """The variations other than none in one line for a report, e.g. ``"episode
@@ -110,8 +111,8 @@ class Variations:
     def episode_arguments(self, perception: str, seed: int) -> dict[str, Any]:
         """The :func:`hybrid_env.strategies.run_episode` arguments of an episode with
         ``perception`` and ``seed``: the bias, and the noise, site yaw and patch only where set
-        (an episode without them is drawn exactly as before they existed, and the learned
-        strategy, which takes the bias only, runs as before)."""
+        (an episode without them is drawn exactly as before they existed; the learned strategy
+        gets a noise of 0 in its stead, :func:`~benchmarks.compare_strategies.grid.run_one`)."""
         oracle = perception == ORACLE_NOISE_PERCEPTION
         arguments: dict[str, Any] = {"perception_bias": self.perception_bias if oracle else NO_BIAS}
         if oracle and self.perception_noise:

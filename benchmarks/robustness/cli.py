@@ -7,9 +7,12 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.compare_strategies.grid import ROBOTS
-from benchmarks.robustness.points import GROUPS, POINTS, PUBLISHED, select
+from benchmarks.robustness.points import GROUPS, POINTS, PUBLISHED, SWEPT, select
 from benchmarks.robustness.sweep import run_sweep
 from hybrid_env.execution import add_backend_arguments, backend_spec
+from hybrid_env.strategies import LEARNED_OPTIONS
+from hybrid_env.training.checkpoints import policy_checkpoint
+from hybrid_env.training.config import OPTIONS_ENV
 from skills.arguments import integer, name_list, seed_integer
 from skills.cli import make_parser
 from skills.file_arguments import output_file
@@ -40,9 +43,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     parser.add_argument(
         "--strategies",
-        type=name_list(PUBLISHED, "strategy"),
-        default=list(PUBLISHED),
-        help="comma-separated; each point runs those of its own that are given",
+        type=name_list(SWEPT, "strategy"),
+        help="comma-separated; each point runs those of its own that are given (default the "
+        f"hand-written ones, and {LEARNED_OPTIONS} with --checkpoint)",
+    )
+    parser.add_argument(
+        "--checkpoint",
+        type=policy_checkpoint(OPTIONS_ENV),
+        help=f"the {LEARNED_OPTIONS} policy (a scripts.train checkpoint .zip)",
     )
     parser.add_argument("--episodes", type=integer(1), default=10, help="seeded episodes per point")
     parser.add_argument("--seeds", type=seed_integer(), default=0, help="first seed")
@@ -56,8 +64,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         args.json,
         select(args.points),
         robots=args.robots,
-        strategies=args.strategies,
+        strategies=args.strategies or (SWEPT if args.checkpoint else PUBLISHED),
         seeds=range(args.seeds, args.seeds + args.episodes),
+        checkpoint=args.checkpoint,
         workers=args.workers,
         backend=backend,
         progress=not args.no_progress,

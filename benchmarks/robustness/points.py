@@ -22,15 +22,18 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from benchmarks.compare_strategies.errors import GridError
-from hybrid_env.strategies import STRATEGIES
+from hybrid_env.strategies import LEARNED_OPTIONS, STRATEGIES
 
 BIAS = 0.01
 """The calibration bias of the bias points (m)."""
 CONDITION = "uniform16"
 """The goal-offset condition of every point (``benchmarks.compare_strategies``)."""
 PUBLISHED = STRATEGIES
-"""The strategies of the noise curve: planning-only, DMP-only, the robust hybrid and the hybrid
-as published (``hybrid_published``)."""
+"""The hand-written strategies of the noise curve: planning-only, DMP-only, the robust hybrid
+and the hybrid as published (``hybrid_published``)."""
+SWEPT = (*PUBLISHED, LEARNED_OPTIONS)
+"""Every strategy of the noise curve: :data:`PUBLISHED` and the learned policy over the options
+(``learned_options``, with a checkpoint)."""
 
 
 @dataclass(frozen=True)
@@ -57,9 +60,7 @@ class Point:
 
 def _points() -> dict[str, Point]:
     points = [
-        Point(
-            f"noise_{mm}", "noise", mm, "position_only", PUBLISHED, {"perception_noise": mm / 1e3}
-        )
+        Point(f"noise_{mm}", "noise", mm, "position_only", SWEPT, {"perception_noise": mm / 1e3})
         for mm in (0, 1, 2, 5, 10)
     ]
     for index, axis in enumerate(("+x", "-x", "+y", "-y", "+z", "-z")):

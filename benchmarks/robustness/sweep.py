@@ -53,13 +53,15 @@ def run_sweep(
     robots: Sequence[str],
     strategies: Sequence[str],
     seeds: Sequence[int],
+    checkpoint: str | os.PathLike[str] | None = None,
     workers: int | None = 2,
     backend: BackendSpec = DEFAULT_BACKEND,
     progress: bool = True,
     command: Sequence[str] = (),
 ) -> dict[str, Any]:
     """Run (or resume) every point with those of ``strategies`` that it is run by, then write
-    the sweep's JSON, Markdown table and figure.
+    the sweep's JSON, Markdown table and figure. ``checkpoint`` is the policy of
+    ``learned_options`` (:func:`run_grid`).
 
     Returns:
         The JSON document: ``rows`` (one per point, strategy and robot), ``points`` (name,
@@ -87,6 +89,7 @@ def run_sweep(
             perceptions=(point.perception,),
             conditions=(CONDITION,),
             seeds=seeds,
+            checkpoint=checkpoint,
             workers=workers,
             backend=backend,
             progress=progress,

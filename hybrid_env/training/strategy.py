@@ -66,11 +66,13 @@ def episode_arguments(
     pick_offset: Offset,
     place_offset: Offset,
     perception_bias: tuple[float, float, float] | None,
+    perception_noise: float | None = None,
 ) -> dict[str, Any]:
     """The env arguments of an episode: ``config``'s, with these replacing its own.
 
-    ``perception_bias`` None keeps the config's bias under position-only perception; exact and
-    camera perceptions have neither bias nor noise (the perception model refuses them).
+    ``perception_bias`` (m) and ``perception_noise`` (m, std) None keep the config's under
+    position-only perception; exact and camera perceptions have neither bias nor noise (the
+    perception model refuses them).
     """
     arguments: dict[str, Any] = {
         "robot": robot,
@@ -80,8 +82,11 @@ def episode_arguments(
     }
     if perception != "position_only":
         arguments.update(perception_bias=None, perception_noise=None)
-    elif perception_bias is not None:
+        return arguments
+    if perception_bias is not None:
         arguments["perception_bias"] = tuple(perception_bias)
+    if perception_noise is not None:
+        arguments["perception_noise"] = float(perception_noise)
     return arguments
 
 
@@ -94,6 +99,7 @@ def run_learned_episode(
     place_offset: Offset = 0.0,
     seed: int = 0,
     perception_bias: tuple[float, float, float] | None = None,
+    perception_noise: float | None = None,
     robot_model: str = "ideal",
 ) -> EpisodeResult:
     """Run one seeded episode of a trained policy (see the module documentation).
@@ -106,6 +112,8 @@ def run_learned_episode(
         seed: the episode seed (layout offsets, start configuration, perception error).
         perception_bias: (3,) m; None: the training config's (see :func:`episode_arguments`).
             A policy that learnt to correct its training bias expects that bias.
+        perception_noise: standard deviation (m) of position-only perception's error; None: the
+            training config's.
         robot_model: ``"ideal"`` or ``"realistic"`` (see :mod:`hybrid_env.robot_model`).
     """
     policy = checkpoint if isinstance(checkpoint, LoadedPolicy) else LoadedPolicy.load(checkpoint)
@@ -116,6 +124,7 @@ def run_learned_episode(
         pick_offset=pick_offset,
         place_offset=place_offset,
         perception_bias=perception_bias,
+        perception_noise=perception_noise,
     )
     env = make_env(policy.config, **arguments, robot_model=robot_model)
     base = env.unwrapped

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -140,8 +141,8 @@ def test_a_journal_keeps_its_runs_variations_and_refuses_other_ones(tmp_path: Pa
 
 def test_the_variations_reach_the_episode_only_where_they_apply() -> None:
     variations = Variations.checked((0.01, 0.0, 0.0), 0.005, 0.2, True)
-    with pytest.raises(GridError, match="learned_options runs with its training's perception"):
-        run_grid("unused.json", strategies=("learned_options",), perception_noise=0.005)
+    with pytest.raises(GridError, match="learned_options runs in its training's scene"):
+        run_grid("unused.json", strategies=("learned_options",), site_yaw=0.2)
     assert variations.episode_arguments("position_only", 7) == {
         "perception_bias": (0.01, 0.0, 0.0),
         "perception_noise": 0.005,
@@ -152,8 +153,7 @@ def test_the_variations_reach_the_episode_only_where_they_apply() -> None:
     exact = variations.episode_arguments("exact", 7)
     assert exact["perception_bias"] == (0.0, 0.0, 0.0) and "perception_noise" not in exact
     assert exact["place_yaw"] == (0.2, 0.2) and exact["block_seed"] == 7
-    # none set: the episode is drawn exactly as before the variations existed, and the learned
-    # strategy (which takes the bias only) gets what it accepts
+    # none set: the episode is drawn exactly as before the variations existed
     assert set(Variations().episode_arguments("position_only", 7)) == {"perception_bias"}
 
 
@@ -218,6 +218,9 @@ def test_the_quick_run_reproduces_the_published_findings(tmp_path: Path) -> None
     assert lost["successes"] == 0 and lost["orientation_error_deg_median"] > 20.0
     # ... and succeeds when it is told the orientation too
     assert cells[("planning_only", "exact", "none")]["successes"] >= 1
+    # every episode is audited against the safety limits and breaks none
+    assert all(c["audited"] == 1 and c["limit_violations"] == 0 for c in cells.values())
+    assert all(0.05 < c["peak_speed_ratio_max"] < 1.0 for c in cells.values())
     assert any("skips dmp_only" in note for note in document["notes"])
     assert all(Path(path).exists() for path in document["outputs"])
 
@@ -253,6 +256,7 @@ def test_the_readme_table_is_generated_from_a_run(
     hybrid = next(row for row in rows if row.startswith("| hybrid |"))
     successes = document["cells"][1]["successes"]
     assert f"| {successes}/2 (" in hybrid
+    assert re.search(r"\| 0\.\d\d, \d+ ms, 0 of 2 \|", hybrid), hybrid
     assert "Regenerate: `python -m benchmarks.compare_strategies" in table
     readme = tmp_path / "README.md"
     readme.write_text(f"# title\n\n{BEGIN}\nold\n{END}\n\ntail\n")

@@ -66,6 +66,7 @@ def test_the_points_and_groups() -> None:
         "dmp_only",
         "hybrid",
         "hybrid_published",
+        "learned_options",
     }
     assert POINTS["patches"].strategies == ("hybrid",)
     # a group and one of its points: each point once, in the sweep's order
@@ -111,3 +112,22 @@ def test_the_curves_come_from_the_points_journals_and_a_rerun_runs_nothing(
     _journal(output, "bias_+y", [_record(0, True, **noise)])
     with pytest.raises(GridError, match=r"perception bias \(0.0, 0.0, 0.0\) \(this run: "):
         main(argv)
+
+
+POLICY = "configs/policies/ppo_options_unbiased.zip"
+
+
+def test_the_learned_policy_runs_the_noise_points_given_its_checkpoint(tmp_path: Path) -> None:
+    """``learned_options`` runs the noise points only (the bias point gives it no row), with
+    the policy of ``--checkpoint``; without one it is refused, saying what it needs."""
+    output = tmp_path / "robust.json"
+    noise = {"perception_noise": 0.002, "strategy": "learned_options", "checkpoint": POLICY}
+    _journal(output, "noise_2", [_record(s, s != 0, **noise) for s in range(2)])
+    argv = ["--json", str(output), "--points", "noise_2,bias_+x", "--episodes", "2"]
+    argv += ["--strategies", "learned_options", "--robots", "iiwa14", "--no-progress"]
+    with pytest.raises(GridError, match=r"learned_options needs --checkpoint PATH.zip"):
+        main(argv)
+    document = main([*argv, "--checkpoint", POLICY])
+    assert document["executed"] == 0
+    rows = [(r["point"], r["strategy"], r["successes"]) for r in document["rows"]]
+    assert rows == [("noise_2", "learned_options", 1)]

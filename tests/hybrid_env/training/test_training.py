@@ -16,8 +16,9 @@ from hybrid_env.errors import (
 from hybrid_env.training.checkpoints import latest_checkpoint, read_sidecar
 from hybrid_env.training.config import load_config, parse_config
 from hybrid_env.training.curves import LearningCurve
+from hybrid_env.training.envs import make_env
 from hybrid_env.training.session import train
-from hybrid_env.training.strategy import LEARNED_OPTIONS, run_learned_episode
+from hybrid_env.training.strategy import LEARNED_OPTIONS, episode_arguments, run_learned_episode
 
 CONFIGS = sorted((Path(__file__).resolve().parents[3] / "configs" / "train").glob("*.yaml"))
 QUICK = {
@@ -142,3 +143,20 @@ def test_a_bad_env_value_fails_before_any_training(tmp_path):
     with pytest.raises(ValueError, match="unknown perception 'sonar'"):
         train(bad, progress=False)
     assert not (bad.run_dir / "checkpoints").exists()
+
+
+def test_a_learned_episode_takes_the_perception_error_it_is_given() -> None:
+    """The full-range config trains with 2 mm of perception noise: an episode keeps it when
+    given none (None), runs with the grid's when given one (0 included), and exact perception
+    has none."""
+    config = load_config("configs/train/ppo_options_full.yaml")
+    options = {"robot": "iiwa7", "pick_offset": 0.0, "place_offset": 0.0, "perception_bias": None}
+    for noise, expected in ((None, 0.002), (0.0, 0.0), (0.005, 0.005)):
+        arguments = episode_arguments(
+            config, perception="position_only", perception_noise=noise, **options
+        )
+        env = make_env(config, **arguments)
+        assert env.unwrapped.low.perception.noise_std == expected, noise
+        env.close()
+    exact = episode_arguments(config, perception="exact", perception_noise=0.005, **options)
+    assert exact["perception_noise"] is None and exact["perception_bias"] is None
