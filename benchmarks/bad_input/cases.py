@@ -279,7 +279,7 @@ CASES: list[Case] = [
     Case(RB, (), 2, r"the following arguments are required: --json", "missing"),
     Case(RB, (*OUT, "--points", "noise_3"), 2, r"--points: unknown robustness point 'noise_3'; accepted: noise, bias, patches, yaw, noise_0", "unknown"),
     Case(RB, (*OUT, "--points", ","), 2, r"--points: expected one or more comma-separated robustness point names", "missing"),
-    Case(RB, (*OUT, "--strategies", "learned_options"), 2, r"--strategies: unknown strategy 'learned_options'; accepted: planning_only, dmp_only, hybrid", "unknown"),
+    Case(RB, (*OUT, "--strategies", "learned_options"), 2, r"learned_options needs --checkpoint PATH.zip", "missing"),
     Case(RB, (*OUT, "--episodes", "0"), 2, rf"--episodes: {INT1}'0'", "out of range"),
     Case(RB, ("--json", "{tmp}/out.txt"), 2, r"--json: output file .*out.txt is not a .json file", "malformed"),
     # ---------------------------------------------------------------- benchmarks.ray_overhead
