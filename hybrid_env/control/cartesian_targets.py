@@ -11,6 +11,7 @@ Frames and units: world frame; m, rad, N/m, N·m/rad, m/s, rad/s, N, N·m; quate
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -210,7 +211,7 @@ class CartesianTargets:
         """
         p = check_finite("reference position", position, 3, unit="m")
         quat = check_finite("reference quaternion", quaternion, 4, unit="w, x, y, z")
-        norm = float(np.linalg.norm(quat))
+        norm = math.sqrt(quat.dot(quat))
         if norm < 1e-9:
             raise TargetError(f"reference quaternion must have a non-zero norm, got {quat}")
         v = np.zeros(6) if twist is None else check_finite("reference twist", twist, 6)

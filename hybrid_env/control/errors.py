@@ -141,7 +141,7 @@ def check_finite(
         raise error(f"{name} must be {size} finite numbers{suffix}, got {value!r}") from exc
     if arr.shape != (size,):
         raise error(f"{name} must be {size} finite numbers{suffix}, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not all(map(math.isfinite, arr.tolist())):
         raise error(f"{name} must be {size} finite numbers{suffix}, got {arr.tolist()}")
     return arr
 

@@ -32,7 +32,7 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field, model_validator
 
-from hybrid_env.control.errors import GainError
+from hybrid_env.control.errors import GainError, check_finite
 from hybrid_env.control.impedance import CartesianImpedanceController
 from hybrid_env.scene.layout import TABLE_TOP
 from skills import spatial
@@ -152,13 +152,13 @@ class ReferenceGuard:
 
     def __init__(self, limits: GuardLimits | None = None) -> None:
         self.limits = limits or GuardLimits()
-        self._low = np.array(self.limits.workspace_low)
-        self._high = np.array(self.limits.workspace_high)
-        self._force = self.limits.max_wrench[:3]
-        self._torque = self.limits.max_wrench[3:]
-        self._lead = np.zeros(3)
-        self._rotation = np.zeros(3)
-        self._stiffness = np.zeros(6)
+        self._low = tuple(map(float, self.limits.workspace_low))
+        self._high = tuple(map(float, self.limits.workspace_high))
+        self._force = tuple(self.limits.max_wrench[:3].tolist())
+        self._torque = tuple(self.limits.max_wrench[3:].tolist())
+        self._lead: spatial.VectorTuple = (0.0, 0.0, 0.0)
+        self._rotation: spatial.VectorTuple = (0.0, 0.0, 0.0)
+        self._stiffness: tuple[float, ...] = (0.0,) * 6
         self._since: float | None = None
         self._time = 0.0
         self.limitations: tuple[Limitation, ...] = ()
@@ -169,8 +169,7 @@ class ReferenceGuard:
         self._since = None
         self._time = 0.0
         self.limitations = ()
-        self._lead[:] = 0.0
-        self._rotation[:] = 0.0
+        self._lead = self._rotation = (0.0, 0.0, 0.0)
 
     @property
     def limiting(self) -> bool:
@@ -192,7 +191,7 @@ class ReferenceGuard:
     def pressing_wrench(self) -> np.ndarray:
         """``K ⊙ (l, r)`` of the last clamped lead (N, then N·m; world axes): what the
         impedance presses with while the TCP is held where it is."""
-        return self._stiffness * np.concatenate((self._lead, self._rotation))
+        return np.array(self._stiffness) * np.array((*self._lead, *self._rotation))
 
     @property
     def reason(self) -> str:
@@ -248,64 +247,100 @@ class ReferenceGuard:
             tcp_position, tcp_quaternion: the measured TCP pose.
             stiffness: the controller's stiffness ``K`` (6,): N/m, then N·m/rad.
             time: the simulated time (s), for :attr:`limited_for`.
+
+        Raises:
+            TargetError: a pose or stiffness of the wrong shape or with a non-finite entry,
+                before the guard's state changes.
         """
         found: list[Limitation] = []
-        inside = np.minimum(np.maximum(position, self._low), self._high)
-        outside = np.abs(inside - position)
-        if outside.max() > INSIDE:
-            axis = int(np.argmax(outside))
-            found.append(
-                Limitation("workspace", float(position[axis]), float(inside[axis]), "m", axis)
-            )
-        lead = inside - tcp_position
-        scale = self._scale(lead, stiffness[:3], self.limits.max_lead, self._force, found, False)
-        self._lead = lead * scale
-        relative = spatial.multiply_tuple(
-            spatial.quaternion_tuple(quaternion),
-            spatial.conjugate_tuple(spatial.quaternion_tuple(tcp_quaternion)),
+        px, py, pz = _floats("reference position", position, 3, "m")
+        qw, qx, qy, qz = _floats("reference quaternion", quaternion, 4, "w, x, y, z")
+        tx, ty, tz = _floats("TCP position", tcp_position, 3, "m")
+        cw, cx, cy, cz = _floats("TCP quaternion", tcp_quaternion, 4, "w, x, y, z")
+        k = _floats("stiffness", stiffness, 6, "N/m, N·m/rad")
+        inside = (
+            min(max(px, self._low[0]), self._high[0]),
+            min(max(py, self._low[1]), self._high[1]),
+            min(max(pz, self._low[2]), self._high[2]),
         )
-        rotation = spatial.rotation_vector(relative)
-        turn = self._scale(
-            rotation, stiffness[3:], self.limits.max_rotation_lead, self._torque, found, True
-        )
-        self._rotation = rotation * turn
-        self._stiffness = np.array(stiffness, dtype=float)
+        outside = (abs(inside[0] - px), abs(inside[1] - py), abs(inside[2] - pz))
+        if max(outside) > INSIDE:
+            axis = outside.index(max(outside))
+            found.append(Limitation("workspace", (px, py, pz)[axis], inside[axis], "m", axis))
+        lead = (inside[0] - tx, inside[1] - ty, inside[2] - tz)
+        scale = _scale(lead, k[:3], self.limits.max_lead, self._force, found, False)
+        self._lead = (lead[0] * scale, lead[1] * scale, lead[2] * scale)
+        relative = spatial.multiply_tuple((qw, qx, qy, qz), (cw, -cx, -cy, -cz))
+        rotation = _rotation_vector(relative)
+        turn = _scale(rotation, k[3:], self.limits.max_rotation_lead, self._torque, found, True)
+        self._rotation = (rotation[0] * turn, rotation[1] * turn, rotation[2] * turn)
+        self._stiffness = tuple(k)
         self.limitations = tuple(found)
         self._time = time
         if not found:
             self._since = None
-            return GuardedReference(inside, quaternion, twist)
+            return GuardedReference(np.array(inside), quaternion, twist)
         if self._since is None:
             self._since = time
         held = quaternion
         if turn < 1.0:
             held = spatial.multiply(spatial.from_rotation_vector(self._rotation), tcp_quaternion)
-        return GuardedReference(tcp_position + self._lead, held, None)
+        return GuardedReference(np.array(self._lead) + tcp_position, held, None)
 
-    @staticmethod
-    def _scale(
-        lead: np.ndarray,
-        stiffness: np.ndarray,
-        max_norm: float,
-        max_wrench: np.ndarray,
-        found: list[Limitation],
-        rotational: bool,
-    ) -> float:
-        """The factor ``s ≤ 1`` that brings ``lead`` within its norm and wrench limits; the
-        binding limit, if any, is added to ``found``."""
-        norm = math.sqrt(lead.dot(lead))
-        by_norm = max_norm / norm if norm > max_norm else math.inf
-        wrench = np.abs(stiffness * lead)
-        ratio = np.full(len(wrench), math.inf)
-        np.divide(max_wrench, wrench, out=ratio, where=wrench > 0.0)
-        axis = int(np.argmin(ratio))
-        scale = min(1.0, by_norm, float(ratio[axis]))
-        if scale >= 1.0:
-            return 1.0
-        if by_norm <= ratio[axis]:
-            name, unit = ("rotation_lead", "rad") if rotational else ("lead", "m")
-            found.append(Limitation(name, norm, max_norm, unit))
-        else:
-            name, unit = ("torque", "N·m") if rotational else ("wrench", "N")
-            found.append(Limitation(name, float(wrench[axis]), float(max_wrench[axis]), unit, axis))
-        return scale
+
+def _floats(name: str, value: np.ndarray, size: int, unit: str) -> list[float]:
+    """``value`` as ``size`` Python floats.
+
+    Raises:
+        TargetError: a wrong shape or a non-finite entry (:func:`check_finite`'s message).
+    """
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        array = None
+    if array is not None and array.shape == (size,):
+        floats = array.tolist()
+        if all(map(math.isfinite, floats)):
+            return floats
+    return check_finite(name, value, size, unit=unit).tolist()
+
+
+def _rotation_vector(q: spatial.QuaternionTuple) -> spatial.VectorTuple:
+    """:func:`skills.spatial.rotation_vector` of one unit quaternion on Python floats, the same
+    operations in the same order (its norm sums ``x² + z²`` first, as numpy's ``einsum`` does),
+    so the same result to the bit (a test compares them)."""
+    w, x, y, z = q
+    norm = math.sqrt((x * x + z * z) + y * y)
+    scale = math.atan2(norm, abs(w)) / norm if norm > spatial.SMALL_ANGLE else 1.0 / abs(w)
+    signed = -scale if w < 0.0 else scale
+    return 2.0 * (signed * x), 2.0 * (signed * y), 2.0 * (signed * z)
+
+
+def _scale(
+    lead: spatial.VectorTuple,
+    stiffness: list[float],
+    max_norm: float,
+    max_wrench: tuple[float, ...],
+    found: list[Limitation],
+    rotational: bool,
+) -> float:
+    """The factor ``s ≤ 1`` that brings ``lead`` within its norm and wrench limits; the
+    binding limit, if any, is added to ``found``. Python floats: a 3-vector costs numpy more
+    in calls than in arithmetic, and these run at every 1 ms step of a skill."""
+    lx, ly, lz = lead
+    norm = math.sqrt(lx * lx + ly * ly + lz * lz)
+    by_norm = max_norm / norm if norm > max_norm else math.inf
+    wrench = (abs(stiffness[0] * lx), abs(stiffness[1] * ly), abs(stiffness[2] * lz))
+    pairs = zip(max_wrench, wrench, strict=True)
+    ratio = [limit / w if w > 0.0 else math.inf for limit, w in pairs]
+    axis = ratio.index(min(ratio))
+    scale = min(1.0, by_norm, ratio[axis])
+    if scale >= 1.0:
+        return 1.0
+    if by_norm <= ratio[axis]:
+        name, unit = ("rotation_lead", "rad") if rotational else ("lead", "m")
+        found.append(Limitation(name, norm, max_norm, unit))
+    else:
+        name, unit = ("torque", "N·m") if rotational else ("wrench", "N")
+        found.append(Limitation(name, wrench[axis], max_wrench[axis], unit, axis))
+    return scale

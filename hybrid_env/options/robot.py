@@ -162,9 +162,8 @@ class SimulatedRobot:
         self.env.physics_step()
         self._steps += 1
         if self._steps % LOG_INTERVAL == 0:
-            self.log.positions.append(self.data.site_xpos[self.scene.tcp_site].copy())
-            self.log.kinds.append(self._kind)
-            self.log.quaternions.append(quat.from_matrix(self.data.site_xmat[self.scene.tcp_site]))
+            site = self.scene.tcp_site
+            self.log.sample(self.data.site_xpos[site], self.data.site_xmat[site], self._kind)
             if self._on_step is not None:
                 self._on_step(self.env.model, self.data)
 

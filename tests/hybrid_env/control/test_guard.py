@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hybrid_env.control.errors import GainError
+from hybrid_env.control.errors import GainError, TargetError
 from hybrid_env.control.guard import (
     HOLD_TIME,
     MAX_FORCE,
@@ -19,6 +19,7 @@ from hybrid_env.control.guard import (
     WORKSPACE_LOW,
     GuardLimits,
     ReferenceGuard,
+    _rotation_vector,
 )
 from hybrid_env.envs.arguments import EnvSpecError
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
@@ -208,3 +209,32 @@ def test_a_move_below_the_table_fails_on_the_workspace_limit(
         assert "the reference guard held the reference back for 0.30 s" in result.reason
     finally:
         robot.close()
+
+
+def test_the_rotation_lead_on_floats_is_spatial_rotation_vector_to_the_bit() -> None:
+    """The guard's per-step rotation vector repeats the array function's operations."""
+    rng = np.random.default_rng(7)
+    quaternions = spatial.normalise(rng.normal(size=(20_000, 4)))
+    quaternions[:50, 1:] *= 1e-13  # the small-angle branch
+    floats = np.array([_rotation_vector(tuple(q.tolist())) for q in quaternions])
+    np.testing.assert_array_equal(floats, spatial.rotation_vector(quaternions))
+
+
+@pytest.mark.parametrize(
+    ("position", "quaternion", "message"),
+    (
+        (np.array([0.5, np.nan, 1.0]), IDENTITY, r"reference position must be 3 finite numbers"),
+        (np.zeros(4), IDENTITY, r"reference position must be 3 finite numbers \(m\), got shape"),
+        (TCP, np.array([1.0, 0.0, np.inf, 0.0]), r"reference quaternion must be 4 finite"),
+        (TCP, [1.0, 0.0, 0.0], r"reference quaternion must be 4 finite numbers"),
+    ),
+)
+def test_a_bad_desired_reference_is_refused_before_the_guard_changes(
+    position: np.ndarray, quaternion: np.ndarray, message: str
+) -> None:
+    guard = ReferenceGuard()
+    guard.apply(TCP + np.array([0.0, 0.0, -0.3]), IDENTITY, None, TCP, IDENTITY, K, 0.0)
+    before = (guard.limitations, guard.limited_for, guard.pressing_wrench.tolist())
+    with pytest.raises(TargetError, match=message):
+        guard.apply(position, quaternion, None, TCP, IDENTITY, K, 0.001)
+    assert (guard.limitations, guard.limited_for, guard.pressing_wrench.tolist()) == before
