@@ -295,10 +295,9 @@ class IiwaBlockAssemblyEnv(
 
     def physics_step(self) -> None:
         """One 1 ms physics step with its hooks: controller and safety torques, ``mj_step``,
-        bookkeeping. Skills that drive the reference at 1 kHz call this instead of :meth:`step`."""
-        self.before_substep()
-        mujoco.mj_step(self.model, self.data)
-        self.after_substep()
+        bookkeeping; in the compiled loop where that is exact (:class:`SubstepRunner`). Skills
+        that drive the reference at 1 kHz call this instead of :meth:`step`."""
+        self._substeps.step()
 
     @property
     def peak_forces(self) -> dict[str, float]:

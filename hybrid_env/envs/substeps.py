@@ -35,14 +35,9 @@ ENV_HOOKS: tuple[str, ...] = ("before_substep", "after_substep", "physics_step")
 """The env's hooks that the compiled loop reproduces."""
 
 
-def _own_methods(obj: object, cls: type, names: tuple[str, ...]) -> bool:
-    """Whether ``obj`` runs ``cls``'s own methods ``names`` (none replaced on the instance or
-    overridden by a subclass)."""
-    kind = type(obj)
-    attributes = vars(obj)
-    return all(
-        name not in attributes and getattr(kind, name) is getattr(cls, name) for name in names
-    )
+def _class_methods(obj: object, cls: type, names: tuple[str, ...]) -> bool:
+    """Whether ``obj``'s class runs ``cls``'s own methods ``names`` (none overridden)."""
+    return all(getattr(type(obj), name) is getattr(cls, name) for name in names)
 
 
 class SubstepRunner:
@@ -73,7 +68,9 @@ class SubstepRunner:
         self._model, self._data = model, data
         self._loop, self._controller, self._safety = loop, controller, safety
         self._monitor, self._observer = monitor, observer
-        self._hooks: tuple[tuple[object, type, tuple[str, ...]], ...] = (
+        self._env = env[0]
+        self._hooks_only = False
+        hooks: tuple[tuple[object, type, tuple[str, ...]], ...] = (
             (*env, ENV_HOOKS),
             (loop, ControlLoop, ("apply",)),
             (controller, CartesianImpedanceController, ("compute",)),
@@ -81,6 +78,12 @@ class SubstepRunner:
             (monitor, SimulationMonitor, ("check_torque", "after_substep")),
             (observer, Observer, ("after_substep",)),
         )
+        self._classes_own = all(_class_methods(*hook) for hook in hooks)
+        """Whether no class overrides a hook (classes do not change)."""
+        self._instances: tuple[tuple[frozenset[str], dict[str, object]], ...] = tuple(
+            (frozenset(names), vars(obj)) for obj, _, names in hooks
+        )
+        """Each object's hook names and its live attribute dict (a hook replaced on it)."""
         self._kernel = None
         self._layout = np.zeros(0, dtype=np.int64)
         if controller.implementation == "compiled":
@@ -107,6 +110,9 @@ class SubstepRunner:
         )
         """Arrays of the kernel's types for a safety controller switched off (never read)."""
         self._shared: bool | None = None
+        self._native = (model._address, data._address, self._layout)
+        self._data_arrays = (data.qpos, data.qvel, data.ctrl, data.qfrc_actuator, data.qfrc_damper)
+        """Views of ``data``'s arrays (its buffers stay where they are for its lifetime)."""
 
     @property
     def compiled(self) -> bool:
@@ -115,14 +121,31 @@ class SubstepRunner:
 
     def run(self, n_substeps: int, physics_step: Callable[[], None]) -> None:
         """Run ``n_substeps`` physics steps, stopping after one at which the simulation became
-        unstable; ``physics_step`` is the env's step with its hooks."""
+        unstable; where the compiled loop does not apply, or for the steps after it stopped,
+        ``physics_step`` (the env's, which calls :meth:`step`) runs each, with the hooks."""
         done = self._run_compiled(n_substeps) if self._applies() else 0
         if done and self._monitor.unstable:
             return
-        for _ in range(n_substeps - done):
-            physics_step()
-            if self._monitor.unstable:
-                break
+        self._hooks_only = True
+        try:
+            for _ in range(n_substeps - done):
+                physics_step()
+                if self._monitor.unstable:
+                    break
+        finally:
+            self._hooks_only = False
+
+    def step(self) -> None:
+        """One physics step: the compiled loop's where it applies, else the env's hooks
+        (``before_substep``, ``mj_step``, ``after_substep``); within :meth:`run`'s steps after
+        the loop, always the hooks (the loop was found not to apply)."""
+        if not self._hooks_only and self._applies():
+            self._run_compiled(1)
+            return
+        env = self._env
+        env.before_substep()  # type: ignore[attr-defined]  (the env's hooks)
+        mujoco.mj_step(self._model, self._data)
+        env.after_substep()  # type: ignore[attr-defined]
 
     def _applies(self) -> bool:
         """Whether the compiled loop does exactly what the hooks would do now."""
@@ -134,7 +157,8 @@ class SubstepRunner:
             and self._loop.kernel_addresses is not None
             and self._controller.kernel_arguments is not None
             and self._safety.kernel_arguments is not None
-            and all(_own_methods(*hook) for hook in self._hooks)
+            and self._classes_own
+            and all(names.isdisjoint(attributes) for names, attributes in self._instances)
         )
 
     def _share(self, controller: tuple[object, ...], safety: tuple[object, ...]) -> bool:
@@ -166,8 +190,8 @@ class SubstepRunner:
         tau = np.empty(len(sensed.q))
         done, settled, failure, saturated, unstable, code, joint, value, limit = self._kernel(
             n_substeps,
-            (self._model._address, data._address, self._layout),
-            (data.qpos, data.qvel, data.ctrl, data.qfrc_actuator, data.qfrc_damper, counters),
+            self._native,
+            (*self._data_arrays, counters),
             addresses,
             (sensed.q, sensed.qd, sensed.torque),
             controller,
