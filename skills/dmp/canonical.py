@@ -78,7 +78,7 @@ def check_array(name: str, value: ArrayLike, shape: tuple[int, ...], unit: str) 
     )
     if not matches:
         raise DMPError(f"{name} must have shape {expected} ({unit}), got {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
         raise DMPError(f"{name} must be finite ({unit}), entry {index} is {array[index]}")
     return array
@@ -92,7 +92,7 @@ def check_unit_quaternions(name: str, quaternion: FloatArray, tolerance: float =
     """
     norm = np.linalg.norm(quaternion, axis=-1)
     bad = np.abs(norm - 1.0) > tolerance
-    if np.any(bad):
+    if bad.any():
         index = tuple(int(i) for i in np.argwhere(bad)[0]) if norm.ndim else ()
         raise DMPError(
             f"{name} must be unit quaternions (w, x, y, z) within {tolerance:g}; "
