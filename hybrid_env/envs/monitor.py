@@ -18,6 +18,7 @@ Units: N, N·m, m/s, rad/s.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -178,7 +179,7 @@ class SimulationMonitor:
 
     def after_step(self) -> None:
         """Check the simulation state for non-finite values."""
-        if not (np.all(np.isfinite(self._data.qpos)) and np.all(np.isfinite(self._data.qvel))):
+        if not (np.isfinite(self._data.qpos).all() and np.isfinite(self._data.qvel).all()):
             self.unstable = True
 
     def touching_gripper(self, k: int) -> bool:
@@ -197,8 +198,11 @@ class SimulationMonitor:
         """Whether block ``k`` moves slower than ``REST_SPEED`` (m/s) and ``REST_SPIN`` (rad/s)."""
         dof = self._block_dof[k]
         velocity = self._data.qvel[dof : dof + 6]
-        return bool(
-            np.linalg.norm(velocity[:3]) < REST_SPEED and np.linalg.norm(velocity[3:]) < REST_SPIN
+        linear, angular = velocity[:3], velocity[3:]
+        # math.sqrt of the dot product is np.linalg.norm of a vector, with less overhead
+        return (
+            math.sqrt(linear.dot(linear)) < REST_SPEED
+            and math.sqrt(angular.dot(angular)) < REST_SPIN
         )
 
     def placed(self, k: int) -> bool:

@@ -3,7 +3,9 @@
 :class:`SubstepRunner` runs an env step's ``n_substeps`` physics steps. Where the compiled loop
 (:mod:`hybrid_env.envs.substep_kernel`) does exactly what the env's per-step hooks would do, it
 runs them in one call; otherwise, and for what is left after the loop stopped early (a safety
-stop: the braking runs in Python), it calls the env's ``physics_step`` once per step. The loop
+stop: the braking runs in Python), it calls the env's ``physics_step`` once per step. A skill
+that drives the reference at 1 kHz steps the physics one step at a time (``physics_step``,
+:meth:`SubstepRunner.step`): one compiled call per step where the loop applies. The loop
 applies to the default low-level env: the compiled Cartesian controller driving the arm through
 exact joint sensors without latency (an ideal robot), the compiled safety controller running
 (or switched off) without a TCP force threshold, no camera perception, and none of the hooks

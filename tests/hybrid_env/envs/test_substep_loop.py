@@ -1,8 +1,9 @@
 """The compiled loop over an env step's physics steps (:mod:`hybrid_env.envs.substeps`) against
 the env's per-step hooks: the same seeded actions through both give the same simulation state,
 observations, rewards and infos to the last bit, on both robots, over random actions, a scripted
-grasp with robot-block contacts, safety stops (the rest of the step brakes through the hooks)
-and an unstable simulation; it applies to the default env only."""
+grasp with robot-block contacts, safety stops (the rest of the step brakes through the hooks),
+an unstable simulation and a DMP that steps the physics itself at 1 kHz; it applies to the
+default env only."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import json
 import os
 import subprocess
 import sys
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +23,10 @@ import hybrid_env  # noqa: F401  (registers the env ids)
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.envs.oracle import ScriptedOracle
 from hybrid_env.envs.substep_kernel import substep_kernel
+from hybrid_env.fine import DMPFollower, tcp_pose
+from hybrid_env.resources import config_path
+from hybrid_env.scene import TABLE_TOP
+from skills.dmp import CartesianDMP
 
 ENV_ID = "hybrid_env/IiwaBlockAssembly-v0"
 REPO = Path(__file__).resolve().parents[3]
@@ -200,3 +206,35 @@ def test_a_second_process_loads_the_loop_from_the_cache() -> None:
         [sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, check=True
     )
     assert json.loads(result.stdout.strip().splitlines()[-1]) == [1, 0], result.stderr
+
+
+@pytest.mark.parametrize("robot", ["iiwa14", "iiwa7"])
+def test_a_skill_at_1_khz_steps_alike(robot: str) -> None:
+    """A DMP that drives the reference at every physics step (``physics_step``, one step per
+    compiled call) 45 cm down in 1 s to a goal below the table top: a safety stop on joint 6's
+    speed in a compiled step, braking through the hooks, contact, the reference guard holding
+    the reference back until the skill fails; the same state at every step as through the
+    hooks, and the same outcome."""
+    envs = make_pair(robot=robot, block_seed=1)
+    assert_equal(envs[0].reset(seed=4), envs[1].reset(seed=4), "reset")
+    dmp = CartesianDMP.load(config_path("dmps", robot, "grasp.npz"))
+    start, _ = tcp_pose(envs[0])
+    goal = np.array([start[0] + 0.03, start[1] - 0.02, TABLE_TOP - 0.02])
+    followers = [DMPFollower(env, dmp, goal, dmp.goal_quaternion, tau=1.0) for env in envs]
+    compiled = 0
+    for step in range(3100):
+        assert not envs[0]._substeps._applies(), step
+        compiled += envs[1]._substeps._applies()
+        outcomes = [follower.step(1) for follower in followers]
+        assert_equal(state(envs[0]), state(envs[1]), f"step {step}")
+        if outcomes[0] is not None:
+            break
+    outcomes = [asdict(follower.outcome) for follower in followers if follower.outcome]
+    assert len(outcomes) == 2 and not outcomes[0]["success"], outcomes
+    assert_equal(outcomes[0], outcomes[1], "outcome")
+    assert envs[0].peak_forces["peak_force_environment"] > 5.0, envs[0].peak_forces
+    assert "reference guard" in outcomes[0]["reason"], outcomes[0]["reason"]
+    assert "axis velocity monitoring" in str(envs[1].safety.reason), envs[1].safety.reason
+    assert 500 <= compiled < step, (compiled, step)
+    for env in envs:
+        env.close()
