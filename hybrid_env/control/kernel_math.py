@@ -148,7 +148,12 @@ def symmetric_eigen(matrix: np.ndarray, eigenvalues: np.ndarray, vectors: np.nda
     """Eigenvalues and orthonormal eigenvectors (columns of ``vectors``) of the symmetric
     ``matrix`` by cyclic Jacobi rotations; ``matrix`` is overwritten (its diagonal ends as the
     eigenvalues). An off-diagonal entry is dropped once it no longer changes either diagonal
-    entry it couples in floating point, so small eigenvalues keep their relative accuracy."""
+    entry it couples in floating point, so small eigenvalues keep their relative accuracy.
+
+    ``matrix`` must be exactly symmetric: a rotation ``Gᵀ A G`` computes each entry outside
+    rows and columns ``p``, ``r`` once and writes it to both triangles (the entries of applying
+    ``G`` to the columns, then ``Gᵀ`` to the rows, bit for bit), then the 2 × 2 block in those
+    two stages."""
     m = matrix.shape[0]
     vectors[:] = 0.0
     for i in range(m):
@@ -175,15 +180,21 @@ def symmetric_eigen(matrix: np.ndarray, eigenvalues: np.ndarray, vectors: np.nda
                 c = 1.0 / math.sqrt(t * t + 1.0)
                 s = t * c
                 for k in range(m):
+                    if k in (p, r):
+                        continue
                     akp = matrix[k, p]
                     akr = matrix[k, r]
-                    matrix[k, p] = c * akp - s * akr
-                    matrix[k, r] = s * akp + c * akr
-                for k in range(m):
-                    apk = matrix[p, k]
-                    ark = matrix[r, k]
-                    matrix[p, k] = c * apk - s * ark
-                    matrix[r, k] = s * apk + c * ark
+                    kp = c * akp - s * akr
+                    kr = s * akp + c * akr
+                    matrix[k, p] = matrix[p, k] = kp
+                    matrix[k, r] = matrix[r, k] = kr
+                arp = matrix[r, p]
+                pp = c * app - s * apr
+                pr = s * app + c * apr
+                rp = c * arp - s * arr
+                rr = s * arp + c * arr
+                matrix[p, p] = c * pp - s * rp
+                matrix[r, r] = s * pr + c * rr
                 matrix[p, r] = 0.0
                 matrix[r, p] = 0.0
                 for k in range(m):

@@ -197,7 +197,8 @@ def test_symmetric_eigen_matches_lapack_including_zero_rows() -> None:
     rng = np.random.default_rng(11)
     for trial in range(50):
         root = rng.normal(size=(6, 6))
-        matrix = root @ root.T * rng.uniform(1e-3, 1e4)
+        product = root @ root.T * rng.uniform(1e-3, 1e4)
+        matrix = np.triu(product) + np.triu(product, 1).T  # exactly symmetric, as the law's
         if trial % 5 == 0:
             matrix[trial % 6, :] = 0.0
             matrix[:, trial % 6] = 0.0
