@@ -6,6 +6,8 @@ accepted. Positions are in metres, attitudes unit quaternions w-x-y-z, both in t
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -18,6 +20,9 @@ FloatArray = NDArray[np.float64]
 N_DIMS = 6
 """Dimensions of the forcing term: x, y, z (m) and the rotation vector rx, ry, rz (rad)."""
 
+UNIT_TOLERANCE = 1e-6
+"""How far from 1 a given quaternion's norm may be before it is refused."""
+
 
 def check_position(name: str, value: ArrayLike) -> FloatArray:
     """``value`` as a finite position (3,), m, world frame (a float64 copy)."""
@@ -27,8 +32,33 @@ def check_position(name: str, value: ArrayLike) -> FloatArray:
 def check_quaternion(name: str, value: ArrayLike) -> FloatArray:
     """``value`` as a unit quaternion (4,), w-x-y-z, renormalised (a float64 copy)."""
     array = check_array(name, value, (4,), "w, x, y, z")
-    check_unit_quaternions(name, array)
+    check_unit_quaternions(name, array, UNIT_TOLERANCE)
     return quat.normalise(array)
+
+
+def position_floats(name: str, value: ArrayLike) -> tuple[float, float, float]:
+    """:func:`check_position` as three Python floats (m), for the 1 kHz online step."""
+    if isinstance(value, np.ndarray) and value.shape == (3,) and value.dtype == np.float64:
+        x, y, z = value.tolist()
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+            return x, y, z
+    x, y, z = check_position(name, value).tolist()
+    return x, y, z
+
+
+def quaternion_floats(name: str, value: ArrayLike) -> quat.QuaternionTuple:
+    """:func:`check_quaternion` as four Python floats (w-x-y-z), the same operations in the
+    same order as its array code (the tolerance check sums ``w² + x² + y² + z²`` in turn, the
+    renormalisation ``(w² + y²) + (x² + z²)`` as numpy's ``einsum`` does): the same values."""
+    if isinstance(value, np.ndarray) and value.shape == (4,) and value.dtype == np.float64:
+        w, x, y, z = value.tolist()
+        if all(map(math.isfinite, (w, x, y, z))):
+            if abs(math.sqrt(((w * w + x * x) + y * y) + z * z) - 1.0) > UNIT_TOLERANCE:
+                check_quaternion(name, value)
+            norm = math.sqrt((w * w + y * y) + (x * x + z * z))
+            return w / norm, x / norm, y / norm, z / norm
+    w, x, y, z = check_quaternion(name, value).tolist()
+    return w, x, y, z
 
 
 def weight_array(value: ArrayLike) -> FloatArray:

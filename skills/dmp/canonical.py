@@ -170,3 +170,11 @@ class PhaseBasis:
         logits = -self.widths * (x - self.centres) ** 2
         activation = np.exp(logits - logits.max(axis=-1, keepdims=True))
         return x * activation / activation.sum(axis=-1, keepdims=True)
+
+    def at(self, x: float) -> FloatArray:
+        """Values ``φ_i(x)`` (n_basis,) at one phase ``x``: :meth:`__call__`'s operations in
+        its order on one number (the same values to the bit, for the 1 kHz online step)."""
+        offsets = x - self.centres
+        logits = -self.widths * (offsets * offsets)
+        activation = np.exp(logits - np.maximum.reduce(logits))
+        return x * activation / np.add.reduce(activation)

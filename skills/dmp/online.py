@@ -8,8 +8,11 @@ when the robot lags the reference (phase stopping,
 reference pose and velocities. A goal change at run time is ``state.with_goal(...)``.
 
 The step is the semi-implicit Euler step of :func:`skills.dmp.rollout.rollout`; for a constant
-``τ`` both agree to rounding error. Units: metres, radians, seconds; quaternions w-x-y-z; world
-frame.
+``τ`` both agree to rounding error. It runs at every 1 ms physics step of a fine skill, so it
+computes on Python floats what the transformation system's array functions
+(:mod:`skills.dmp.position`) compute, in their order (the same numbers to the bit, a test says
+so); only the basis and the forcing term ``W φ(x)`` stay numpy calls. Units: metres, radians,
+seconds; quaternions w-x-y-z; world frame.
 """
 
 from __future__ import annotations
@@ -22,9 +25,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from skills import spatial as quat
-from skills.dmp import position as transformation
-from skills.dmp.arguments import check_position, check_quaternion
+from skills.dmp.arguments import (
+    check_position,
+    check_quaternion,
+    position_floats,
+    quaternion_floats,
+)
 from skills.dmp.canonical import DMPError, check_positive
+from skills.dmp.position import Formulation
 
 if TYPE_CHECKING:
     from skills.dmp.cartesian import CartesianDMP
@@ -168,17 +176,21 @@ def step(
     dt = check_positive("dt", dt, "s")
     reference = quat.quaternion_tuple(state.quaternion)
     goal = quat.quaternion_tuple(state.goal_quaternion)
+    px, py, pz = state.position.tolist()
+    gx, gy, gz = state.goal_position.tolist()
     slowdown = 1.0
     if actual_position is not None and state.position_error_gain > 0.0:
-        lag = np.linalg.norm(check_position("actual_position", actual_position) - state.position)
-        slowdown += state.position_error_gain * float(lag)
+        ax, ay, az = position_floats("actual_position", actual_position)
+        dx, dy, dz = ax - px, ay - py, az - pz
+        slowdown += state.position_error_gain * math.sqrt((dx * dx + dy * dy) + dz * dz)
     if actual_quaternion is not None and state.orientation_error_gain > 0.0:
-        actual = quat.quaternion_tuple(check_quaternion("actual_quaternion", actual_quaternion))
+        actual = quaternion_floats("actual_quaternion", actual_quaternion)
         lag_rotation = quat.rotation_vector_tuple(
             quat.multiply_tuple(actual, quat.conjugate_tuple(reference))
         )
         slowdown += state.orientation_error_gain * math.hypot(*lag_rotation)
     tau = state.tau * slowdown
+    sx, sy, sz = state.start_position.tolist()
     start_rotation = quat.rotation_vector_tuple(
         quat.multiply_tuple(
             goal, quat.conjugate_tuple(quat.quaternion_tuple(state.start_quaternion))
@@ -187,26 +199,42 @@ def step(
     rotation = quat.rotation_vector_tuple(
         quat.multiply_tuple(goal, quat.conjugate_tuple(reference))
     )
-    start_error = np.array([*(state.goal_position - state.start_position), *start_rotation])
-    error = np.array([*(state.goal_position - state.position), *rotation])
-    inputs = self._forcing_inputs(
-        self._weights @ self._basis(state.phase), state.phase, start_error
-    )
-    velocity = np.concatenate((state.velocity, state.angular_velocity)) * (
-        state.slowdown / slowdown
-    )
-    velocity = velocity + dt * transformation.acceleration(
-        self._gains, tau, error, velocity, inputs
-    )
-    wx, wy, wz = (0.5 * dt * velocity[3:]).tolist()
-    attitude = quat.multiply_tuple(quat.exp_tuple((wx, wy, wz)), reference)
-    return replace(
-        state,
+    start_error = (gx - sx, gy - sy, gz - sz, *start_rotation)
+    error = (gx - px, gy - py, gz - pz, *rotation)
+    phase = state.phase
+    forcing = (self._weights @ self._basis.at(phase)).tolist()
+    stiffness, damping = self._gains.stiffness, self._gains.damping
+    if self._formulation is Formulation.IJSPEERT2013:
+        inputs = [e * f - (0.0 * e) * phase for e, f in zip(start_error, forcing, strict=True)]
+    else:
+        inputs = [
+            (stiffness + 0.0 * e) * f - (stiffness * e) * phase
+            for e, f in zip(start_error, forcing, strict=True)
+        ]
+    ratio = state.slowdown / slowdown
+    carried = [v * ratio for v in (*state.velocity.tolist(), *state.angular_velocity.tolist())]
+    friction, squared = damping * tau, tau**2
+    velocity = [
+        v + dt * ((stiffness * e - friction * v + u) / squared)
+        for v, e, u in zip(carried, error, inputs, strict=True)
+    ]
+    vx, vy, vz, wx, wy, wz = velocity
+    half = 0.5 * dt
+    attitude = quat.multiply_tuple(quat.exp_tuple((half * wx, half * wy, half * wz)), reference)
+    norm = math.hypot(*attitude)
+    return CartesianDMPState(
         time=state.time + dt,
-        phase=state.phase * self._canonical.decay(dt, tau),
-        position=state.position + dt * velocity[:3],
-        velocity=velocity[:3],
-        quaternion=np.array(attitude) / math.hypot(*attitude),
-        angular_velocity=velocity[3:],
+        phase=phase * self._canonical.decay(dt, tau),
+        position=np.array((px + dt * vx, py + dt * vy, pz + dt * vz)),
+        velocity=np.array((vx, vy, vz)),
+        quaternion=np.array([a / norm for a in attitude]),
+        angular_velocity=np.array((wx, wy, wz)),
+        start_position=state.start_position,
+        start_quaternion=state.start_quaternion,
+        goal_position=state.goal_position,
+        goal_quaternion=state.goal_quaternion,
+        tau=state.tau,
+        position_error_gain=state.position_error_gain,
+        orientation_error_gain=state.orientation_error_gain,
         slowdown=slowdown,
     )
