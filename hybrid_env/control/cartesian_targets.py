@@ -16,7 +16,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from hybrid_env.control.errors import TargetError, check_choice, check_finite, check_vector
+from hybrid_env.control.errors import (
+    TargetError,
+    check_choice,
+    check_finite,
+    check_vector,
+    finite_floats,
+)
 from hybrid_env.control.filters import FilterFactors, FirstOrderFilter
 from hybrid_env.control.gains import check_stiffness
 
@@ -209,14 +215,14 @@ class CartesianTargets:
         Raises:
             TargetError: a wrong shape, a non-finite entry, or a zero quaternion.
         """
-        p = check_finite("reference position", position, 3, unit="m")
-        quat = check_finite("reference quaternion", quaternion, 4, unit="w, x, y, z")
-        norm = math.sqrt(quat.dot(quat))
+        p = finite_floats("reference position", position, 3, "m")
+        w, x, y, z = finite_floats("reference quaternion", quaternion, 4, "w, x, y, z")
+        norm = math.sqrt(((w * w + x * x) + y * y) + z * z)
         if norm < 1e-9:
-            raise TargetError(f"reference quaternion must have a non-zero norm, got {quat}")
-        v = np.zeros(6) if twist is None else check_finite("reference twist", twist, 6)
+            raise TargetError(f"reference quaternion must have a non-zero norm, got {[w, x, y, z]}")
+        v = (0.0,) * 6 if twist is None else finite_floats("reference twist", twist, 6)
         self._target["position"][:] = p
-        self._quat_target[:] = quat / norm
+        self._quat_target[:] = (w / norm, x / norm, y / norm, z / norm)
         self._quat_moving = True
         self._target["twist"][:] = v
 

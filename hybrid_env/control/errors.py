@@ -146,6 +146,31 @@ def check_finite(
     return arr
 
 
+def finite_floats(
+    name: str,
+    value: Sequence[float] | np.ndarray,
+    size: int,
+    unit: str = "",
+    error: type[ControlError] = TargetError,
+) -> list[float]:
+    """:func:`check_finite` as ``size`` Python floats (the same values; a float array of the
+    right shape is read without a copy), for the checks a skill makes at every 1 ms step.
+
+    Raises:
+        ControlError: of class ``error``, for a wrong shape or a non-finite entry (the message
+            of :func:`check_finite`).
+    """
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        array = None
+    if array is not None and array.shape == (size,):
+        floats = array.tolist()
+        if all(map(math.isfinite, floats)):
+            return floats
+    return check_finite(name, value, size, unit=unit, error=error).tolist()
+
+
 def check_choice(name: str, value: str, choices: Sequence[str]) -> str:
     """Return ``value`` if it is one of ``choices``, else raise :class:`OptionError`."""
     if value not in choices:

@@ -32,7 +32,7 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field, model_validator
 
-from hybrid_env.control.errors import GainError, check_finite
+from hybrid_env.control.errors import GainError, finite_floats
 from hybrid_env.control.impedance import CartesianImpedanceController
 from hybrid_env.scene.layout import TABLE_TOP
 from skills import spatial
@@ -253,11 +253,11 @@ class ReferenceGuard:
                 before the guard's state changes.
         """
         found: list[Limitation] = []
-        px, py, pz = _floats("reference position", position, 3, "m")
-        qw, qx, qy, qz = _floats("reference quaternion", quaternion, 4, "w, x, y, z")
-        tx, ty, tz = _floats("TCP position", tcp_position, 3, "m")
-        cw, cx, cy, cz = _floats("TCP quaternion", tcp_quaternion, 4, "w, x, y, z")
-        k = _floats("stiffness", stiffness, 6, "N/m, N·m/rad")
+        px, py, pz = finite_floats("reference position", position, 3, "m")
+        qw, qx, qy, qz = finite_floats("reference quaternion", quaternion, 4, "w, x, y, z")
+        tx, ty, tz = finite_floats("TCP position", tcp_position, 3, "m")
+        cw, cx, cy, cz = finite_floats("TCP quaternion", tcp_quaternion, 4, "w, x, y, z")
+        k = finite_floats("stiffness", stiffness, 6, "N/m, N·m/rad")
         inside = (
             min(max(px, self._low[0]), self._high[0]),
             min(max(py, self._low[1]), self._high[1]),
@@ -286,23 +286,6 @@ class ReferenceGuard:
         if turn < 1.0:
             held = spatial.multiply(spatial.from_rotation_vector(self._rotation), tcp_quaternion)
         return GuardedReference(np.array(self._lead) + tcp_position, held, None)
-
-
-def _floats(name: str, value: np.ndarray, size: int, unit: str) -> list[float]:
-    """``value`` as ``size`` Python floats.
-
-    Raises:
-        TargetError: a wrong shape or a non-finite entry (:func:`check_finite`'s message).
-    """
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        array = None
-    if array is not None and array.shape == (size,):
-        floats = array.tolist()
-        if all(map(math.isfinite, floats)):
-            return floats
-    return check_finite(name, value, size, unit=unit).tolist()
 
 
 def _rotation_vector(q: spatial.QuaternionTuple) -> spatial.VectorTuple:

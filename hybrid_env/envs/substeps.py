@@ -33,6 +33,13 @@ from hybrid_env.envs.observation import Observer
 from hybrid_env.envs.substep_kernel import substep_kernel
 from hybrid_env.safety import SafetyController
 
+_Arguments = tuple[
+    tuple[tuple[object, ...], tuple[object, ...]],
+    tuple[np.ndarray, np.ndarray, np.ndarray],
+    tuple[bool, tuple[object, ...] | None],
+]
+"""The controller's, the loop's and the safety controller's kernel arguments."""
+
 ENV_HOOKS: tuple[str, ...] = ("before_substep", "after_substep", "physics_step")
 """The env's hooks that the compiled loop reproduces."""
 
@@ -82,10 +89,10 @@ class SubstepRunner:
         )
         self._classes_own = all(_class_methods(*hook) for hook in hooks)
         """Whether no class overrides a hook (classes do not change)."""
-        self._instances: tuple[tuple[frozenset[str], dict[str, object]], ...] = tuple(
-            (frozenset(names), vars(obj)) for obj, _, names in hooks
-        )
-        """Each object's hook names and its live attribute dict (a hook replaced on it)."""
+        self._hook_names = tuple(frozenset(names) for _, _, names in hooks)
+        """The hook names of each object: the env, loop, controller, safety, monitor, observer."""
+        self._attributes: tuple[dict[str, object], ...] = tuple(vars(obj) for obj, _, _ in hooks)
+        """The same objects' live attribute dicts (a hook replaced on an instance shows here)."""
         self._kernel = None
         self._layout = np.zeros(0, dtype=np.int64)
         if controller.implementation == "compiled":
@@ -125,7 +132,8 @@ class SubstepRunner:
         """Run ``n_substeps`` physics steps, stopping after one at which the simulation became
         unstable; where the compiled loop does not apply, or for the steps after it stopped,
         ``physics_step`` (the env's, which calls :meth:`step`) runs each, with the hooks."""
-        done = self._run_compiled(n_substeps) if self._applies() else 0
+        arguments = self._arguments()
+        done = 0 if arguments is None else self._run_compiled(n_substeps, arguments)
         if done and self._monitor.unstable:
             return
         self._hooks_only = True
@@ -141,9 +149,11 @@ class SubstepRunner:
         """One physics step: the compiled loop's where it applies, else the env's hooks
         (``before_substep``, ``mj_step``, ``after_substep``); within :meth:`run`'s steps after
         the loop, always the hooks (the loop was found not to apply)."""
-        if not self._hooks_only and self._applies():
-            self._run_compiled(1)
-            return
+        if not self._hooks_only:
+            arguments = self._arguments()
+            if arguments is not None:
+                self._run_compiled(1, arguments)
+                return
         env = self._env
         env.before_substep()  # type: ignore[attr-defined]  (the env's hooks)
         mujoco.mj_step(self._model, self._data)
@@ -151,17 +161,26 @@ class SubstepRunner:
 
     def _applies(self) -> bool:
         """Whether the compiled loop does exactly what the hooks would do now."""
-        return (
-            self._kernel is not None
-            and not self._monitor.unstable
-            and self._observer.camera is None
-            and self._loop.controller is self._controller
-            and self._loop.kernel_addresses is not None
-            and self._controller.kernel_arguments is not None
-            and self._safety.kernel_arguments is not None
-            and self._classes_own
-            and all(names.isdisjoint(attributes) for names, attributes in self._instances)
-        )
+        return self._arguments() is not None
+
+    def _arguments(self) -> _Arguments | None:
+        """The controller's, the loop's and the safety controller's kernel arguments where the
+        compiled loop does exactly what the hooks would do now, else None."""
+        if (
+            self._kernel is None
+            or self._monitor.unstable
+            or self._observer.camera is not None
+            or self._loop.controller is not self._controller
+            or not self._classes_own
+            or not all(map(frozenset.isdisjoint, self._hook_names, self._attributes))
+        ):
+            return None
+        controller = self._controller.kernel_arguments
+        addresses = self._loop.kernel_addresses
+        watch = self._safety.kernel_arguments
+        if controller is None or addresses is None or watch is None:
+            return None
+        return controller, addresses, watch
 
     def _share(self, controller: tuple[object, ...], safety: tuple[object, ...]) -> bool:
         """Whether the controller's model is the safety controller's (equal chain arrays), so
@@ -173,19 +192,16 @@ class SubstepRunner:
             )
         return self._shared
 
-    def _run_compiled(self, n_substeps: int) -> int:
-        """The compiled loop over up to ``n_substeps`` steps; returns the steps it ran.
+    def _run_compiled(self, n_substeps: int, arguments: _Arguments) -> int:
+        """The compiled loop over up to ``n_substeps`` steps with :meth:`_arguments`'
+        ``arguments``; returns the steps it ran.
 
         Raises:
             ControlError: the control law failed (as :meth:`CartesianImpedanceController.compute`).
         """
         data, loop, monitor, safety = self._data, self._loop, self._monitor, self._safety
-        controller = self._controller.kernel_arguments
-        addresses = loop.kernel_addresses
-        watch = safety.kernel_arguments
-        assert self._kernel is not None and controller is not None
-        assert addresses is not None and watch is not None
-        watching, safety_arrays = watch
+        controller, addresses, (watching, safety_arrays) = arguments
+        assert self._kernel is not None
         shared = safety_arrays is not None and self._share(controller[0], safety_arrays)
         sensed = loop.sensed
         counters, monitor_arrays = monitor.kernel_arguments
