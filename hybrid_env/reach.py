@@ -248,7 +248,7 @@ class TrajectoryFollower:
                 self._cursor = min(k + 1, path_length - 1)
                 if k == path_length - 1 and self._ended is None:
                     self._ended = i
-            self._peak = max(self._peak, float(np.max(np.abs(qd) / self._velocity_limit)))
+            self._peak = max(self._peak, (np.abs(qd) / self._velocity_limit).max().item())
             self._check(q, qd)
         return self.outcome
 

@@ -194,8 +194,8 @@ class CartesianTargets:
             )
             self._gains_moving = True
         if configuration is not None:
-            self._target["nullspace_configuration"][:] = check_finite(
-                "nullspace configuration", configuration, n, unit="rad"
+            self._target["nullspace_configuration"][:] = finite_floats(
+                "nullspace configuration", configuration, n, "rad"
             )
 
     def set_reference(

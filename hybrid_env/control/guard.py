@@ -314,6 +314,9 @@ def _scale(
     norm = math.sqrt(lx * lx + ly * ly + lz * lz)
     by_norm = max_norm / norm if norm > max_norm else math.inf
     wrench = (abs(stiffness[0] * lx), abs(stiffness[1] * ly), abs(stiffness[2] * lz))
+    fx, fy, fz = max_wrench
+    if norm <= max_norm and wrench[0] <= fx and wrench[1] <= fy and wrench[2] <= fz:
+        return 1.0
     pairs = zip(max_wrench, wrench, strict=True)
     ratio = [limit / w if w > 0.0 else math.inf for limit, w in pairs]
     axis = ratio.index(min(ratio))
