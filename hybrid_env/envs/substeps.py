@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from hybrid_env.control import CartesianImpedanceController, ControlLoop
+from hybrid_env.control.kernel_cache import entry_point
 from hybrid_env.control.rigid_body import FRAME_SIZE, LINK_COLUMNS
 from hybrid_env.envs.monitor import SimulationMonitor
 from hybrid_env.envs.native_mujoco import NativeMujocoError, data_layout
@@ -94,11 +95,17 @@ class SubstepRunner:
         self._attributes: tuple[dict[str, object], ...] = tuple(vars(obj) for obj, _, _ in hooks)
         """The same objects' live attribute dicts (a hook replaced on an instance shows here)."""
         self._kernel = None
+        self._call: Callable[..., tuple[int, int, int, bool, bool, int, int, float, float]]
+        """The kernel's first call goes through numba's dispatcher, which checks the arguments'
+        types against its signature; the later calls, with arguments of the same types, call
+        its machine code directly (:func:`~hybrid_env.control.kernel_cache.entry_point`)."""
         self._layout = np.zeros(0, dtype=np.int64)
         if controller.implementation == "compiled":
             try:
                 self._layout = data_layout().as_array()
                 self._kernel = substep_kernel()
+                self._call = self._kernel
+                self._entry = entry_point(self._kernel)
             except NativeMujocoError as error:
                 warnings.warn(
                     f"{error}; the env runs its physics steps one hook at a time",
@@ -206,7 +213,7 @@ class SubstepRunner:
         sensed = loop.sensed
         counters, monitor_arrays = monitor.kernel_arguments
         tau = np.empty(len(sensed.q))
-        done, settled, failure, saturated, unstable, code, joint, value, limit = self._kernel(
+        done, settled, failure, saturated, unstable, code, joint, value, limit = self._call(
             n_substeps,
             self._native,
             (*self._data_arrays, counters),
@@ -218,6 +225,7 @@ class SubstepRunner:
             monitor_arrays,
             monitor.saturated,
         )
+        self._call = self._entry
         monitor.saturated = saturated
         monitor.unstable = unstable
         if done:
