@@ -31,6 +31,7 @@ RO = "benchmarks.ray_overhead"
 SY = "benchmarks.site_yaw"
 GR = "benchmarks.grasp_reach"
 RB = "benchmarks.robustness"
+SS = "benchmarks.skill_steps"
 LOW = "hybrid_env/IiwaBlockAssembly-v0"
 OPT = "hybrid_env/IiwaBlockAssemblyOptions-v0"
 JSON_BENCHMARKS = (
@@ -40,6 +41,7 @@ JSON_BENCHMARKS = (
     "benchmarks.planning",
     "benchmarks.policy_search",
     "benchmarks.bad_input",
+    "benchmarks.skill_steps",
 )
 """The benchmarks whose only file argument is their ``--json`` output."""
 OUT = ("--json", "{tmp}/out.json")
@@ -288,6 +290,8 @@ CASES: list[Case] = [
     Case(RO, (*OUT, "--strategies", ","), 2, r"--strategies: expected one or more comma-separated strategy names", "missing"),
     Case(RO, (*OUT, "--episodes", "0"), 2, rf"--episodes: {INT1}'0'", "out of range"),
     Case(RO, ("--json", "{tmp}/o.csv"), 2, r"--json: output file .*o.csv is not a .json file", "malformed"),
+    # ----------------------------------------------------------------- benchmarks.skill_steps
+    Case(SS, (*OUT, "--episodes", "-1"), 2, r"--episodes: expected an integer >= 0, got '-1'", "out of range"),
     # ------------------------------------------------ benchmarks writing one JSON file each
     *(
         Case(module, args, 2, message, kind)
