@@ -54,7 +54,7 @@ def quaternion_floats(name: str, value: ArrayLike) -> quat.QuaternionTuple:
         w, x, y, z = value.tolist()
         if all(map(math.isfinite, (w, x, y, z))):
             if abs(math.sqrt(((w * w + x * x) + y * y) + z * z) - 1.0) > UNIT_TOLERANCE:
-                check_quaternion(name, value)
+                check_unit_quaternions(name, value, UNIT_TOLERANCE)
             norm = math.sqrt((w * w + y * y) + (x * x + z * z))
             return w / norm, x / norm, y / norm, z / norm
     w, x, y, z = check_quaternion(name, value).tolist()
