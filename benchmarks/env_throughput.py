@@ -9,8 +9,9 @@ For both robots, in one run so the figures compare side by side:
 - raw ``mujoco.mj_step`` steps per second of the full scene (robot, gripper, feeder, assembly
   site, three blocks), the arm holding its home configuration under constant torques;
 - physics steps per second inside ``IiwaBlockAssembly-v0``'s ``step`` (the impedance controller
-  at every 1 ms step, random actions) and raw ``mj_step`` on that env's own ``MjModel`` and
-  ``MjData`` right after, with their ratio (goal: at least 0.5), with either controller
+  at every 1 ms step, random actions) and raw ``mj_step`` on that env's own ``MjModel`` from
+  the states its steps started in (:func:`replayed_step_rate`), with their ratio (goal: at
+  least 0.5), with either controller
   implementation (``controller_implementation``), alternating, for each of
   :data:`ENV_CASES` (1 and 3 blocks, fixed and variable impedance), with the compiled
   implementation's speed-up in env steps per second (goal: 2.5);
@@ -122,11 +123,36 @@ def controller_cost(robot: str, calls: int, repeats: int) -> dict[str, float]:
     }
 
 
+REPLAYED_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+"""The part of ``MjData`` that :func:`replayed_step_rate` restores before each env step's raw
+steps: everything ``mj_step`` reads (positions, velocities, controls, applied forces, mocap,
+warm start, time)."""
+
+
+def replayed_step_rate(model: mujoco.MjModel, states: np.ndarray, n_substeps: int) -> float:
+    """Raw ``mujoco.mj_step`` calls per second from the states an env's steps started in:
+    from each row of ``states`` (:data:`REPLAYED_STATE`, as ``mj_getState`` writes it),
+    ``n_substeps`` steps under the controls of that moment, timed apart from the restoring.
+    The same states as the env's own physics steps, so the contacts and constraints the two
+    solve are alike (continuing from the last state instead measured the arm left under frozen
+    torques: 22.6 to 28 µs a step depending on how long the env had run)."""
+    data = mujoco.MjData(model)
+    elapsed = 0.0
+    for state in states:
+        mujoco.mj_setState(model, data, state, REPLAYED_STATE)
+        start = time.perf_counter()
+        for _ in range(n_substeps):
+            mujoco.mj_step(model, data)
+        elapsed += time.perf_counter() - start
+    return len(states) * n_substeps / elapsed
+
+
 def env_rates(
     robot: str, env_steps: int, repeats: int, case: dict[str, object] | None = None
 ) -> dict[str, dict[str, float]]:
     """Per controller implementation: env steps per second, physics steps per second inside
-    ``step``, and raw ``mj_step`` on that env's own model in the same process, for the env
+    ``step``, and raw ``mj_step`` on that env's own model from the same states
+    (:func:`replayed_step_rate`) in the same process, for the env
     arguments ``case`` (default: the env's defaults); the envs and implementations alternate,
     medians over ``repeats``. The row ``compiled_over_numpy`` holds the compiled
     implementation's speed-up in env steps per second and both physics ratios."""
@@ -152,15 +178,15 @@ def env_rates(
     for _ in range(repeats):
         for name, env in envs.items():
             env.reset(seed=0)
-            start = time.perf_counter()
-            for action in actions:
+            states = np.empty((env_steps, mujoco.mj_stateSize(env.model, REPLAYED_STATE)))
+            elapsed = 0.0
+            for action, state in zip(actions, states, strict=True):
+                mujoco.mj_getState(env.model, env.data, state, REPLAYED_STATE)
+                start = time.perf_counter()
                 env.step(action)
-            env_rate[name].append(env_steps / (time.perf_counter() - start))
-            steps = env_steps * env.n_substeps
-            start = time.perf_counter()
-            for _ in range(steps):
-                mujoco.mj_step(env.model, env.data)
-            raw_rate[name].append(steps / (time.perf_counter() - start))
+                elapsed += time.perf_counter() - start
+            env_rate[name].append(env_steps / elapsed)
+            raw_rate[name].append(replayed_step_rate(env.model, states, env.n_substeps))
     rows = {}
     for name, env in envs.items():
         env.close()
@@ -170,7 +196,7 @@ def env_rates(
         rows[name] = {
             "env_steps_per_second": env_median,
             "physics_steps_per_second_in_env": physics,
-            "raw_mj_step_per_second_same_model": raw,
+            "raw_mj_step_per_second_same_states": raw,
             "ratio_env_physics_to_raw": physics / raw,
             "control_freq_hz": env.control_freq,
         }
@@ -271,7 +297,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
                     f"{name:8s} {case:17s} {implementation:>10s} "
                     f"{row['env_steps_per_second']:12.1f} "
                     f"{row['physics_steps_per_second_in_env']:17.0f} "
-                    f"{row['raw_mj_step_per_second_same_model']:14.0f} "
+                    f"{row['raw_mj_step_per_second_same_states']:14.0f} "
                     f"{row['ratio_env_physics_to_raw']:6.3f} "
                     f"{speedup if implementation == 'compiled' else 1.0:9.2f}"
                 )
