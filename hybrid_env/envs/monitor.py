@@ -95,6 +95,7 @@ class SimulationMonitor:
         self._torque_limit = np.ascontiguousarray(torque_limit * (1.0 - SATURATION_TOLERANCE))
         categories = ContactCategories(scene)
         self._robot, self._category = categories.robot, categories.category
+        self._robot_geoms = frozenset(np.flatnonzero(self._robot).tolist())
         self._substep_facts, self._torque_reached = monitor_kernels()
         self._block_dof = np.array(
             [model.jnt_dofadr[model.body_jntadr[b]] for b in scene.block_bodies]
@@ -188,11 +189,13 @@ class SimulationMonitor:
         ncon = data.ncon
         if not ncon:
             return False
-        geoms = data.contact.geom[:ncon]
-        block = self._scene.block_geoms[k]
-        with_block = (geoms[:, 0] == block) | (geoms[:, 1] == block)
-        other = np.where(geoms[:, 0] == block, geoms[:, 1], geoms[:, 0])
-        return bool(np.any(with_block & self._robot[other]))
+        block = int(self._scene.block_geoms[k])
+        robot = self._robot_geoms
+        # a loop over the few contacts costs a tenth of numpy's masks over them
+        for first, second in data.contact.geom[:ncon].tolist():
+            if (first == block and second in robot) or (second == block and first in robot):
+                return True
+        return False
 
     def at_rest(self, k: int) -> bool:
         """Whether block ``k`` moves slower than ``REST_SPEED`` (m/s) and ``REST_SPIN`` (rad/s)."""

@@ -134,10 +134,14 @@ class Observer:
         if self.camera is not None:
             return self.camera.perceive(target, k)
         if target == "block":
-            position, quat = block_pose(self._scene, self._data, k)
-            return self._perception.observe(position, quat, self.block_error)
-        position, quat = self._scene.target_pose(k)
-        return self._perception.observe(position, quat, self.slot_error)
+            return self._oracle(target, block_pose(self._scene, self._data, k))
+        return self._oracle(target, self._scene.target_pose(k))
+
+    def _oracle(self, target: str, pose: tuple[np.ndarray, np.ndarray]) -> PerceivedPose:
+        """What the perception model reports of the ``"block"`` or ``"slot"`` at its true
+        ``pose`` (position m, quaternion w-x-y-z) with the episode's error (no camera)."""
+        error = self.block_error if target == "block" else self.slot_error
+        return self._perception.observe(*pose, error)
 
     def after_substep(self) -> None:
         """After each physics step: the camera perception notes a closing of the gripper."""
@@ -161,10 +165,12 @@ class Observer:
         mujoco.mj_objectVelocity(
             scene.model, data, mujoco.mjtObj.mjOBJ_SITE, scene.tcp_site, tcp_vel, 0
         )
-        block_pos, block_quat = block_pose(scene, data, k)
-        slot_pos, slot_quat = scene.target_pose(k)
-        seen_block = self.perceive("block", k)
-        seen_slot = self.perceive("slot", k)
+        block_pos, block_quat = block = block_pose(scene, data, k)
+        slot_pos, slot_quat = slot = scene.target_pose(k)
+        if self.camera is None:
+            seen_block, seen_slot = self._oracle("block", block), self._oracle("slot", slot)
+        else:
+            seen_block, seen_slot = self.perceive("block", k), self.perceive("slot", k)
         inverse = quat.conjugate_tuple(quat.quaternion_tuple(tcp_quat))
         block_in_tcp = quat.rotate_tuple(inverse, quat.vector_tuple(seen_block.position - tcp_pos))
         quat_in_tcp = quat.multiply_tuple(inverse, quat.quaternion_tuple(seen_block.quat))

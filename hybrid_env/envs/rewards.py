@@ -73,6 +73,12 @@ def is_success(
     info: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None,
 ) -> np.ndarray:
     """Whether each achieved goal is a successful placement of its desired goal."""
+    if isinstance(info, Mapping) and np.ndim(achieved) == 1 and np.ndim(desired) == 1:
+        position, orientation = pose_errors(achieved, desired)
+        flags = bool(info.get("block_at_rest", True)) and bool(info.get("released", True))
+        return np.bool_(
+            position < POSITION_TOLERANCE and orientation < ORIENTATION_TOLERANCE and flags
+        )
     position, orientation = pose_errors(achieved, desired)
     close = (position < POSITION_TOLERANCE) & (orientation < ORIENTATION_TOLERANCE)
     shape = close.shape
