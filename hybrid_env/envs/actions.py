@@ -43,6 +43,11 @@ ACTION_WORKSPACE_HIGH = np.array([0.7, 0.9, TABLE_TOP + 0.6])
 fingertips, 15 mm below the TCP, stay above the table top); the env's reference guard then
 bounds it within its own workspace, the cell's."""
 
+_WORKSPACE_LOW = tuple(ACTION_WORKSPACE_LOW.tolist())
+_WORKSPACE_HIGH = tuple(ACTION_WORKSPACE_HIGH.tolist())
+"""The action workspace's bounds as floats (the reference steps on Python floats: the same
+operations as numpy's on three elements, with less overhead)."""
+
 MIN_ROTATION = 1e-12
 """Smallest reference rotation (rad) an action applies; below it the orientation stays."""
 
@@ -80,19 +85,24 @@ def stepped_reference(
     :class:`~hybrid_env.control.guard.ReferenceGuard` then keeps it at most
     :data:`~hybrid_env.control.guard.MAX_REFERENCE_LEAD` ahead of the TCP.
     """
-    target = np.minimum(
-        np.maximum(ref_pos + MAX_POSITION_STEP * action[:3], ACTION_WORKSPACE_LOW),
-        ACTION_WORKSPACE_HIGH,
+    a = action.tolist()
+    position = ref_pos.tolist()
+    target = np.array(
+        [
+            min(max(position[i] + MAX_POSITION_STEP * a[i], _WORKSPACE_LOW[i]), _WORKSPACE_HIGH[i])
+            for i in range(3)
+        ]
     )
-    rotation = MAX_ROTATION_STEP * action[3:6]
-    angle = math.sqrt(rotation.dot(rotation))
+    rx, ry, rz = MAX_ROTATION_STEP * a[3], MAX_ROTATION_STEP * a[4], MAX_ROTATION_STEP * a[5]
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
     if angle > MIN_ROTATION:
         delta = np.empty(4)
-        mujoco.mju_axisAngle2Quat(delta, rotation / angle, angle)
-        ref_quat = np.array(
-            quat.multiply_tuple(quat.quaternion_tuple(delta), quat.quaternion_tuple(ref_quat))
+        mujoco.mju_axisAngle2Quat(delta, np.array([rx / angle, ry / angle, rz / angle]), angle)
+        w, x, y, z = quat.multiply_tuple(
+            quat.quaternion_tuple(delta), quat.quaternion_tuple(ref_quat)
         )
-        ref_quat /= math.sqrt(ref_quat.dot(ref_quat))
+        norm = math.sqrt(w * w + x * x + y * y + z * z)
+        ref_quat = np.array([w / norm, x / norm, y / norm, z / norm])
     return target, ref_quat
 
 
