@@ -39,11 +39,11 @@ def slot_pose(
     """World pose of ``block`` in its slot of a patch centred at ``assembly_xy`` (m) with yaw
     ``assembly_yaw`` (rad): position (m) of the block centre, quaternion (w, x, y, z)."""
     c, s = math.cos(assembly_yaw), math.sin(assembly_yaw)
-    x, y = assembly_xy
-    offset = np.array(
-        [c * block.centre[0] - s * block.centre[1], s * block.centre[0] + c * block.centre[1]]
+    x, y = (float(value) for value in assembly_xy)
+    cx, cy = block.centre.tolist()
+    position = np.array(
+        [x + (c * cx - s * cy), y + (s * cx + c * cy), TABLE_TOP + block.height / 2.0]
     )
-    position = np.array([x + offset[0], y + offset[1], TABLE_TOP + block.height / 2.0])
     return position, yaw_quat(assembly_yaw)
 
 
