@@ -90,10 +90,13 @@ class SubstepRunner:
         )
         self._classes_own = all(_class_methods(*hook) for hook in hooks)
         """Whether no class overrides a hook (classes do not change)."""
-        self._hook_names = tuple(frozenset(names) for _, _, names in hooks)
-        """The hook names of each object: the env, loop, controller, safety, monitor, observer."""
-        self._attributes: tuple[dict[str, object], ...] = tuple(vars(obj) for obj, _, _ in hooks)
-        """The same objects' live attribute dicts (a hook replaced on an instance shows here)."""
+        self._hook_names = tuple(name for _, _, names in hooks for name in names)
+        """Every hook's name: the env's, loop's, controller's, safety's, monitor's, observer's."""
+        self._hook_owners: tuple[dict[str, object], ...] = tuple(
+            vars(obj) for obj, _, names in hooks for _ in names
+        )
+        """The live attribute dict of each hook's object (a hook replaced on an instance shows
+        there), in the order of :attr:`_hook_names`."""
         self._kernel = None
         self._call: Callable[..., tuple[int, int, int, bool, bool, int, int, float, float]]
         """The kernel's first call goes through numba's dispatcher, which checks the arguments'
@@ -179,7 +182,7 @@ class SubstepRunner:
             or self._observer.camera is not None
             or self._loop.controller is not self._controller
             or not self._classes_own
-            or not all(map(frozenset.isdisjoint, self._hook_names, self._attributes))
+            or self._hook_replaced()
         ):
             return None
         controller = self._controller.kernel_arguments
@@ -188,6 +191,11 @@ class SubstepRunner:
         if controller is None or addresses is None or watch is None:
             return None
         return controller, addresses, watch
+
+    def _hook_replaced(self) -> bool:
+        """Whether an instance replaced one of its hooks (a look-up per hook: the objects'
+        attribute dicts are far longer than their hook lists)."""
+        return any(map(dict.__contains__, self._hook_owners, self._hook_names))
 
     def _share(self, controller: tuple[object, ...], safety: tuple[object, ...]) -> bool:
         """Whether the controller's model is the safety controller's (equal chain arrays), so
