@@ -47,6 +47,7 @@ import pinocchio as pin
 from hybrid_env.control import CartesianImpedanceController, ControlLoop, JointImpedanceController
 from hybrid_env.control.errors import check_choice
 from hybrid_env.control.guard import GuardedReference, ReferenceGuard
+from hybrid_env.control.reference_stream import ReferenceStream
 from hybrid_env.safety import SafetyController
 from hybrid_env.scene import Scene
 from skills.planning import TimedPath
@@ -75,6 +76,13 @@ class ArmSimulation(Protocol):
 
     def physics_step(self) -> None:
         """Apply the controller and advance the physics by one timestep."""
+        ...
+
+    def follow_reference(
+        self, stream: ReferenceStream, first: int, record: tuple[np.ndarray, np.ndarray]
+    ) -> int:
+        """Physics steps along ``stream`` in one call, as many as it can of ``len(record[0])``
+        (:meth:`hybrid_env.envs.assembly.IiwaBlockAssemblyEnv.follow_reference`)."""
         ...
 
 
@@ -193,6 +201,7 @@ class TrajectoryFollower:
         self._positions, self._quats, self._twists = reference_path(
             robot.model, pin_data, robot.tcp_frame, self._q_ref, qd_ref
         )
+        self._stream = ReferenceStream(self._positions, self._quats, self._twists, self._q_ref)
         self.tolerance = tolerance
         self.settle_timeout = settle_timeout
         self._previous_ns = sim.controller.target("nullspace_stiffness")
@@ -202,6 +211,7 @@ class TrajectoryFollower:
         self._settle_steps = round(settle_timeout / dt)
         self._total = PATH_TIME_LIMIT * len(self._q_ref) + self._settle_steps
         self._path = np.empty((self._total, 7))
+        self._speeds = np.empty((self._total, 7))
         self._index = 0
         self._cursor = 0
         self._ended: int | None = None
@@ -219,38 +229,68 @@ class TrajectoryFollower:
             self._holder = JointImpedanceController(robot.model, stiffness=JOINT_STIFFNESS)
 
     def step(self, n_steps: int) -> ReachOutcome | None:
-        """Advance up to ``n_steps`` physics steps; the outcome once finished, else None."""
+        """Advance up to ``n_steps`` physics steps; the outcome once finished, else None.
+
+        While the Cartesian controller follows the path and the guard passes its samples, the
+        steps run in compiled calls (:meth:`ArmSimulation.follow_reference`, the same
+        simulation to the bit as one ``set_reference`` and ``physics_step`` per step)."""
+        left = n_steps
+        while left > 0 and not self.done:
+            done = self._follow(left)
+            left -= done or self._step_one()
+        return self.outcome
+
+    def _follow(self, most: int) -> int:
+        """Up to ``most`` steps along the path in compiled calls, with the bookkeeping of
+        :meth:`_step_one`; the steps run (0 where none could)."""
+        if self._joint is not None or self._ended is not None or self.sim.guard.limiting:
+            return 0
+        i, k = self._index, self._cursor
+        path_length = len(self._q_ref)
+        count = min(most, path_length - k, self._total - i)
+        rows = slice(i, i + count)
+        done = self.sim.follow_reference(self._stream, k, (self._path[rows], self._speeds[rows]))
+        if not done:
+            return 0
+        self._index = i + done
+        self._cursor = min(k + done, path_length - 1)
+        if k + done == path_length:
+            self._ended = i + done - 1
+        speeds = self._speeds[i : i + done]
+        self._peak = max(self._peak, (np.abs(speeds) / self._velocity_limit).max().item())
+        self._check(self._path[i + done - 1].copy(), speeds[-1].copy())
+        return done
+
+    def _step_one(self) -> int:
+        """One physics step with the reference set sample by sample; returns 1."""
         sim, scene, data = self.sim, self.sim.scene, self.sim.data
         controller = sim.controller
         path_length = len(self._q_ref)
         zero = np.zeros(6)
-        for _ in range(n_steps):
-            if self.done:
-                break
-            i, k = self._index, self._cursor
-            moving = self._ended is None
-            if not moving and self._holder is not None:
-                self._joint, self._holder = self._holder, None
-                sim.loop.switch(self._joint, data)
-            if self._joint is not None:
-                self._joint_reference(k, moving)
-            else:
-                sim.set_reference(
-                    self._positions[k], self._quats[k], self._twists[k] if moving else zero
-                )
-                controller.set_nullspace(configuration=self._q_ref[k])
-            sim.physics_step()
-            q = data.qpos[scene.arm_qpos]
-            qd = data.qvel[scene.arm_dof]
-            self._path[i] = q
-            self._index = i + 1
-            if not sim.guard.limiting:
-                self._cursor = min(k + 1, path_length - 1)
-                if k == path_length - 1 and self._ended is None:
-                    self._ended = i
-            self._peak = max(self._peak, (np.abs(qd) / self._velocity_limit).max().item())
-            self._check(q, qd)
-        return self.outcome
+        i, k = self._index, self._cursor
+        moving = self._ended is None
+        if not moving and self._holder is not None:
+            self._joint, self._holder = self._holder, None
+            sim.loop.switch(self._joint, data)
+        if self._joint is not None:
+            self._joint_reference(k, moving)
+        else:
+            sim.set_reference(
+                self._positions[k], self._quats[k], self._twists[k] if moving else zero
+            )
+            controller.set_nullspace(configuration=self._q_ref[k])
+        sim.physics_step()
+        q = data.qpos[scene.arm_qpos]
+        qd = data.qvel[scene.arm_dof]
+        self._path[i] = q
+        self._index = i + 1
+        if not sim.guard.limiting:
+            self._cursor = min(k + 1, path_length - 1)
+            if k == path_length - 1 and self._ended is None:
+                self._ended = i
+        self._peak = max(self._peak, (np.abs(qd) / self._velocity_limit).max().item())
+        self._check(q, qd)
+        return 1
 
     def _check(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Finish after a physics step if the reach is over (joints at the arm's state ``q``,

@@ -102,6 +102,11 @@ class CompiledCartesianLaw:
             self._gains_moving &= not status & STATUS_GAINS_SETTLED
             self._quat_moving &= not status & STATUS_QUAT_SETTLED
 
+    def take_flags(self, gains_moving: bool, quat_moving: bool) -> None:
+        """Take whether the gains and the reference orientation still move after compiled
+        cycles that set the reference themselves (:mod:`hybrid_env.envs.stream_kernel`)."""
+        self._gains_moving, self._quat_moving = gains_moving, quat_moving
+
     def _compute_compiled(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """One control cycle in one call of the compiled kernel, model terms included; the
         torque (N·m), a new array."""

@@ -229,6 +229,33 @@ class ReferenceGuard:
         controller.set_reference(guarded.position, guarded.quaternion, guarded.twist)
         return guarded
 
+    @property
+    def kernel_limits(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+        """For a kernel that makes the guard's checks (:mod:`hybrid_env.envs.stream_kernel`):
+        the workspace box's low and high corners (m), the wrench limit (6,: N, then N·m), the
+        lead limit (m) and the rotation lead limit (rad)."""
+        return (
+            np.array(self._low),
+            np.array(self._high),
+            np.array(self._force + self._torque),
+            float(self.limits.max_lead),
+            float(self.limits.max_rotation_lead),
+        )
+
+    def passed(
+        self,
+        lead: spatial.VectorTuple,
+        rotation: spatial.VectorTuple,
+        stiffness: tuple[float, ...],
+        time: float,
+    ) -> None:
+        """Record a reference that passed unchanged at the simulated ``time`` (s): its lead
+        (m) and rotation lead (rad) on the TCP, at the ``stiffness`` (N/m, then N·m/rad)."""
+        self._lead, self._rotation, self._stiffness = lead, rotation, stiffness
+        self.limitations = ()
+        self._time = time
+        self._since = None
+
     def apply(
         self,
         position: np.ndarray,
@@ -274,12 +301,12 @@ class ReferenceGuard:
         rotation = _rotation_vector(relative)
         turn = _scale(rotation, k[3:], self.limits.max_rotation_lead, self._torque, found, True)
         self._rotation = (rotation[0] * turn, rotation[1] * turn, rotation[2] * turn)
+        if not found:
+            self.passed(self._lead, self._rotation, tuple(k), time)
+            return GuardedReference(np.array(inside), quaternion, twist)
         self._stiffness = tuple(k)
         self.limitations = tuple(found)
         self._time = time
-        if not found:
-            self._since = None
-            return GuardedReference(np.array(inside), quaternion, twist)
         if self._since is None:
             self._since = time
         held = quaternion

@@ -30,6 +30,7 @@ from hybrid_env.envs.observation import Observer, observation_space
 from hybrid_env.envs.reference import GuardedReferenceInput
 from hybrid_env.envs.rendering import EnvRenderer
 from hybrid_env.envs.rewards import compute_reward, is_success
+from hybrid_env.envs.stream import StreamRunner
 from hybrid_env.envs.substeps import SubstepRunner
 from hybrid_env.perception import PerceivedPose, Perception
 from hybrid_env.robot_model import RobotModel, power_up, sensor_seed
@@ -193,8 +194,7 @@ class IiwaBlockAssemblyEnv(
         self.stiffness = np.asarray(stiffness, dtype=float)
         choices = (reference_guard, self.robot_model, safety, controller_implementation)
         stack = control_stack(self.scene, self.stiffness, *choices)
-        self.guard, self.controller, self.loop = stack.guard, stack.controller, stack.loop
-        self.safety = stack.safety
+        self.guard, self.controller, self.loop, self.safety = stack
         self._monitor = SimulationMonitor(self.scene, self.data, self.controller.torque_limit)
         images = check_observation_mode(observation_mode, image_size)
         self._observer = Observer(
@@ -202,6 +202,7 @@ class IiwaBlockAssemblyEnv(
         )
         parts = (self.loop, self.controller, self.safety, self._monitor, self._observer)
         self._substeps = SubstepRunner(self.model, self.data, *parts, (self, IiwaBlockAssemblyEnv))
+        self._stream = StreamRunner(self._substeps, self.controller, self.scene, self.data)
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
         self.renderer = EnvRenderer(self.model, self.data, self.metadata["render_fps"])

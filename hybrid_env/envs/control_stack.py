@@ -8,9 +8,8 @@ to the simulated robot (ideal or realistic); the safety controller watches the l
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -29,9 +28,8 @@ target follows streamed joint paths (the reach option), so it is filtered as fas
 reference rather than at the controller's cautious default."""
 
 
-@dataclass(frozen=True)
-class ControlStack:
-    """The env's guard, controller, loop and safety controller."""
+class ControlStack(NamedTuple):
+    """The env's guard, controller, loop and safety controller (in that order)."""
 
     guard: ReferenceGuard
     controller: CartesianImpedanceController

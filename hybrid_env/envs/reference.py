@@ -12,6 +12,7 @@ from gymnasium import spaces
 
 from hybrid_env.control import CartesianImpedanceController
 from hybrid_env.control.guard import GuardedReference, GuardLimits, ReferenceGuard
+from hybrid_env.control.reference_stream import ReferenceStream
 from hybrid_env.envs.actions import (
     checked_action,
     commanded_impedance,
@@ -19,6 +20,7 @@ from hybrid_env.envs.actions import (
     stepped_reference,
 )
 from hybrid_env.envs.arguments import EnvSpecError
+from hybrid_env.envs.stream import StreamRunner
 from hybrid_env.fine import tcp_pose
 from hybrid_env.scene import Scene
 from skills.schema import validate
@@ -46,6 +48,7 @@ class GuardedReferenceInput:
     impedance_mode: str
     _ref_pos: np.ndarray
     _ref_quat: np.ndarray
+    _stream: StreamRunner
 
     def set_reference(
         self, position: np.ndarray, quaternion: np.ndarray, twist: np.ndarray | None = None
@@ -57,6 +60,27 @@ class GuardedReferenceInput:
         return self.guard.command(
             self.controller, position, quaternion, twist, tcp, tcp_quat, float(self.data.time)
         )
+
+    def follow_reference(
+        self, stream: ReferenceStream, first: int, record: tuple[np.ndarray, np.ndarray]
+    ) -> int:
+        """Physics steps that follow ``stream``: step ``j`` does what :meth:`set_reference` of
+        sample ``first + j`` (position, quaternion, twist), the controller's ``set_nullspace``
+        of its configuration and ``physics_step`` do, bit for bit, in one compiled call, up to
+        ``len(record[0])`` steps; ``record`` gets the arm's joint positions (rad) and
+        velocities (rad/s) after each step (rows of two arrays).
+
+        Returns:
+            The steps run. It stops before a sample the guard would hold back or that is not
+            a finite pose (the caller makes that step with :meth:`set_reference`, which
+            records the limitation or raises), and after a step at which a safety monitor
+            triggered or the simulation became unstable; 0 where the compiled loop does not
+            apply (a realistic robot, a camera, another controller in the loop, ...).
+
+        Raises:
+            ControlError: the control law failed.
+        """
+        return self._stream.follow(stream, first, record, self.guard)
 
     def _apply_action(self, action: np.ndarray) -> None:
         """An RL action: the reference moves by it through the guard; the gripper; the gains."""

@@ -225,13 +225,18 @@ _SAFETY = (
     f"Tuple((boolean, boolean, Tuple((float64[:, ::1], {_VECTOR}, UniTuple({_VECTOR}, 5), "
     f"{_MATRIX}, {_MATRIX}, UniTuple({_VECTOR}, 6), {_VECTOR}, UniTuple(float64, 6)))))"
 )
-SIGNATURE = (
-    "Tuple((int64, int64, int64, boolean, boolean, int64, int64, float64, float64))("
-    f"int64, Tuple((int64, int64, {_INDEX})), "
+PHYSICS_ARGUMENTS = (
+    f"Tuple((int64, int64, {_INDEX})), "
     f"Tuple(({_VECTOR}, {_VECTOR}, {_VECTOR}, {_VECTOR}, {_VECTOR}, int32[:])), "
     f"UniTuple({_INDEX}, 3), UniTuple({_VECTOR}, 3), {_CONTROLLER}, {_VECTOR}, {_SAFETY}, "
     f"Tuple(({_INDEX}, boolean[::1], {_INDEX}, {_VECTOR}, {_VECTOR}, {_VECTOR}, {_INDEX}, "
-    f"{_VECTOR}, {_VECTOR}, {_VECTOR})), boolean)"
+    f"{_VECTOR}, {_VECTOR}, {_VECTOR})), boolean"
+)
+"""The types of :func:`run_substeps`' arguments after ``n_substeps``, as a numba signature
+fragment (a kernel that calls it takes them too)."""
+SIGNATURE = (
+    "Tuple((int64, int64, int64, boolean, boolean, int64, int64, float64, float64))("
+    f"int64, {PHYSICS_ARGUMENTS})"
 )
 """The kernel's one signature: C-contiguous arrays but MuJoCo's strided warning counters."""
 

@@ -28,6 +28,7 @@ import numpy as np
 from hybrid_env.control import CartesianImpedanceController, ControlLoop
 from hybrid_env.control.kernel_cache import entry_point
 from hybrid_env.control.rigid_body import FRAME_SIZE, LINK_COLUMNS
+from hybrid_env.control.sensors import SensedState
 from hybrid_env.envs.monitor import SimulationMonitor
 from hybrid_env.envs.native_mujoco import NativeMujocoError, data_layout
 from hybrid_env.envs.observation import Observer
@@ -138,6 +139,11 @@ class SubstepRunner:
         """Whether the compiled loop is available (it still applies only where exact)."""
         return self._kernel is not None
 
+    @property
+    def sensed(self) -> SensedState:
+        """The control loop's joint readings (as the last physics step read them)."""
+        return self._loop.sensed
+
     def run(self, n_substeps: int, physics_step: Callable[[], None]) -> None:
         """Run ``n_substeps`` physics steps, stopping after one at which the simulation became
         unstable; where the compiled loop does not apply, or for the steps after it stopped,
@@ -214,15 +220,37 @@ class SubstepRunner:
         Raises:
             ControlError: the control law failed (as :meth:`CartesianImpedanceController.compute`).
         """
-        data, loop, monitor, safety = self._data, self._loop, self._monitor, self._safety
-        controller, addresses, (watching, safety_arrays) = arguments
-        assert self._kernel is not None
-        shared = safety_arrays is not None and self._share(controller[0], safety_arrays)
-        sensed = loop.sensed
-        counters, monitor_arrays = monitor.kernel_arguments
-        tau = np.empty(len(sensed.q))
+        inputs, tau = self._physics_inputs(arguments)
         done, settled, failure, saturated, unstable, code, joint, value, limit = self._call(
-            n_substeps,
+            n_substeps, *inputs
+        )
+        self._call = self._entry
+        self.take_results(done, tau, saturated, unstable, (code, joint, value, limit))
+        sensed = self._loop.sensed
+        self._controller.take_status(settled, sensed.q, sensed.qd)
+        self._controller.take_status(failure, sensed.q, sensed.qd)
+        return done
+
+    def compiled_inputs(self) -> tuple[tuple[object, ...], np.ndarray] | None:
+        """For a kernel that runs physics steps with
+        :func:`~hybrid_env.envs.substep_kernel.run_substeps`: its arguments after
+        ``n_substeps`` and the torque array they write, where the compiled loop does exactly
+        what the hooks would do now (else None). Hand the results to :meth:`take_results`."""
+        if self._hooks_only:
+            return None
+        arguments = self._arguments()
+        return None if arguments is None else self._physics_inputs(arguments)
+
+    def _physics_inputs(self, arguments: _Arguments) -> tuple[tuple[object, ...], np.ndarray]:
+        """The arguments of :func:`~hybrid_env.envs.substep_kernel.run_substeps` after
+        ``n_substeps`` for :meth:`_arguments`' ``arguments``, and the torque array they
+        write."""
+        controller, addresses, (watching, safety_arrays) = arguments
+        shared = safety_arrays is not None and self._share(controller[0], safety_arrays)
+        sensed = self._loop.sensed
+        counters, monitor_arrays = self._monitor.kernel_arguments
+        tau = np.empty(len(sensed.q))
+        inputs = (
             self._native,
             (*self._data_arrays, counters),
             addresses,
@@ -231,13 +259,22 @@ class SubstepRunner:
             tau,
             (watching, shared, safety_arrays or self._off),
             monitor_arrays,
-            monitor.saturated,
+            self._monitor.saturated,
         )
-        self._call = self._entry
-        monitor.saturated = saturated
-        monitor.unstable = unstable
+        return inputs, tau
+
+    def take_results(
+        self,
+        done: int,
+        tau: np.ndarray,
+        saturated: bool,
+        unstable: bool,
+        stop: tuple[int, int, float, float],
+    ) -> None:
+        """Hand a compiled run's results to the monitor and the safety controller: ``done``
+        steps, the last torque ``tau``, the saturation and instability, the safety monitor's
+        code, joint, value and limit."""
+        self._monitor.saturated = saturated
+        self._monitor.unstable = unstable
         if done:
-            safety.take_kernel_result(data, tau, code, joint, value, limit)
-        self._controller.take_status(settled, sensed.q, sensed.qd)
-        self._controller.take_status(failure, sensed.q, sensed.qd)
-        return done
+            self._safety.take_kernel_result(self._data, tau, *stop)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from skills import spatial
@@ -13,6 +14,7 @@ LOG_INTERVAL = 10
 class TrajectoryLog:
     """The TCP path of a run, sampled every 10 ms, with the kind of option that drove it.
 
+    :meth:`count` counts the physics steps and samples every :data:`LOG_INTERVAL`;
     :meth:`sample` keeps the TCP's rotation matrix and :attr:`quaternions` converts the samples
     not yet converted in one batch when read (:func:`skills.spatial.from_matrix`, the same
     numbers as one call per sample, at a small part of their cost).
@@ -33,6 +35,22 @@ class TrajectoryLog:
         self.kinds: list[str] = [] if kinds is None else kinds
         self._quaternions: list[np.ndarray] = [] if quaternions is None else quaternions
         self._matrices: list[np.ndarray] = []
+        self._steps = 0
+
+    @property
+    def room(self) -> int:
+        """Physics steps until the next sample (1 to :data:`LOG_INTERVAL`)."""
+        return LOG_INTERVAL - self._steps % LOG_INTERVAL
+
+    def count(self, steps: int, data: mujoco.MjData, site: int, kind: str) -> bool:
+        """Count ``steps`` physics steps just run (at most :attr:`room`) and sample the TCP
+        ``site`` of ``data`` if they end at a multiple of :data:`LOG_INTERVAL`; whether they
+        did."""
+        self._steps += steps
+        if not steps or self._steps % LOG_INTERVAL:
+            return False
+        self.sample(data.site_xpos[site], data.site_xmat[site], kind)
+        return True
 
     def sample(self, position: np.ndarray, rotation: np.ndarray, kind: str) -> None:
         """Add a sample: TCP position (m, world), its rotation matrix (3, 3 or row-major 9,

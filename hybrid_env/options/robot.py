@@ -19,6 +19,7 @@ import numpy as np
 
 from hybrid_env.collision import WorkCellChecker
 from hybrid_env.control.guard import GuardedReference
+from hybrid_env.control.reference_stream import ReferenceStream
 from hybrid_env.envs.assembly import IiwaBlockAssemblyEnv
 from hybrid_env.envs.rewards import is_success
 from hybrid_env.fine import tcp_pose
@@ -47,7 +48,7 @@ from hybrid_env.options.goals import (
 )
 from hybrid_env.options.gripper import GripperOption, Operator
 from hybrid_env.options.library import TARGETS, FineSkill, OptionLibrary
-from hybrid_env.options.log import LOG_INTERVAL, TrajectoryLog
+from hybrid_env.options.log import TrajectoryLog
 from hybrid_env.options.move import INSERT_SPEED, MOVE_SPEED, MoveOption
 from hybrid_env.options.reach import ReachOption
 from hybrid_env.options.retreat import RetreatOption
@@ -134,7 +135,6 @@ class SimulatedRobot:
         self._on_step = on_step
         self.operator = operator
         self._kind = "move"
-        self._steps = 0
         self._approach: dict[str, np.ndarray] = {}
         self._reference = library.reference.spec
         self._skill_offsets = demonstrated_offsets(self._reference, library.fine)
@@ -153,19 +153,27 @@ class SimulatedRobot:
     def set_reference(
         self, position: np.ndarray, quaternion: np.ndarray, twist: np.ndarray | None = None
     ) -> GuardedReference:
-        """Set the controller's reference through the env's guard (see
-        :meth:`~hybrid_env.envs.assembly.IiwaBlockAssemblyEnv.set_reference`)."""
+        """Set the controller's reference through the env's guard (``env.set_reference``)."""
         return self.env.set_reference(position, quaternion, twist)
 
     def physics_step(self) -> None:
         """One physics step of the env, logging the TCP every 10 ms."""
         self.env.physics_step()
-        self._steps += 1
-        if self._steps % LOG_INTERVAL == 0:
-            site = self.scene.tcp_site
-            self.log.sample(self.data.site_xpos[site], self.data.site_xmat[site], self._kind)
-            if self._on_step is not None:
-                self._on_step(self.env.model, self.data)
+        self._logged(1)
+
+    def follow_reference(
+        self, stream: ReferenceStream, first: int, record: tuple[np.ndarray, np.ndarray]
+    ) -> int:
+        """Physics steps along ``stream`` in one env call, up to the next log sample."""
+        room = self.log.room
+        done = self.env.follow_reference(stream, first, (record[0][:room], record[1][:room]))
+        self._logged(done)
+        return done
+
+    def _logged(self, steps: int) -> None:
+        """Log ``steps`` physics steps just run; the step callback with each log sample."""
+        if self.log.count(steps, self.data, self.scene.tcp_site, self._kind) and self._on_step:
+            self._on_step(self.env.model, self.data)
 
     def close(self) -> None:
         """Release the planner's OMPL objects."""
@@ -285,8 +293,7 @@ class SimulatedRobot:
         self.set_reference(*tcp_pose(self))
 
     def plan(self, goal: np.ndarray) -> Any:
-        """Plan from the current joints to ``goal`` (rad) in the current scene (holding the
-        block if it is grasped)."""
+        """Plan from the current joints to ``goal`` (rad), holding the block if it is grasped."""
         self.checker.sync(self.data)
         if self.block_grasped():
             self.checker.hold(self.block, block_pose_in_tcp(self.scene, self.data, self.block))
@@ -296,9 +303,9 @@ class SimulatedRobot:
 
     def _choose_grasp(self) -> str:
         """Take the current block with the first of its grasps (the designed one first) that
-        every reference configuration reaches within joint 7's limits, for the targets' turns
-        as perceived now (:func:`~hybrid_env.options.configurations.choose_grasp`); returns
-        an empty string, or why none does (the designed grasp then stays)."""
+        every reference configuration reaches within joint 7's limits for the targets' turns
+        now (:func:`~hybrid_env.options.configurations.choose_grasp`); returns "" or why none
+        does (the designed grasp then stays)."""
         index, reason = choose_grasp(
             self.library, self._reference.grasp_yaw, self.scene, self.block, self._target_turn
         )
@@ -306,9 +313,8 @@ class SimulatedRobot:
         return reason
 
     def _target_turn(self, target: str) -> float:
-        """How far (rad, about world z) ``target`` is turned from where it was demonstrated, as
-        far as the strategy knows: its perceived yaw where the perception measures one (else
-        the layout's nominal yaw, also before a camera has seen it) minus the demonstrated."""
+        """How far (rad, about world z) ``target`` is turned from its demonstrated yaw: its
+        perceived yaw where the perception measures one, else the layout's nominal yaw."""
         nominal = nominal_yaw(self.scene.config, target)
         try:
             yaw = target_yaw(self.perceive(target), nominal)
@@ -359,8 +365,7 @@ class SimulatedRobot:
         return quat.multiply(turn, self._fine_pose(skill)[1])
 
     def _above(self) -> tuple[np.ndarray, None]:
-        position, _ = tcp_pose(self)
-        return position + np.array([0.0, 0.0, APPROACH_HEIGHT]), None
+        return tcp_pose(self)[0] + np.array([0.0, 0.0, APPROACH_HEIGHT]), None
 
     def _target_pose(self, target: str) -> tuple[np.ndarray, np.ndarray | None]:
         """The TCP pose that grasps the perceived block or puts the held block on its perceived
