@@ -8,7 +8,9 @@ reference at every 1 ms physics step and steps the physics itself. For both robo
   compiled loop for one step: sensors, control law, safety, ``mj_step``, bookkeeping), one
   ``env.set_reference`` to the measured TCP pose (the reference guard and the controller's
   reference), one :meth:`~skills.dmp.cartesian.CartesianDMP.step` of the robot's first fine
-  skill with phase-stopping feedback; and ``physics_step`` ÷ ``mj_step``;
+  skill with phase-stopping feedback, one physics step of ``env.follow_reference`` along a
+  held reference in blocks of :data:`STREAM_BLOCK` (what a reach's path phase costs a step);
+  and ``physics_step`` ÷ ``mj_step``;
 - seeded episodes (the strategies of :mod:`hybrid_env.strategies` and, for the iiwa 14, the
   learned options policy ``configs/policies/ppo_options_full.zip`` over its training range):
   wall-clock and simulated seconds, and physics steps per wall-clock second.
@@ -30,6 +32,7 @@ import mujoco
 import numpy as np
 
 import hybrid_env  # noqa: F401  (registers the env ids)
+from hybrid_env.control.reference_stream import ReferenceStream
 from hybrid_env.fine import tcp_pose
 from hybrid_env.options.library import OptionLibrary, default_library_path
 from hybrid_env.resources import config_path
@@ -40,8 +43,12 @@ from skills.arguments import integer
 from skills.cli import make_parser, run_main, write_output
 from skills.file_arguments import output_file
 
-CALLS = ("mj_step", "physics_step", "set_reference", "dmp_step")
-"""The per-call measurements, in the order they are interleaved."""
+CALLS = ("mj_step", "physics_step", "set_reference", "dmp_step", "stream_step")
+"""The per-call measurements, in the order they are interleaved (``stream_step``: one physics
+step of ``env.follow_reference`` in blocks of :data:`STREAM_BLOCK`, the reach's path phase)."""
+
+STREAM_BLOCK = 10
+"""Steps per ``follow_reference`` call (the options robot's blocks, between its log samples)."""
 
 OFFSET = 0.16
 """The strategies' feeder and site offset range (m), as the README's episode figures."""
@@ -65,22 +72,36 @@ def call_costs(robot: str, calls: int, repeats: int) -> dict[str, float]:
         state = run[0]
         run[0] = dmp.step(state, 0.001, state.position, state.quaternion)
 
+    q = env.data.qpos[env.scene.arm_qpos]
+    held = ReferenceStream(
+        *(np.repeat(value[None], STREAM_BLOCK, axis=0) for value in (position, quaternion)),
+        np.zeros((STREAM_BLOCK, 6)),
+        np.repeat(q[None], STREAM_BLOCK, axis=0),
+    )
+    record = (np.empty((STREAM_BLOCK, len(q))), np.empty((STREAM_BLOCK, len(q))))
+
+    def stream_block() -> None:
+        if env.follow_reference(held, 0, record) != STREAM_BLOCK:
+            raise RuntimeError(f"{robot}: the held reference did not stream")
+
     work: dict[str, Callable[[], None]] = {
         "mj_step": lambda: mujoco.mj_step(env.model, raw),
         "physics_step": env.physics_step,
         "set_reference": lambda: env.set_reference(position, quaternion),
         "dmp_step": dmp_step,
+        "stream_step": stream_block,
     }
+    steps = {name: STREAM_BLOCK if name == "stream_step" else 1 for name in CALLS}
     times: dict[str, list[float]] = {name: [] for name in CALLS}
     for _ in range(repeats):
         mujoco.mj_copyData(raw, env.model, env.data)
         run[0] = dmp.begin(position_error_gain=20.0, orientation_error_gain=2.0)
         for name in CALLS:
-            call = work[name]
+            call, count = work[name], max(1, calls // steps[name])
             start = time.perf_counter()
-            for _ in range(calls):
+            for _ in range(count):
                 call()
-            times[name].append((time.perf_counter() - start) / calls * 1e6)
+            times[name].append((time.perf_counter() - start) / (count * steps[name]) * 1e6)
     held = env.safety.reason is None and not env.sim_unstable
     env.close()
     if not held:
