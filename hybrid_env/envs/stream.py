@@ -110,7 +110,7 @@ class StreamRunner:
             guard.kernel_limits,
             self._tcp,
             (*record, lead),
-            *inputs,
+            inputs,
         )
         self._call = self._entry
         done, _, _, failure, gains_moving, quat_moving, saturated, unstable = result[:8]

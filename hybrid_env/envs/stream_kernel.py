@@ -101,6 +101,43 @@ def _rotation_lead(reference: np.ndarray, tcp: np.ndarray) -> tuple[float, float
     return 2.0 * (signed * x), 2.0 * (signed * y), 2.0 * (signed * z)
 
 
+@_jit
+def _passed(
+    k: int,
+    stream: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    guard: tuple[np.ndarray, np.ndarray, np.ndarray, float, float],
+    tcp: tuple[np.ndarray, np.ndarray],
+    stiffness: np.ndarray,
+    tcp_quat: np.ndarray,
+) -> tuple[bool, tuple[float, float, float], float, tuple[float, ...]]:
+    """Whether the guard passes sample ``k`` unchanged (a finite pose, inside the workspace,
+    no lead limit binding at the target ``stiffness``); its workspace-clamped position, its
+    quaternion's norm, and its lead and rotation lead (m, rad)."""
+    positions, quaternions, twists, nullspace = stream
+    low, high, wrench, max_lead, max_rotation = guard
+    xpos, xmat = tcp
+    sample = quaternions[k]
+    qw, qx, qy, qz = sample[0], sample[1], sample[2], sample[3]
+    px, py, pz = positions[k, 0], positions[k, 1], positions[k, 2]
+    inside = (_clamp(px, low[0], high[0]), _clamp(py, low[1], high[1]), _clamp(pz, low[2], high[2]))
+    norm = math.sqrt(((qw * qw + qx * qx) + qy * qy) + qz * qz)
+    if not (
+        _finite(positions[k]) and _finite(sample) and _finite(twists[k]) and _finite(nullspace[k])
+    ):
+        return False, inside, norm, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    outside = max(abs(inside[0] - px), abs(inside[1] - py), abs(inside[2] - pz))
+    _mat2quat(_pointer(tcp_quat.ctypes.data), _pointer(xmat.ctypes.data))
+    lead = (inside[0] - xpos[0], inside[1] - xpos[1], inside[2] - xpos[2])
+    rotation = _rotation_lead(sample, tcp_quat)
+    passes = (
+        norm >= 1e-9
+        and outside <= INSIDE
+        and _free(lead, stiffness[0:3], max_lead, wrench[0:3])
+        and _free(rotation, stiffness[3:6], max_rotation, wrench[3:6])
+    )
+    return passes, inside, norm, lead + rotation
+
+
 def run_stream(
     count: int,
     first: int,
@@ -108,15 +145,7 @@ def run_stream(
     guard: tuple[np.ndarray, np.ndarray, np.ndarray, float, float],
     tcp: tuple[np.ndarray, np.ndarray],
     record: tuple[np.ndarray, np.ndarray, np.ndarray],
-    native: tuple[int, int, np.ndarray],
-    state: tuple[np.ndarray, ...],
-    arm: tuple[np.ndarray, np.ndarray, np.ndarray],
-    sensed: tuple[np.ndarray, np.ndarray, np.ndarray],
-    controller: tuple[tuple[object, ...], tuple[bool, bool, bool, int, int, float, float]],
-    tau: np.ndarray,
-    safety: tuple[bool, bool, tuple[object, ...]],
-    monitor: tuple[np.ndarray, ...],
-    saturated: bool,
+    physics: tuple[object, ...],
 ) -> tuple[int, int, int, int, bool, bool, bool, bool, int, int, float, float]:
     """Up to ``count`` physics steps following samples ``first``, ``first + 1``, … (module
     documentation).
@@ -132,9 +161,9 @@ def run_stream(
         record: written for every step run: the arm's joint positions (count, n, rad) and
             velocities (count, n, rad/s) after it, and the last passed sample's guard lead
             and rotation lead (6,: m then rad).
-        native, state, arm, sensed, controller, tau, safety, monitor, saturated: as for
-            :func:`~hybrid_env.envs.substep_kernel.run_substeps` (``controller``'s arrays are
-            the controller's own: the targets are written into them).
+        physics: the arguments of :func:`~hybrid_env.envs.substep_kernel.run_substeps` after
+            ``n_substeps`` (the controller's arrays are its own: the targets are written into
+            them).
 
     Returns:
         The steps run, why it stopped (``STOP_*``), the OR of the steps' law status bits,
@@ -142,138 +171,61 @@ def run_stream(
         orientation's moving flags after the last step, whether a torque saturated, whether
         the simulation became unstable, and the safety monitor's code, joint, value and limit.
     """
-    positions, quaternions, twists, nullspace = stream
-    low, high, wrench, max_lead, max_rotation = guard
-    xpos, xmat = tcp
+    native, state, arm, sensed, controller, tau, safety, monitor, saturated = physics
     q_out, qd_out, lead_out = record
     qpos_address, dof_address = arm[0], arm[1]
-    qpos, qvel = state[0], state[1]
     arrays, options = controller
     gains_target, targets_target, quat_target = arrays[3], arrays[6], arrays[9]
     gains_moving, quat_moving, limit_wrench, damping, projector, reference, regular = options
     n = qpos_address.shape[0]
-    statuses = 0
     tcp_quat = np.empty(4)
+    done, stop, statuses, failure, unstable = 0, STOP_DONE, 0, 0, False
+    code, joint, value, limit = 0, 0, 0.0, 0.0
     for j in range(count):
         k = first + j
-        sample = quaternions[k]
-        if not (
-            _finite(positions[k])
-            and _finite(sample)
-            and _finite(twists[k])
-            and _finite(nullspace[k])
-        ):
-            return (
-                j,
-                STOP_GUARD,
-                statuses,
-                0,
-                gains_moving,
-                quat_moving,
-                saturated,
-                False,
-                0,
-                0,
-                0.0,
-                0.0,
-            )
-        qw, qx, qy, qz = sample[0], sample[1], sample[2], sample[3]
-        norm = math.sqrt(((qw * qw + qx * qx) + qy * qy) + qz * qz)
-        px, py, pz = positions[k, 0], positions[k, 1], positions[k, 2]
-        ix = _clamp(px, low[0], high[0])
-        iy = _clamp(py, low[1], high[1])
-        iz = _clamp(pz, low[2], high[2])
-        outside = max(abs(ix - px), abs(iy - py), abs(iz - pz))
-        _mat2quat(_pointer(tcp_quat.ctypes.data), _pointer(xmat.ctypes.data))
-        lead = (ix - xpos[0], iy - xpos[1], iz - xpos[2])
-        rotation = _rotation_lead(sample, tcp_quat)
-        if (
-            norm < 1e-9
-            or outside > INSIDE
-            or not _free(lead, gains_target[0:3], max_lead, wrench[0:3])
-            or not _free(rotation, gains_target[3:6], max_rotation, wrench[3:6])
-        ):
-            return (
-                j,
-                STOP_GUARD,
-                statuses,
-                0,
-                gains_moving,
-                quat_moving,
-                saturated,
-                False,
-                0,
-                0,
-                0.0,
-                0.0,
-            )
-        targets_target[n + 6] = ix
-        targets_target[n + 7] = iy
-        targets_target[n + 8] = iz
-        quat_target[0] = qw / norm
-        quat_target[1] = qx / norm
-        quat_target[2] = qy / norm
-        quat_target[3] = qz / norm
-        for i in range(6):
-            targets_target[n + 9 + i] = twists[k, i]
-        for i in range(n):
-            targets_target[i] = nullspace[k, i]
+        passes, inside, norm, leads = _passed(k, stream, guard, tcp, gains_target, tcp_quat)
+        if not passes:
+            stop = STOP_GUARD
+            break
         for i in range(3):
-            lead_out[i] = lead[i]
-            lead_out[3 + i] = rotation[i]
+            targets_target[n + 6 + i] = inside[i]
+        for i in range(4):
+            quat_target[i] = stream[1][k, i] / norm
+        for i in range(6):
+            targets_target[n + 9 + i] = stream[2][k, i]
+            lead_out[i] = leads[i]
+        for i in range(n):
+            targets_target[i] = stream[3][k, i]
         flags = (gains_moving, True, limit_wrench, damping, projector, reference, regular)
-        done, status, failure, saturated, unstable, code, joint, value, limit = _physics(
+        ran, status, failure, saturated, unstable, code, joint, value, limit = _physics(
             1, native, state, arm, sensed, (arrays, flags), tau, safety, monitor, saturated
         )
-        if not done:
-            return (
-                j,
-                STOP_PHYSICS,
-                statuses,
-                failure,
-                gains_moving,
-                True,
-                saturated,
-                False,
-                0,
-                0,
-                0.0,
-                0.0,
-            )
+        if not ran:
+            quat_moving, stop = True, STOP_PHYSICS
+            break
         statuses |= status
         gains_moving &= not status & STATUS_GAINS_SETTLED
         quat_moving = not status & STATUS_QUAT_SETTLED
         for i in range(n):
-            q_out[j, i] = qpos[qpos_address[i]]
-            qd_out[j, i] = qvel[dof_address[i]]
+            q_out[j, i] = state[0][qpos_address[i]]
+            qd_out[j, i] = state[1][dof_address[i]]
+        done = j + 1
         if code or unstable:
-            return (
-                j + 1,
-                STOP_PHYSICS,
-                statuses,
-                0,
-                gains_moving,
-                quat_moving,
-                saturated,
-                unstable,
-                code,
-                joint,
-                value,
-                limit,
-            )
+            stop = STOP_PHYSICS
+            break
     return (
-        count,
-        STOP_DONE,
+        done,
+        stop,
         statuses,
-        0,
+        failure,
         gains_moving,
         quat_moving,
         saturated,
-        False,
-        0,
-        0,
-        0.0,
-        0.0,
+        unstable,
+        code,
+        joint,
+        value,
+        limit,
     )
 
 
@@ -284,7 +236,7 @@ SIGNATURE = (
     "float64, float64))("
     f"int64, int64, UniTuple({_MATRIX}, 4), "
     f"Tuple(({_VECTOR}, {_VECTOR}, {_VECTOR}, float64, float64)), UniTuple({_VECTOR}, 2), "
-    f"Tuple(({_MATRIX}, {_MATRIX}, {_VECTOR})), {PHYSICS_ARGUMENTS})"
+    f"Tuple(({_MATRIX}, {_MATRIX}, {_VECTOR})), Tuple(({PHYSICS_ARGUMENTS})))"
 )
 """The kernel's one signature (C-contiguous arrays; the recorded rows may be a block of a
 larger array's rows)."""
