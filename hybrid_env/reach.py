@@ -101,6 +101,10 @@ PATH_TIME_LIMIT = 3
 """How many times its planned duration a path may take when the guard holds it back (the path
 waits while the guard limits); beyond that the reach fails."""
 
+_STEP_HOOKS = frozenset({"physics_step", "set_reference"})
+"""The sim's methods a stream does the work of: replaced on the instance (a recording, a
+probe), they must run at every step, so the path is followed one step at a time."""
+
 HOLDS: tuple[str, ...] = ("path", "joint")
 """What holds the goal after the path: the controller that followed it, or the joint impedance
 controller."""
@@ -243,7 +247,12 @@ class TrajectoryFollower:
     def _follow(self, most: int) -> int:
         """Up to ``most`` steps along the path in compiled calls, with the bookkeeping of
         :meth:`_step_one`; the steps run (0 where none could)."""
-        if self._joint is not None or self._ended is not None or self.sim.guard.limiting:
+        if (
+            self._joint is not None
+            or self._ended is not None
+            or self.sim.guard.limiting
+            or not _STEP_HOOKS.isdisjoint(vars(self.sim))
+        ):
             return 0
         i, k = self._index, self._cursor
         path_length = len(self._q_ref)

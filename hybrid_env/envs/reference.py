@@ -75,11 +75,14 @@ class GuardedReferenceInput:
             a finite pose (the caller makes that step with :meth:`set_reference`, which
             records the limitation or raises), and after a step at which a safety monitor
             triggered or the simulation became unstable; 0 where the compiled loop does not
-            apply (a realistic robot, a camera, another controller in the loop, ...).
+            apply (a realistic robot, a camera, another controller in the loop, a hook or
+            :meth:`set_reference` replaced on the instance, ...).
 
         Raises:
             ControlError: the control law failed.
         """
+        if "set_reference" in vars(self):
+            return 0
         return self._stream.follow(stream, first, record, self.guard)
 
     def _apply_action(self, action: np.ndarray) -> None:

@@ -133,12 +133,14 @@ class StreamRunner:
         """Refuse samples or records that the kernel would read or write out of bounds.
 
         Raises:
-            TargetError: a ``first`` sample and a record length that leave the stream, a
-                stream of another joint count, or records that are not two C-contiguous
-                float64 arrays of one row per step and one column per joint.
+            TargetError: a ``first`` sample that is not an integer, or that leaves the stream
+                with the record's length; a stream of another joint count; records that are
+                not two C-contiguous float64 arrays of one row per step and one per joint.
         """
         n = len(self._substeps.sensed.q)
         count = len(record[0])
+        if not isinstance(first, int | np.integer) or isinstance(first, bool):
+            raise TargetError(f"the first sample must be an integer index, got {first!r}")
         if not 0 <= first <= len(stream) - count:
             raise TargetError(
                 f"samples {first} to {first + count - 1} are not all in the stream of "

@@ -214,6 +214,8 @@ def test_bad_streams_and_records_are_refused_with_what_is_accepted() -> None:
     q, qd = np.empty((20, 7)), np.empty((20, 7))
     with pytest.raises(TargetError, match="samples 230 to 249 are not all in the stream of 240"):
         env.follow_reference(stream, 230, (q, qd))
+    with pytest.raises(TargetError, match=r"must be an integer index, got 2\.0"):
+        env.follow_reference(stream, 2.0, (q, qd))  # type: ignore[arg-type]
     with pytest.raises(TargetError, match=r"C-contiguous float64 array of shape \(20, 7\)"):
         env.follow_reference(stream, 0, (q, qd[:, ::2]))
     with pytest.raises(TargetError, match="C-contiguous float64"):
@@ -228,18 +230,23 @@ def test_bad_streams_and_records_are_refused_with_what_is_accepted() -> None:
 
 
 def test_where_the_compiled_loop_does_not_apply_nothing_runs() -> None:
-    env = make(robot_model="realistic")
-    stream = straight_stream(env)
-    q, qd = np.empty((20, 7)), np.empty((20, 7))
-    assert env.follow_reference(stream, 0, (q, qd)) == 0
-    assert env.data.time == 0.0
-    env.close()
+    """A realistic robot (its drive in the loop), and a ``set_reference`` replaced on the
+    instance (the stream would bypass it)."""
+    realistic, replaced = make(robot_model="realistic"), make()
+    replaced.set_reference = replaced.set_reference  # type: ignore[method-assign]
+    for env in (realistic, replaced):
+        stream = straight_stream(env)
+        q, qd = np.empty((20, 7)), np.empty((20, 7))
+        assert env.follow_reference(stream, 0, (q, qd)) == 0
+        assert env.data.time == 0.0
+        env.close()
 
 
 def test_a_streamed_reach_is_the_step_by_step_reach() -> None:
     """A planned reach from home to the stored grasp configuration, followed with streams (the
-    default) and with ``follow_reference`` replaced by one that runs nothing."""
-    envs = [make(), make()]
+    default), with ``follow_reference`` replaced by one that runs nothing, and with a
+    ``physics_step`` replaced on the instance (a recording: it runs at every step)."""
+    envs = [make(), make(), make()]
     limits = envs[0].scene.robot.limits
     store = ConfigurationStore(
         REPO / "configs" / "configurations" / "iiwa14.yaml",
@@ -259,17 +266,27 @@ def test_a_streamed_reach_is_the_step_by_step_reach() -> None:
     planner.close()
     assert result.trajectory is not None, result.reason
     envs[1].follow_reference = lambda *_: 0  # type: ignore[method-assign]
+    recorded: list[float] = []
+    step = envs[2].physics_step
+
+    def recording() -> None:
+        step()
+        recorded.append(float(envs[2].data.time))
+
+    envs[2].physics_step = recording  # type: ignore[method-assign]
     outcomes = []
     for env in envs:
         start_at(env, HOME_Q)
         outcomes.append(follow_trajectory(env, result.trajectory))
-    streamed, stepped = outcomes
+    streamed = outcomes[0]
     assert streamed.success, streamed.reason
-    assert streamed.reason == stepped.reason
-    assert streamed.duration == stepped.duration
-    assert np.array_equal(streamed.joint_path, stepped.joint_path)
-    assert streamed.peak_velocity_ratio == stepped.peak_velocity_ratio
-    assert_same_state(*envs)
+    for stepped, env in zip(outcomes[1:], envs[1:], strict=True):
+        assert streamed.reason == stepped.reason
+        assert streamed.duration == stepped.duration
+        assert np.array_equal(streamed.joint_path, stepped.joint_path)
+        assert streamed.peak_velocity_ratio == stepped.peak_velocity_ratio
+        assert_same_state(envs[0], env)
+    assert len(recorded) == len(streamed.joint_path), "the recording saw every step"
     for env in envs:
         env.close()
 
