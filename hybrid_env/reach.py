@@ -251,7 +251,7 @@ class TrajectoryFollower:
             self._joint is not None
             or self._ended is not None
             or self.sim.guard.limiting
-            or not _STEP_HOOKS.isdisjoint(vars(self.sim))
+            or any(map(vars(self.sim).__contains__, _STEP_HOOKS))
         ):
             return 0
         i, k = self._index, self._cursor

@@ -156,6 +156,13 @@ class ReferenceGuard:
         self._high = tuple(map(float, self.limits.workspace_high))
         self._force = tuple(self.limits.max_wrench[:3].tolist())
         self._torque = tuple(self.limits.max_wrench[3:].tolist())
+        self._kernel_limits = (
+            np.array(self._low),
+            np.array(self._high),
+            np.array(self._force + self._torque),
+            float(self.limits.max_lead),
+            float(self.limits.max_rotation_lead),
+        )
         self._lead: spatial.VectorTuple = (0.0, 0.0, 0.0)
         self._rotation: spatial.VectorTuple = (0.0, 0.0, 0.0)
         self._stiffness: tuple[float, ...] = (0.0,) * 6
@@ -233,14 +240,8 @@ class ReferenceGuard:
     def kernel_limits(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
         """For a kernel that makes the guard's checks (:mod:`hybrid_env.envs.stream_kernel`):
         the workspace box's low and high corners (m), the wrench limit (6,: N, then N·m), the
-        lead limit (m) and the rotation lead limit (rad)."""
-        return (
-            np.array(self._low),
-            np.array(self._high),
-            np.array(self._force + self._torque),
-            float(self.limits.max_lead),
-            float(self.limits.max_rotation_lead),
-        )
+        lead limit (m) and the rotation lead limit (rad), built once (the kernel reads them)."""
+        return self._kernel_limits
 
     def passed(
         self,

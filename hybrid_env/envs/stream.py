@@ -117,7 +117,7 @@ class StreamRunner:
         self._substeps.take_results(done, tau, saturated, unstable, result[8:])
         passed = done + (failure != 0)  # a failed law's step had its reference set
         if passed:
-            for _ in range(passed - 1):
+            for _ in range(passed - 1):  # MuJoCo adds the timestep once a step: the same sum
                 time += self._timestep
             stiffness = tuple(self._controller.target("stiffness").tolist())
             x, y, z, rx, ry, rz = lead.tolist()
